@@ -9,13 +9,17 @@
 //! ```text
 //! r = w_q e^{−k_q Σ(q−q*)²} + w_v e^{−k_v Σ(q̇−q̇*)²} + w_e e^{−k_e Σ_feet ‖p−p*‖²}
 //!   + w_r e^{−k_h (h−h*)² − k_t tilt²}                                   (tracking)
-//!   + at the first foot contact: [right foot] (w_k min(v_ball, v_cap)/v_cap · α − c_s spin) − w_l [left foot]
+//!   + at the first foot contact: [right foot] kick(y) − w_l [left foot]
 //!   − c_ω ‖ω_base‖² − c_a ‖a − a_prev‖² − c_q̇ ‖q̇‖² − c_τ ‖τ‖²           (regularisers)
 //!   − w_fall  on an early termination
 //! ```
 //!
-//! where `α` is the alignment of the foot's velocity with the kick direction
-//! (the paper's straight kick: fast, aligned, near-zero spin).
+//! where `kick(y)` is the [`KickObjective`] of the response `y`: for the prior
+//! the straight-kick term `w_k min(v_ball, v_cap)/v_cap · α − c_s spin` (`α`:
+//! the alignment of the foot's velocity with the kick direction; the paper's
+//! straight kick: fast, aligned, near-zero spin); for the adaptation the
+//! response objective `λ r_η(y)` of `eq:objective`, the only term RISE and its
+//! baselines change.
 //!
 //! (Runs here: without a spin term the prior learned right-foot kicks at
 //! 6.8 m/s with 12 rad/s of spin in 490 iterations; with the bonus multiplied by
@@ -28,6 +32,7 @@
 use crate::model::Model;
 use crate::motion::Motion;
 use crate::ppo::VecEnv;
+use crate::rise::{Eta, FixedTerms, Response};
 use crate::rng::SplitMix64;
 use crate::sim::{BallSetup, Context, KickEnv, KickTask, Termination, WorldConfig};
 use bk_shared::action::ACTION_DIM;
@@ -86,6 +91,35 @@ impl Default for ImitationWeights {
     }
 }
 
+/// The term paid at the first right-foot contact.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum KickObjective {
+    /// The prior's straight kick: [`ImitationWeights::kick`].
+    Straight,
+    /// `scale · r_η(y)` (`eq:objective`), the adaptable terminal response objective.
+    Response {
+        /// The continuation variable η.
+        eta: Eta,
+        /// The objective's fixed terms.
+        fixed: FixedTerms,
+        /// `λ`, the objective's weight against the fixed per-step terms.
+        scale: f32,
+    },
+}
+
+impl KickObjective {
+    /// The reward of a right-foot first contact with response `y`.
+    pub fn reward(&self, w: &ImitationWeights, y: &Response) -> f32 {
+        match self {
+            KickObjective::Straight => {
+                w.kick.0 * (y.v_ball as f32).min(w.kick.1) / w.kick.1 * y.alignment as f32
+                    - w.kick.2 * y.spin as f32
+            }
+            KickObjective::Response { eta, fixed, scale } => scale * fixed.reward(eta, y) as f32,
+        }
+    }
+}
+
 /// The reference's targets per frame, precomputed.
 struct Targets {
     /// Feet (left, right) in the pelvis frame, per frame.
@@ -99,6 +133,7 @@ pub struct ImitationEnv {
     task: Arc<KickTask>,
     envs: Vec<KickEnv>,
     weights: ImitationWeights,
+    objective: KickObjective,
     targets: Targets,
     rng: SplitMix64,
     context_range: f64,
@@ -152,11 +187,22 @@ impl ImitationEnv {
             task,
             envs,
             weights,
+            objective: KickObjective::Straight,
             targets,
             rng,
             context_range,
             tally: Tally::default(),
         }
+    }
+
+    /// Pays `objective` at the first right-foot contact from now on.
+    pub fn set_objective(&mut self, objective: KickObjective) {
+        self.objective = objective;
+    }
+
+    /// The term paid at the first right-foot contact.
+    pub fn objective(&self) -> &KickObjective {
+        &self.objective
     }
 
     /// The environments.
@@ -205,11 +251,13 @@ fn targets(task: &KickTask) -> Targets {
 
 /// The reward of one step of `env` that took `action` after `prev_action`, and
 /// whether the tracking failed.
+#[allow(clippy::too_many_arguments)]
 fn reward(
     env: &KickEnv,
     task: &KickTask,
     t: &Targets,
     w: &ImitationWeights,
+    objective: &KickObjective,
     action: &[f32; ACTION_DIM],
     prev_action: &[f32; ACTION_DIM],
     impacts_before: usize,
@@ -260,8 +308,7 @@ fn reward(
         && let Some(resp) = env.response()
     {
         if resp.correct_foot {
-            r += w.kick.0 * (resp.v_ball as f32).min(w.kick.1) / w.kick.1 * resp.alignment as f32
-                - w.kick.2 * resp.spin as f32;
+            r += objective.reward(w, &resp);
         } else {
             r -= w.wrong_foot;
         }
@@ -310,7 +357,7 @@ impl VecEnv for ImitationEnv {
         timeout: &mut [bool],
     ) {
         let task = self.task.clone();
-        let (t, w) = (&self.targets, &self.weights);
+        let (t, w, objective) = (&self.targets, &self.weights, &self.objective);
         let results: Vec<StepOutcome> = self
             .envs
             .par_iter_mut()
@@ -326,7 +373,7 @@ impl VecEnv for ImitationEnv {
                 ) {
                     return (-w.fall, end, true, None);
                 }
-                let (r, failed) = reward(env, &task, t, w, &a, &prev, before);
+                let (r, failed) = reward(env, &task, t, w, objective, &a, &prev, before);
                 let fell = matches!(end, Some(Termination::Fall)) || failed;
                 let first = env.response().map(|x| (x.correct_foot, x.v_ball));
                 let r = if fell { r - w.fall } else { r };
@@ -367,6 +414,29 @@ impl VecEnv for ImitationEnv {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn kick_objectives_hand_computed() {
+        let w = ImitationWeights::default();
+        let y = Response::new(0.02, 12.0, 15.0, 3.0, 0.5, true);
+        // Straight: 10 · min(3, 6)/6 · 0.5 − 0.1 · 15 = 2.5 − 1.5 = 1.0
+        assert!((KickObjective::Straight.reward(&w, &y) - 1.0).abs() < 1e-6);
+        // Response, η_0, λ = 10: bell(0.02; 0, 0.02) = e^-1, bell(12; 12, 3) = 1,
+        // sat(15; 15) = 1 − e^-1, sat(3; 15) = 1 − e^-0.04.
+        let e1 = (-1.0f64).exp();
+        let r = e1 + 1.0 + (1.0 - e1) + (1.0 - (-0.04f64).exp());
+        let o = KickObjective::Response {
+            eta: Eta::initial(),
+            fixed: FixedTerms::default(),
+            scale: 10.0,
+        };
+        assert!((o.reward(&w, &y) as f64 - 10.0 * r).abs() < 1e-4);
+        // The environment pays the objective it is given.
+        let mut env = ImitationEnv::new(default_task(), 1, 1, 0.0);
+        assert_eq!(env.objective(), &KickObjective::Straight);
+        env.set_objective(o);
+        assert_eq!(env.objective(), &o);
+    }
 
     #[test]
     fn the_reference_itself_earns_high_tracking_reward() {

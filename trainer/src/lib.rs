@@ -8,11 +8,14 @@
 //! simulation, PPO and the imitation prior are built on them.
 #![warn(missing_docs)]
 
+pub mod adaptation;
 pub mod aero;
 pub mod ball;
 pub mod calibrate;
+pub mod comparison;
 pub mod contact;
 pub mod csv;
+pub mod curriculum;
 pub mod evaluation;
 pub mod flight;
 pub mod imitation;

@@ -94,6 +94,65 @@ enum Command {
         #[arg(long)]
         resume: bool,
     },
+    /// Adapt the prior with RISE or one of its baselines (one seed) in a run folder:
+    /// every candidate's checkpoint and bank responses, state.json, log.csv, final.bkp;
+    /// --resume continues an interrupted run.
+    Adapt {
+        /// Method: rise, lp, no-ranking, no-feedback or direct.
+        #[arg(long, default_value = "rise")]
+        method: String,
+        /// Run folder.
+        #[arg(long, default_value = "runs/rise")]
+        out: PathBuf,
+        /// The prior's PPO checkpoint to start from.
+        #[arg(long, default_value = "policies/prior.bkppo")]
+        prior: PathBuf,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// PPO iterations per round.
+        #[arg(long, default_value_t = 60)]
+        inner: u64,
+        /// PPO iterations in all.
+        #[arg(long, default_value_t = 480)]
+        budget: u64,
+        /// Matched contexts in the bank.
+        #[arg(long, default_value_t = 512)]
+        bank: usize,
+        /// Continue the run in --out.
+        #[arg(long)]
+        resume: bool,
+    },
+    /// Run the paper's comparison: RISE, the LP curriculum, RISE w/o ranking, RISE w/o
+    /// feedback and direct-final PPO over seeds under one budget; print Table tab:matched
+    /// and Table tab:physical-outcomes; write comparison.json, responses-<method>.csv
+    /// (for `bk-train score`) and the figures. Rerun to resume an interrupted comparison.
+    Compare {
+        /// Comparison folder.
+        #[arg(long, default_value = "runs/compare")]
+        out: PathBuf,
+        /// The prior's PPO checkpoint every method starts from.
+        #[arg(long, default_value = "policies/prior.bkppo")]
+        prior: PathBuf,
+        /// Methods, comma-separated (rise, lp, no-ranking, no-feedback, direct).
+        #[arg(long, default_value = "rise,lp,no-ranking,no-feedback,direct")]
+        methods: String,
+        /// Seeds, comma-separated (the paper: 5; the cpu preset's default: 2).
+        #[arg(long, default_value = "1,2")]
+        seeds: String,
+        /// PPO iterations per round.
+        #[arg(long, default_value_t = 60)]
+        inner: u64,
+        /// PPO iterations per run (the environment-interaction budget).
+        #[arg(long, default_value_t = 480)]
+        budget: u64,
+        /// Matched contexts in RISE's bank.
+        #[arg(long, default_value_t = 512)]
+        bank: usize,
+        /// Matched evaluation contexts for the terminal policies.
+        #[arg(long, default_value_t = 4096)]
+        contexts: usize,
+    },
     /// Retarget a human motion (`*.human.csv`: 24 SMPL joint positions) to the G1 by
     /// inverse kinematics; compare with the robot reference beside it.
     Retarget {
@@ -563,6 +622,196 @@ fn prior_cmd(
     Ok(())
 }
 
+fn stop_flag() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, stop.clone()).context("signal handler")?;
+    }
+    Ok(stop)
+}
+
+fn bar(len: u64) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} it ({eta} left) {msg}",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    bar
+}
+
+/// Runs one adaptation with a progress bar; prints each round.
+fn adapt_run(
+    out: &std::path::Path,
+    cfg: &bk_trainer::adaptation::AdaptConfig,
+    prior: &std::path::Path,
+    resume: bool,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<bk_trainer::adaptation::AdaptState> {
+    use bk_trainer::adaptation::{Progress, run};
+    let bar = bar(cfg.budget_iterations);
+    bar.suspend(|| {
+        println!(
+            "{} (seed {}) in {}: {} rounds of {} PPO iterations, bank {} contexts",
+            cfg.method.label(),
+            cfg.seed,
+            out.display(),
+            cfg.budget_iterations / cfg.inner_iterations,
+            cfg.inner_iterations,
+            cfg.bank_size
+        )
+    });
+    let state = run(
+        out,
+        cfg,
+        prior,
+        resume,
+        |p| {
+            match p {
+            Progress::Iteration {
+                round,
+                stats,
+                tally,
+                used,
+                ..
+            } => {
+                bar.set_position(used);
+                let pct = |n: u64| 100.0 * n as f64 / tally.episodes.max(1) as f64;
+                bar.set_message(format!(
+                    "round {round}: reward {:.3}, right foot {:.0} %, falls {:.0} %, ball {:.2} m/s",
+                    stats.mean_reward,
+                    pct(tally.right),
+                    pct(tally.falls),
+                    tally.right_speed_sum / tally.right.max(1) as f64
+                ));
+            }
+            Progress::Round(r) => bar.suspend(|| println!(
+                "round {}: {} η = {:?}; bank: q {:.3}, patch {:.3} m, v_tan {:.2}, spin {:.2} rad/s, ball {:.2} m/s, score {:.1}",
+                r.round,
+                if r.accepted { "ACCEPTED" } else { "rejected" },
+                r.eta.to_array(),
+                r.mean.correct_foot_rate,
+                r.mean.y[0],
+                r.mean.y[1],
+                r.mean.y[2],
+                r.mean.y[3],
+                r.score
+            )),
+        }
+        },
+        || stop.load(std::sync::atomic::Ordering::Relaxed),
+    )?;
+    bar.finish_and_clear();
+    Ok(state)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn compare_cmd(
+    out: &std::path::Path,
+    prior: &std::path::Path,
+    methods: &str,
+    seeds: &str,
+    inner: u64,
+    budget: u64,
+    bank: usize,
+    contexts: usize,
+) -> Result<()> {
+    use bk_trainer::adaptation::{AdaptConfig, Method, Progress};
+    use bk_trainer::comparison::{CompareConfig, CompareProgress, compare, figures, tables};
+    let methods = methods
+        .split(',')
+        .map(|m| {
+            Method::from_name(m.trim()).with_context(|| {
+                format!("--methods: {m:?} is not one of rise, lp, no-ranking, no-feedback, direct")
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let seeds = seeds
+        .split(',')
+        .map(|s| {
+            s.trim()
+                .parse::<u64>()
+                .with_context(|| format!("--seeds: {s:?} is not a whole number"))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let cfg = CompareConfig {
+        template: AdaptConfig {
+            inner_iterations: inner,
+            budget_iterations: budget,
+            bank_size: bank,
+            ..AdaptConfig::cpu(Method::Rise, 0)
+        },
+        methods,
+        seeds,
+        eval_contexts: contexts,
+        eval_seed: 2026,
+    };
+    println!(
+        "{} methods × {} seed(s) (the paper: 5 seeds; fewer here for 2 CPU cores), {budget} PPO iterations each in rounds of {inner}, bank {bank}, {contexts} evaluation contexts",
+        cfg.methods.len(),
+        cfg.seeds.len()
+    );
+    let stop = stop_flag()?;
+    let total = budget * (cfg.methods.len() * cfg.seeds.len()) as u64;
+    let bar = bar(total);
+    let mut done_runs = 0u64;
+    let result = compare(
+        out,
+        &cfg,
+        prior,
+        |p| {
+            match p {
+            CompareProgress::Start(m, s) => {
+                bar.set_position(done_runs * budget);
+                done_runs += 1;
+                bar.suspend(|| println!("{} seed {s}", m.label()));
+            }
+            CompareProgress::Evaluating(m, s) => bar.set_message(format!(
+                "evaluating {} seed {s} on {contexts} contexts",
+                m.label()
+            )),
+            CompareProgress::Run(Progress::Iteration { round, stats, used, .. }) => {
+                bar.set_position((done_runs - 1) * budget + used);
+                bar.set_message(format!("round {round}: reward {:.3}", stats.mean_reward));
+            }
+            CompareProgress::Run(Progress::Round(r)) => bar.suspend(|| {
+                println!(
+                    "  round {}: {}; bank q {:.3}, patch {:.3} m, v_tan {:.2} m/s, spin {:.2} rad/s, ball {:.2} m/s, score {:.1}",
+                    r.round,
+                    if r.accepted { "accepted" } else { "rejected" },
+                    r.mean.correct_foot_rate,
+                    r.mean.y[0],
+                    r.mean.y[1],
+                    r.mean.y[2],
+                    r.mean.y[3],
+                    r.score
+                )
+            }),
+        }
+        },
+        || stop.load(std::sync::atomic::Ordering::Relaxed),
+    )?;
+    bar.finish_and_clear();
+    let Some(c) = result else {
+        println!("interrupted; run the same command again to continue");
+        return Ok(());
+    };
+    let text = tables(&c);
+    print!("{text}");
+    std::fs::write(out.join("tables.txt"), &text)
+        .with_context(|| format!("writing {}", out.join("tables.txt").display()))?;
+    for (p, what) in figures(out, &c)? {
+        println!("{}: {what}", p.display());
+    }
+    println!(
+        "{}: both tables as JSON; responses-<method>.csv: every (seed, context) row for `bk-train score`",
+        out.join("comparison.json").display()
+    );
+    Ok(())
+}
+
 fn retarget_cmd(
     human: &std::path::Path,
     output: &std::path::Path,
@@ -668,6 +917,53 @@ fn main() -> Result<()> {
             resume,
         } => prior_cmd(&out, &preset, iterations, checkpoint_every, seed, resume)?,
         Command::Export { checkpoint, output } => export_cmd(&checkpoint, &output)?,
+        Command::Compare {
+            out,
+            prior,
+            methods,
+            seeds,
+            inner,
+            budget,
+            bank,
+            contexts,
+        } => compare_cmd(
+            &out, &prior, &methods, &seeds, inner, budget, bank, contexts,
+        )?,
+        Command::Adapt {
+            method,
+            out,
+            prior,
+            seed,
+            inner,
+            budget,
+            bank,
+            resume,
+        } => {
+            use bk_trainer::adaptation::{AdaptConfig, Method};
+            let m = Method::from_name(&method).with_context(|| {
+                format!("--method {method:?}: expected rise, lp, no-ranking, no-feedback or direct")
+            })?;
+            let cfg = AdaptConfig {
+                inner_iterations: inner,
+                budget_iterations: budget,
+                bank_size: bank,
+                ..AdaptConfig::cpu(m, seed)
+            };
+            let stop = stop_flag()?;
+            let s = adapt_run(&out, &cfg, &prior, resume, &stop)?;
+            match &s.finished {
+                Some(reason) => println!(
+                    "finished ({reason}) after {} rounds, {} accepted; final policy {}",
+                    s.rounds.len(),
+                    s.accepted().count(),
+                    out.join("final.bkp").display()
+                ),
+                None => println!(
+                    "interrupted after {} rounds; --resume continues",
+                    s.rounds.len()
+                ),
+            }
+        }
         Command::Retarget {
             human,
             output,

@@ -1,0 +1,670 @@
+//! The paper's comparison (Sec. `sec:comparison`): the five methods of
+//! [`crate::adaptation`] over seeds under one budget, each terminal policy
+//! evaluated with the actor mean on the same matched contexts, tabulated as
+//! Table `tab:matched` and Table `tab:physical-outcomes`, with the figures
+//! `fig:response-evolution`, `fig:geom` and `fig:flight`.
+//!
+//! Layout under the comparison folder: `<method>-s<seed>/` (an adaptation run,
+//! resumed if present), `<method>-s<seed>/eval.responses.csv` and
+//! `eval.flights.csv` (the terminal policy on the evaluation contexts),
+//! `responses-<method>.csv` (all seeds, the format `bk-train score` reads),
+//! `comparison.json`, and the PNGs.
+
+use crate::adaptation::{
+    AdaptConfig, AdaptError, AdaptState, Method, Progress, run, scored_response,
+};
+use crate::evaluation::bootstrap::BootstrapConfig;
+use crate::evaluation::responses::ResponseTable;
+use crate::evaluation::summary::{Summary, table_header, table_row};
+use crate::evaluation::{EvalConstants, Thresholds, summarize};
+use crate::imitation::default_task;
+use crate::prior::evaluate_policy;
+use crate::rise::{MeanResponse, Response};
+use crate::sim::{Context, KickTask};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// A comparison's settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CompareConfig {
+    /// Methods, in table order.
+    pub methods: Vec<Method>,
+    /// Seeds.
+    pub seeds: Vec<u64>,
+    /// Every run's settings (method and seed are set per run).
+    pub template: AdaptConfig,
+    /// Matched evaluation contexts (the paper: 4,096).
+    pub eval_contexts: usize,
+    /// Seed of the evaluation contexts.
+    pub eval_seed: u64,
+}
+
+/// The terminal evaluation of one run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunResult {
+    /// Method.
+    pub method: Method,
+    /// Seed.
+    pub seed: u64,
+    /// Rounds trained.
+    pub rounds: usize,
+    /// Rounds accepted.
+    pub accepted: usize,
+    /// Why the run ended.
+    pub finished: String,
+    /// Seconds of training and bank evaluation (from the run's rounds).
+    pub adapt_s: f64,
+    /// Seconds of the terminal evaluation.
+    pub eval_s: f64,
+    /// The terminal objective.
+    pub final_eta: crate::rise::Eta,
+}
+
+/// One method's aggregate over seeds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MethodRow {
+    /// Method (`None`: the prior, the common start).
+    pub method: Option<Method>,
+    /// Table `tab:matched` columns (win rate: RISE's over this method).
+    pub summary: Summary,
+    /// Table `tab:physical-outcomes` columns: mean response over all rows.
+    pub mean: MeanResponse,
+    /// Median top-view bow of the flights, m.
+    pub median_bow_m: f64,
+    /// Median heading change, degrees.
+    pub median_heading_deg: f64,
+    /// Per seed.
+    pub runs: Vec<RunResult>,
+}
+
+/// The comparison's result (`comparison.json`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Comparison {
+    /// Settings.
+    pub config: CompareConfig,
+    /// The prior on the same contexts (a reference row).
+    pub prior: MethodRow,
+    /// The methods.
+    pub rows: Vec<MethodRow>,
+}
+
+/// One flight's figures.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FlightFigures {
+    /// Top-view bow, m.
+    pub bow_m: f64,
+    /// Heading change, degrees.
+    pub heading_change_deg: f64,
+    /// Lateral error at the target plane, m.
+    pub lateral_m: f64,
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> AdaptError + '_ {
+    move |source| AdaptError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Evaluates the policy file `bytes` on `contexts`: the scored responses and
+/// every kicked ball's flight figures.
+pub fn terminal_evaluation(
+    bytes: &[u8],
+    task: &Arc<KickTask>,
+    contexts: &[Context],
+) -> Result<(Vec<Response>, Vec<FlightFigures>), AdaptError> {
+    let episodes = evaluate_policy(bytes, task, contexts, 1.0)?;
+    let r = task.ball.ball.radius;
+    Ok((
+        episodes.iter().map(|e| scored_response(e, r)).collect(),
+        episodes
+            .iter()
+            .filter_map(|e| e.flight.as_ref())
+            .map(|f| FlightFigures {
+                bow_m: f.bow_m,
+                heading_change_deg: f.heading_change_deg,
+                lateral_m: f.lateral_m,
+            })
+            .collect(),
+    ))
+}
+
+fn flights_csv(f: &[FlightFigures]) -> String {
+    let mut s = String::from("bow_m,heading_change_deg,lateral_m\n");
+    for x in f {
+        s.push_str(&format!(
+            "{},{},{}\n",
+            x.bow_m, x.heading_change_deg, x.lateral_m
+        ));
+    }
+    s
+}
+
+fn read_flights(path: &Path) -> Result<Vec<FlightFigures>, AdaptError> {
+    let text = std::fs::read_to_string(path).map_err(io(path))?;
+    text.lines()
+        .enumerate()
+        .skip(1)
+        .map(|(i, l)| {
+            let v: Vec<f64> = l.split(',').filter_map(|x| x.parse().ok()).collect();
+            match v[..] {
+                [bow_m, heading_change_deg, lateral_m] => Ok(FlightFigures {
+                    bow_m,
+                    heading_change_deg,
+                    lateral_m,
+                }),
+                _ => Err(AdaptError::State {
+                    path: path.to_path_buf(),
+                    what: format!(
+                        "line {}: expected bow_m,heading_change_deg,lateral_m",
+                        i + 1
+                    ),
+                }),
+            }
+        })
+        .collect()
+}
+
+/// The median (NaN for none).
+pub fn median(values: &[f64]) -> f64 {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Evaluated once, cached in `dir`: the responses and flights of `bytes`.
+fn cached_evaluation(
+    dir: &Path,
+    seed: u64,
+    bytes: &[u8],
+    task: &Arc<KickTask>,
+    contexts: &[Context],
+) -> Result<(Vec<Response>, Vec<FlightFigures>, f64), AdaptError> {
+    let (rp, fp) = (dir.join("eval.responses.csv"), dir.join("eval.flights.csv"));
+    if rp.exists() && fp.exists() {
+        let t = ResponseTable::read(&rp).map_err(|e| AdaptError::State {
+            path: rp.clone(),
+            what: e.to_string(),
+        })?;
+        if t.rows.len() == contexts.len() {
+            return Ok((t.responses(), read_flights(&fp)?, 0.0));
+        }
+    }
+    let t0 = std::time::Instant::now();
+    let (responses, flights) = terminal_evaluation(bytes, task, contexts)?;
+    let secs = t0.elapsed().as_secs_f64();
+    let rows: Vec<(u64, u64, Response)> = responses
+        .iter()
+        .enumerate()
+        .map(|(i, r)| (seed, i as u64, *r))
+        .collect();
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    std::fs::write(&rp, ResponseTable::to_csv(&rows)).map_err(io(&rp))?;
+    std::fs::write(&fp, flights_csv(&flights)).map_err(io(&fp))?;
+    Ok((responses, flights, secs))
+}
+
+/// The run folder of `method` and `seed`.
+pub fn run_dir(dir: &Path, method: Method, seed: u64) -> PathBuf {
+    dir.join(format!("{}-s{seed}", method.name()))
+}
+
+/// What the comparison reports while it runs.
+#[derive(Clone, Copy, Debug)]
+pub enum CompareProgress<'a> {
+    /// A run starts.
+    Start(Method, u64),
+    /// Inside a run.
+    Run(Progress<'a>),
+    /// A terminal evaluation starts.
+    Evaluating(Method, u64),
+}
+
+/// Runs (or resumes) every method × seed in `dir` from the checkpoint `prior`,
+/// evaluates each terminal policy on the matched contexts and tabulates.
+/// Returns `None` if `stop` interrupted it (run it again to continue).
+pub fn compare(
+    dir: &Path,
+    cfg: &CompareConfig,
+    prior: &Path,
+    mut progress: impl FnMut(CompareProgress<'_>),
+    stop: impl Fn() -> bool,
+) -> Result<Option<Comparison>, AdaptError> {
+    if cfg.methods.is_empty() || cfg.seeds.is_empty() || cfg.eval_contexts == 0 {
+        return Err(AdaptError::Config(
+            "a comparison needs a method, a seed and an evaluation context".into(),
+        ));
+    }
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let task = default_task();
+    let contexts = Context::bank(cfg.eval_contexts, cfg.eval_seed, cfg.template.context_range);
+    let prior_bytes = crate::prior::export(&crate::ppo::Ppo::load(prior)?, &task)?;
+    let (prior_resp, prior_flights, _) =
+        cached_evaluation(&dir.join("prior"), 0, &prior_bytes, &task, &contexts)?;
+    let mut per_method: Vec<(Method, Vec<Response>, Vec<FlightFigures>, Vec<RunResult>)> =
+        Vec::new();
+    for &method in &cfg.methods {
+        let (mut responses, mut flights, mut runs) = (Vec::new(), Vec::new(), Vec::new());
+        for &seed in &cfg.seeds {
+            let rd = run_dir(dir, method, seed);
+            let rc = AdaptConfig {
+                method,
+                seed,
+                ..cfg.template.clone()
+            };
+            progress(CompareProgress::Start(method, seed));
+            let state = run(
+                &rd,
+                &rc,
+                prior,
+                true,
+                |p| progress(CompareProgress::Run(p)),
+                &stop,
+            )?;
+            let Some(finished) = state.finished.clone() else {
+                return Ok(None);
+            };
+            progress(CompareProgress::Evaluating(method, seed));
+            let bytes = std::fs::read(rd.join("final.bkp")).map_err(io(&rd))?;
+            let (r, f, eval_s) = cached_evaluation(&rd, seed, &bytes, &task, &contexts)?;
+            responses.extend(r);
+            flights.extend(f);
+            runs.push(run_result(&state, finished, eval_s));
+        }
+        let rows: Vec<(u64, u64, Response)> = cfg
+            .seeds
+            .iter()
+            .flat_map(|&s| (0..cfg.eval_contexts as u64).map(move |c| (s, c)))
+            .zip(&responses)
+            .map(|((s, c), r)| (s, c, *r))
+            .collect();
+        let p = dir.join(format!("responses-{}.csv", method.name()));
+        std::fs::write(&p, ResponseTable::to_csv(&rows)).map_err(io(&p))?;
+        per_method.push((method, responses, flights, runs));
+    }
+    let (c, th, boot) = (
+        EvalConstants::default(),
+        Thresholds::default(),
+        BootstrapConfig::default(),
+    );
+    let rise = per_method
+        .iter()
+        .find(|m| m.0 == Method::Rise)
+        .map(|m| m.1.clone());
+    let row = |method: Option<Method>,
+               r: &[Response],
+               f: &[FlightFigures],
+               runs: Vec<RunResult>| {
+        let against_rise = rise.as_ref().filter(|_| method != Some(Method::Rise));
+        // RISE's win rate over this method, on the same (seed, context) rows.
+        let mut summary = summarize(r, None, &c, &th, &boot);
+        if let Some(rr) = against_rise.filter(|rr| rr.len() == r.len()) {
+            summary.win_pct = summarize(rr, Some(r), &c, &th, &boot).win_pct;
+        }
+        MethodRow {
+            method,
+            summary,
+            mean: MeanResponse::of(r),
+            median_bow_m: median(&f.iter().map(|x| x.bow_m).collect::<Vec<_>>()),
+            median_heading_deg: median(&f.iter().map(|x| x.heading_change_deg).collect::<Vec<_>>()),
+            runs,
+        }
+    };
+    // The prior is evaluated once (seed-independent); its win column compares
+    // RISE's first seed with it.
+    let mut prior_row = row(None, &prior_resp, &prior_flights, Vec::new());
+    prior_row.summary.win_pct = rise.as_ref().map(|rr| {
+        let first = &rr[..prior_resp.len().min(rr.len())];
+        summarize(first, Some(&prior_resp[..first.len()]), &c, &th, &boot)
+            .win_pct
+            .unwrap_or(f64::NAN)
+    });
+    let rows = per_method
+        .into_iter()
+        .map(|(m, r, f, runs)| row(Some(m), &r, &f, runs))
+        .collect();
+    let out = Comparison {
+        config: cfg.clone(),
+        prior: prior_row,
+        rows,
+    };
+    let p = dir.join("comparison.json");
+    std::fs::write(&p, serde_json::to_vec_pretty(&out).expect("plain data")).map_err(io(&p))?;
+    Ok(Some(out))
+}
+
+fn label(r: &MethodRow) -> &'static str {
+    r.method.map_or("(prior, start)", Method::label)
+}
+
+/// Writes the comparison's figures into `dir`; returns each file with what its
+/// colours mean (the PNGs carry no text).
+pub fn figures(dir: &Path, c: &Comparison) -> Result<Vec<(PathBuf, String)>, AdaptError> {
+    use crate::plot::{histograms, scatter, shared_curves, top_view_colored};
+    let plot = |e: crate::plot::PlotError| AdaptError::Config(e.to_string());
+    let mut out = Vec::new();
+    let seed = c.config.seeds[0];
+    let k = EvalConstants::default();
+    // fig:response-evolution: normalised mean responses over accepted checkpoints.
+    if c.config.methods.contains(&Method::Rise) {
+        let state = crate::adaptation::load_state(&run_dir(dir, Method::Rise, seed))?;
+        let mut means = vec![(state.prior_mean, state.prior_score)];
+        means.extend(state.accepted().map(|r| (r.mean, r.score)));
+        let series: Vec<Vec<(f64, f64)>> = (0..5)
+            .map(|ch| {
+                means
+                    .iter()
+                    .enumerate()
+                    .map(|(j, (m, score))| {
+                        let v = match ch {
+                            0 => m.y[0] / k.s_p,
+                            1 => m.y[1] / k.s_t,
+                            2 => m.y[2] / k.s_w,
+                            3 => m.y[3] / k.s_v,
+                            _ => score / k.j_max(),
+                        };
+                        (j as f64, v)
+                    })
+                    .collect()
+            })
+            .collect();
+        let p = dir.join("response-evolution.png");
+        shared_curves(&series, &[0.0, 1.0], &p).map_err(plot)?;
+        out.push((p, format!("fig:response-evolution, RISE seed {seed}: x = accepted checkpoint (0 = prior); orange patch error / 0.06 m, blue tangential speed / 5 m/s, green spin / 18 rad/s, red ball speed / 15 m/s, purple score / J_max; dashed lines at 0 and 1")));
+        // fig:geom: every candidate's excitation gain over its deformation.
+        if let crate::adaptation::Teacher::Rise(r) = &state.teacher {
+            let pts: Vec<(f64, f64, usize)> = r
+                .history()
+                .iter()
+                .filter_map(|h| {
+                    h.decision.map(|d| {
+                        (
+                            h.proposal.deformation,
+                            h.proposal.gain,
+                            if d.accepted { 2 } else { 3 },
+                        )
+                    })
+                })
+                .collect();
+            let p = dir.join("geom-candidates.png");
+            scatter(&pts, &p).map_err(plot)?;
+            out.push((p, "fig:geom (d): each RISE candidate, x = deformation D(η', η_j), y = excitation gain Î(η') − Î(η_j); green accepted, red rejected".into()));
+            let series: Vec<Vec<(f64, f64)>> = r
+                .history()
+                .iter()
+                .map(|h| {
+                    h.scales
+                        .iter()
+                        .filter(|s| s.channel == crate::rise::Channel::Patch)
+                        .map(|s| (s.sigma, s.excitation))
+                        .collect()
+                })
+                .collect();
+            let p = dir.join("geom-patch-scales.png");
+            shared_curves(&series, &[0.0], &p).map_err(plot)?;
+            out.push((p, "fig:geom (a): patch-channel excitation (w/Z)·mean g over the admissible scales σ_patch ∈ {0.02, 0.06, 0.10} m at each round's incumbent; colours by round (orange, blue, green, red, purple, grey, repeating)".into()));
+        }
+    }
+    // fig:flight: 20 kicks, the prior vs each method's terminal policy (seed 0).
+    let task = default_task();
+    let contexts = Context::bank(20, c.config.eval_seed, c.config.template.context_range);
+    let prior_bytes = crate::prior::export(
+        &crate::ppo::Ppo::load(&run_dir(dir, c.config.methods[0], seed).join("prior.bkppo"))?,
+        &task,
+    )?;
+    let flights = |bytes: &[u8]| -> Result<Vec<Vec<[f64; 4]>>, AdaptError> {
+        Ok(evaluate_policy(bytes, &task, &contexts, 1.0)?
+            .into_iter()
+            .filter_map(|e| e.flight.map(|f| f.samples))
+            .collect())
+    };
+    let final_of = |m: Method| std::fs::read(run_dir(dir, m, seed).join("final.bkp"));
+    let best = c.config.methods.first().copied().unwrap_or(Method::Rise);
+    let bytes = final_of(best).map_err(io(dir))?;
+    let (a, b) = (flights(&prior_bytes)?, flights(&bytes)?);
+    let colors: Vec<usize> = std::iter::repeat_n(1, a.len())
+        .chain(std::iter::repeat_n(0, b.len()))
+        .collect();
+    let paths: Vec<Vec<[f64; 4]>> = a.into_iter().chain(b).collect();
+    let p = dir.join("flight.png");
+    top_view_colored(&paths, &colors, 1.0, &p).map_err(plot)?;
+    out.push((p, format!("fig:flight: top view of 20 kicks (+x the kick direction, grid 1 m, blue dot the robot's ball spot): blue the prior, orange {} seed {seed}", best.label())));
+    // Histograms of bow and heading change: the prior, then each method.
+    let groups = |f: &dyn Fn(&FlightFigures) -> f64| -> Result<Vec<Vec<f64>>, AdaptError> {
+        let mut g = vec![
+            read_flights(&dir.join("prior").join("eval.flights.csv"))?
+                .iter()
+                .map(f)
+                .collect(),
+        ];
+        for &m in &c.config.methods {
+            let mut all = Vec::new();
+            for &s in &c.config.seeds {
+                all.extend(
+                    read_flights(&run_dir(dir, m, s).join("eval.flights.csv"))?
+                        .iter()
+                        .map(f),
+                );
+            }
+            g.push(all);
+        }
+        Ok(g)
+    };
+    let names: Vec<&str> = std::iter::once("prior")
+        .chain(c.config.methods.iter().map(|m| m.label()))
+        .collect();
+    let legend = ["orange", "blue", "green", "red", "purple", "grey"]
+        .iter()
+        .zip(&names)
+        .map(|(c, n)| format!("{c} {n}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    for (file, what, f) in [
+        (
+            "bow-histogram.png",
+            "top-view bow (m)",
+            &(|x: &FlightFigures| x.bow_m) as &dyn Fn(&FlightFigures) -> f64,
+        ),
+        (
+            "heading-histogram.png",
+            "heading change (degrees)",
+            &|x: &FlightFigures| x.heading_change_deg,
+        ),
+    ] {
+        let p = dir.join(file);
+        histograms(&groups(f)?, 30, &p).map_err(plot)?;
+        out.push((
+            p,
+            format!("histogram of {what} over all evaluated kicks, fraction per bin: {legend}"),
+        ));
+    }
+    Ok(out)
+}
+
+fn run_result(state: &AdaptState, finished: String, eval_s: f64) -> RunResult {
+    RunResult {
+        method: state.config.method,
+        seed: state.config.seed,
+        rounds: state.rounds.len(),
+        accepted: state.accepted().count(),
+        finished,
+        adapt_s: state.rounds.iter().map(|r| r.train_s + r.eval_s).sum(),
+        eval_s,
+        final_eta: state.incumbent_eta,
+    }
+}
+
+/// Table `tab:matched` and Table `tab:physical-outcomes` as text, with the
+/// prior as a reference row and a line on seeds and contexts.
+pub fn tables(c: &Comparison) -> String {
+    let w = 18;
+    let mut s = format!(
+        "{} seed(s) × {} matched contexts per method (the paper: 5 × 4,096); actor mean; 95% bootstrap CI ({} resamples); budget {} PPO iterations per run ({} per round)\n\n",
+        c.config.seeds.len(),
+        c.config.eval_contexts,
+        BootstrapConfig::default().resamples,
+        c.config.template.budget_iterations,
+        c.config.template.inner_iterations
+    );
+    s.push_str(
+        "Table tab:matched (fixed evaluation score eq:common-score; win: RISE over the row)\n",
+    );
+    s.push_str(&table_header(w).replace("1st win (%)", "RISE win (%)"));
+    s.push('\n');
+    for r in &c.rows {
+        s.push_str(&table_row(label(r), &r.summary, w));
+        s.push('\n');
+    }
+    s.push_str(&table_row("(prior, start)", &c.prior.summary, w));
+    s.push_str("\n\nTable tab:physical-outcomes (means over all rows; spin rad/s, patch error cm, speeds m/s)\n");
+    s.push_str(&format!(
+        "{:<w$} {:>8} {:>14} {:>17} {:>11} {:>10} {:>10} {:>12}\n",
+        "Method",
+        "Spin",
+        "Patch error ↓",
+        "Tangential speed",
+        "Ball speed",
+        "Alignment",
+        "Bow (m)",
+        "Heading (°)"
+    ));
+    let line = |label: &str, r: &MethodRow| {
+        format!(
+            "{:<w$} {:>8.3} {:>14.3} {:>17.3} {:>11.3} {:>10.3} {:>10.3} {:>12.1}\n",
+            label,
+            r.mean.y[2],
+            100.0 * r.mean.y[0],
+            r.mean.y[1],
+            r.mean.y[3],
+            r.mean.alignment,
+            r.median_bow_m,
+            r.median_heading_deg
+        )
+    };
+    for r in &c.rows {
+        s.push_str(&line(label(r), r));
+    }
+    s.push_str(&line("(prior, start)", &c.prior));
+    s.push_str("(bow and heading: medians over the kicked balls' flights to 20 m or landing)\n\nWall-clock per run (adaptation incl. bank evaluations; terminal evaluation):\n");
+    for r in &c.rows {
+        for run in &r.runs {
+            s.push_str(&format!(
+                "  {:<18} seed {}: {:.0} s + {:.0} s; {} rounds, {} accepted, ended: {}\n",
+                label(r),
+                run.seed,
+                run.adapt_s,
+                run.eval_s,
+                run.rounds,
+                run.accepted,
+                run.finished
+            ));
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    use crate::ppo::PpoConfig;
+    use crate::prior::{PriorConfig, train};
+
+    #[test]
+    fn a_small_comparison_tabulates_resumes_and_plots() {
+        let base = std::env::temp_dir().join(format!("bk-compare-{}", std::process::id()));
+        let pc = PriorConfig {
+            ppo: PpoConfig {
+                num_envs: 4,
+                steps_per_env: 8,
+                actor_hidden: vec![16],
+                critic_hidden: vec![16],
+                ..PpoConfig::cpu()
+            },
+            iterations: 1,
+            checkpoint_every: 1,
+            context_range: 0.05,
+        };
+        train(&base.join("prior"), &pc, false, |_, _| {}, || false).unwrap();
+        let prior = base.join("prior").join("checkpoint.bkppo");
+        let cfg = CompareConfig {
+            methods: vec![Method::Rise, Method::DirectPpo],
+            seeds: vec![1, 2],
+            template: AdaptConfig {
+                inner_iterations: 1,
+                budget_iterations: 2,
+                bank_size: 4,
+                ..AdaptConfig::cpu(Method::Rise, 0)
+            },
+            eval_contexts: 5,
+            eval_seed: 9,
+        };
+        let dir = base.join("cmp");
+        let c = compare(&dir, &cfg, &prior, |_| {}, || false)
+            .unwrap()
+            .unwrap();
+        assert_eq!(c.rows.len(), 2);
+        assert_eq!(c.rows[0].summary.n, 10, "2 seeds × 5 contexts");
+        assert_eq!(c.rows[0].summary.win_pct, None);
+        assert!(
+            c.rows[1].summary.win_pct.is_some(),
+            "RISE's win over direct"
+        );
+        assert_eq!(c.prior.summary.n, 5);
+        assert_eq!(c.rows[1].runs.len(), 2);
+        let csv = ResponseTable::read(dir.join("responses-rise.csv")).unwrap();
+        assert_eq!(csv.rows.len(), 10);
+        let text = tables(&c);
+        for want in [
+            "tab:matched",
+            "tab:physical-outcomes",
+            "RISE",
+            "Direct PPO",
+            "(prior, start)",
+            "2 seed(s) × 5",
+        ] {
+            assert!(text.contains(want), "{want} missing from\n{text}");
+        }
+        // A second call reuses every run and evaluation: the same tables.
+        let again = compare(&dir, &cfg, &prior, |_| {}, || false)
+            .unwrap()
+            .unwrap();
+        assert_eq!(again.rows[0].summary, c.rows[0].summary);
+        let figs = figures(&dir, &c).unwrap();
+        assert_eq!(figs.len(), 6);
+        for (p, _) in &figs {
+            assert_eq!(&std::fs::read(p).unwrap()[1..4], b"PNG");
+        }
+        assert!(matches!(
+            compare(
+                &dir,
+                &CompareConfig {
+                    seeds: vec![],
+                    ..cfg
+                },
+                &prior,
+                |_| {},
+                || false
+            ),
+            Err(AdaptError::Config(_))
+        ));
+        let _ = std::fs::remove_dir_all(&base);
+    }
+
+    #[test]
+    fn median_hand_computed() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
+        assert!(median(&[]).is_nan());
+        assert_eq!(median(&[f64::NAN, 1.0]), 1.0);
+    }
+}
