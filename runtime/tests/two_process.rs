@@ -36,7 +36,7 @@ fn setup(tag: &str) -> Setup {
     let prefix = format!("bk_test_{tag}_{}", std::process::id());
     let text = G1_SIM_TOML
         .replace("bk/sim/", &format!("{prefix}/"))
-        .replace("../../policies/prior.bkp", "policy.bkp");
+        .replace("../../policies/banana_kick.bkp", "policy.bkp");
     let config = dir.join("sim.toml");
     std::fs::write(&config, text).unwrap();
     Setup {

@@ -38,8 +38,42 @@ fn model_limits_equal_the_table() {
     }
 }
 
+/// The shipped banana kick (`policies/banana_kick.bkp`, RISE from the prior) on
+/// 16 matched contexts through the trainer's simulation, exactly as the runtime
+/// evaluates the file: right foot first, spin ≥ 10 rad/s (issue 6's bar), and
+/// the ball's path bends (median heading change over 5° and three times the
+/// prior's; bow twice the prior's).
 #[test]
-fn the_simulated_deployment_loads_the_shipped_prior() {
+fn the_shipped_banana_kick_curves_and_the_prior_does_not() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let task = bk_trainer::imitation::default_task();
+    let contexts = bk_trainer::sim::Context::bank(16, 2026, 0.05);
+    let eval = |file: &str| {
+        let bytes = std::fs::read(root.join("policies").join(file)).unwrap();
+        let (r, f) = bk_trainer::comparison::terminal_evaluation(&bytes, &task, &contexts).unwrap();
+        let m = bk_trainer::rise::MeanResponse::of(&r);
+        let median = |g: &dyn Fn(&bk_trainer::comparison::FlightFigures) -> f64| {
+            bk_trainer::comparison::median(&f.iter().map(g).collect::<Vec<_>>())
+        };
+        (m, median(&|x| x.bow_m), median(&|x| x.heading_change_deg))
+    };
+    let (banana, banana_bow, banana_heading) = eval("banana_kick.bkp");
+    let (prior, prior_bow, prior_heading) = eval("prior.bkp");
+    assert!(banana.correct_foot_rate >= 0.85, "{banana:?}");
+    assert!(banana.y[2] >= 10.0, "spin {:?}", banana.y);
+    assert!(prior.y[2] < 10.0, "the prior is straight: {:?}", prior.y);
+    assert!(
+        banana_heading > 5.0 && banana_heading > 3.0 * prior_heading.abs(),
+        "heading change {banana_heading} vs prior {prior_heading} degrees"
+    );
+    assert!(
+        banana_bow > 2.0 * prior_bow,
+        "bow {banana_bow} vs prior {prior_bow}"
+    );
+}
+
+#[test]
+fn the_simulated_deployment_loads_the_shipped_banana_kick() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let cfg = bk_firmware_config::DeploymentConfig::load(
         root.join("firmware-config/configs/g1-sim.toml"),

@@ -69,7 +69,7 @@ fn run_stack(tag: &str, lockstep: bool, ticks: u64) -> Run {
         &config,
         G1_SIM_TOML
             .replace("bk/sim/", &format!("{prefix}/"))
-            .replace("../../policies/prior.bkp", "reference.bkp"),
+            .replace("../../policies/banana_kick.bkp", "reference.bkp"),
     )
     .unwrap();
     let mcap_path = dir.join("run.mcap");

@@ -206,7 +206,10 @@ pub fn run(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     let config = o.out.join("demo.toml");
     let text = G1_SIM_TOML
         .replace("bk/sim/", &format!("{prefix}/"))
-        .replace("../../policies/prior.bkp", &policy.display().to_string());
+        .replace(
+            "../../policies/banana_kick.bkp",
+            &policy.display().to_string(),
+        );
     std::fs::write(&config, text).map_err(io(&config))?;
     let mcap = o.out.join("demo.mcap");
     let cfg = config.display().to_string();

@@ -446,6 +446,39 @@ fn save_state(dir: &Path, state: &AdaptState) -> Result<(), AdaptError> {
     write_atomic(&dir.join("state.json"), &json)
 }
 
+/// `run.lock` in a run folder while a process trains in it: a second process on
+/// the same folder would interleave its log and checkpoints. A lock left by a
+/// process that no longer exists (killed) is taken over.
+struct RunLock(PathBuf);
+
+impl RunLock {
+    fn take(dir: &Path) -> Result<RunLock, AdaptError> {
+        let path = dir.join("run.lock");
+        if let Ok(text) = std::fs::read_to_string(&path) {
+            let pid = text.trim();
+            let alive = pid.parse::<u32>().is_ok_and(|p| {
+                p != std::process::id() && Path::new(&format!("/proc/{p}")).exists()
+            });
+            if alive {
+                return Err(AdaptError::State {
+                    path,
+                    what: format!(
+                        "process {pid} is training in this folder; wait for it or stop it"
+                    ),
+                });
+            }
+        }
+        std::fs::write(&path, std::process::id().to_string()).map_err(io(&path))?;
+        Ok(RunLock(path))
+    }
+}
+
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
 /// Reads a run's `state.json`.
 pub fn load_state(dir: &Path) -> Result<AdaptState, AdaptError> {
     let path = dir.join("state.json");
@@ -479,6 +512,7 @@ pub fn run(
         ));
     }
     std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let _lock = RunLock::take(dir)?;
     let task = default_task();
     let bank = Context::bank(cfg.bank_size, cfg.bank_seed, cfg.context_range);
     let state_path = dir.join("state.json");
@@ -486,11 +520,23 @@ pub fn run(
     let mut state = if resume && state_path.exists() {
         let s = load_state(dir)?;
         if &s.config != cfg {
+            let (a, b) = (
+                serde_json::to_value(&s.config).expect("plain data"),
+                serde_json::to_value(cfg).expect("plain data"),
+            );
+            let differ: Vec<String> = a
+                .as_object()
+                .into_iter()
+                .flatten()
+                .filter(|(k, v)| b.get(k.as_str()) != Some(v))
+                .map(|(k, v)| format!("{k}: run {v}, asked {}", b[k.as_str()]))
+                .collect();
             return Err(AdaptError::State {
                 path: state_path,
-                what:
-                    "the run was started with other settings; use a new folder or the same settings"
-                        .into(),
+                what: format!(
+                    "the run was started with other settings ({}); use a new folder or the same settings",
+                    differ.join("; ")
+                ),
             });
         }
         s
@@ -729,6 +775,13 @@ mod tests {
             4,
             "the interrupted round's rows were dropped"
         );
+        // A folder another live process trains in is refused (pid 1 is alive).
+        std::fs::write(dir.join("run.lock"), "1").unwrap();
+        assert!(matches!(
+            run(&dir, &tiny(Method::Rise), &prior, true, |_| {}, || false),
+            Err(AdaptError::State { .. })
+        ));
+        std::fs::remove_file(dir.join("run.lock")).unwrap();
         // Other settings are refused on resume; a budget below one round is an error.
         let other = AdaptConfig {
             seed: 4,

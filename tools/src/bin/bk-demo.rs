@@ -13,9 +13,10 @@ struct Cli {
     /// Output folder.
     #[arg(long, default_value = "demo-out")]
     out: PathBuf,
-    /// Policy file (default: the shipped prior `policies/prior.bkp` if present,
-    /// run with the robot on a gantry until the runtime runs; otherwise the
-    /// embedded kick reference without residuals, pelvis held).
+    /// Policy file (default: the shipped banana kick `policies/banana_kick.bkp`,
+    /// else the straight prior `policies/prior.bkp`, if present, run with the
+    /// robot on a gantry until the runtime runs; otherwise the embedded kick
+    /// reference without residuals, pelvis held).
     #[arg(long)]
     policy: Option<PathBuf>,
     /// Control ticks to run (200 Hz).
@@ -34,8 +35,11 @@ fn main() -> Result<()> {
         "bk-demo: running sim, runtime and recorder for {} ticks …",
         cli.ticks
     );
-    let shipped = PathBuf::from("policies/prior.bkp");
-    let policy = cli.policy.or_else(|| shipped.exists().then_some(shipped));
+    let shipped = ["policies/banana_kick.bkp", "policies/prior.bkp"]
+        .map(PathBuf::from)
+        .into_iter()
+        .find(|p| p.exists());
+    let policy = cli.policy.or(shipped);
     match &policy {
         Some(p) => println!(
             "policy {} (robot on a gantry until the runtime runs)",
