@@ -193,6 +193,30 @@ pub struct RoundRecord {
     pub eval_s: f64,
 }
 
+impl std::fmt::Display for RoundRecord {
+    /// `round N: accepted|rejected, η = […]; bank q …, patch …, …, score …`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let m = &self.mean;
+        write!(
+            f,
+            "round {}: {}, η = {:?}; bank q {:.3}, patch {:.3} m, v_tan {:.2} m/s, spin {:.2} rad/s, ball {:.2} m/s, score {:.1}",
+            self.round,
+            if self.accepted {
+                "accepted"
+            } else {
+                "rejected"
+            },
+            self.eta.to_array(),
+            m.correct_foot_rate,
+            m.y[0],
+            m.y[1],
+            m.y[2],
+            m.y[3],
+            self.score
+        )
+    }
+}
+
 /// A run's state, as `state.json` holds it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AdaptState {
@@ -656,8 +680,7 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ppo::PpoConfig;
-    use crate::prior::{PriorConfig, train};
+    use crate::prior::tiny_prior;
     use crate::rise::FixedTerms;
 
     #[test]
@@ -677,23 +700,6 @@ mod tests {
         for m in Method::ALL {
             assert_eq!(Method::from_name(m.name()), Some(m));
         }
-    }
-
-    fn tiny_prior(dir: &Path) -> PathBuf {
-        let cfg = PriorConfig {
-            ppo: PpoConfig {
-                num_envs: 4,
-                steps_per_env: 8,
-                actor_hidden: vec![16],
-                critic_hidden: vec![16],
-                ..PpoConfig::cpu()
-            },
-            iterations: 1,
-            checkpoint_every: 1,
-            context_range: 0.05,
-        };
-        train(dir, &cfg, false, |_, _| {}, || false).unwrap();
-        dir.join("checkpoint.bkppo")
     }
 
     fn tiny(method: Method) -> AdaptConfig {

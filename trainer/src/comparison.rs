@@ -218,6 +218,9 @@ pub fn run_dir(dir: &Path, method: Method, seed: u64) -> PathBuf {
     dir.join(format!("{}-s{seed}", method.name()))
 }
 
+/// One method's terminal responses and flights over its seeds, and its runs.
+type MethodRuns = (Method, Vec<Response>, Vec<FlightFigures>, Vec<RunResult>);
+
 /// What the comparison reports while it runs.
 #[derive(Clone, Copy, Debug)]
 pub enum CompareProgress<'a> {
@@ -250,8 +253,7 @@ pub fn compare(
     let prior_bytes = crate::prior::export(&crate::ppo::Ppo::load(prior)?, &task)?;
     let (prior_resp, prior_flights, _) =
         cached_evaluation(&dir.join("prior"), 0, &prior_bytes, &task, &contexts)?;
-    let mut per_method: Vec<(Method, Vec<Response>, Vec<FlightFigures>, Vec<RunResult>)> =
-        Vec::new();
+    let mut per_method: Vec<MethodRuns> = Vec::new();
     for &method in &cfg.methods {
         let (mut responses, mut flights, mut runs) = (Vec::new(), Vec::new(), Vec::new());
         for &seed in &cfg.seeds {
@@ -576,26 +578,10 @@ pub fn tables(c: &Comparison) -> String {
 mod tests {
     use super::*;
 
-    use crate::ppo::PpoConfig;
-    use crate::prior::{PriorConfig, train};
-
     #[test]
     fn a_small_comparison_tabulates_resumes_and_plots() {
         let base = std::env::temp_dir().join(format!("bk-compare-{}", std::process::id()));
-        let pc = PriorConfig {
-            ppo: PpoConfig {
-                num_envs: 4,
-                steps_per_env: 8,
-                actor_hidden: vec![16],
-                critic_hidden: vec![16],
-                ..PpoConfig::cpu()
-            },
-            iterations: 1,
-            checkpoint_every: 1,
-            context_range: 0.05,
-        };
-        train(&base.join("prior"), &pc, false, |_, _| {}, || false).unwrap();
-        let prior = base.join("prior").join("checkpoint.bkppo");
+        let prior = crate::prior::tiny_prior(&base.join("prior"));
         let cfg = CompareConfig {
             methods: vec![Method::Rise, Method::DirectPpo],
             seeds: vec![1, 2],

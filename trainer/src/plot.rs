@@ -135,19 +135,8 @@ fn lines(
         path: png.display().to_string(),
         reason: e,
     };
-    let (w, h) = (900i32, 500i32);
-    let root = BitMapBackend::new(png, (w as u32, h as u32)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let m = 30;
-    let grey = RGBColor(225, 225, 225);
-    for k in 0..=10 {
-        let x = m + (w - 2 * m) * k / 10;
-        let y = m + (h - 2 * m) * k / 10;
-        root.draw(&PathElement::new(vec![(x, m), (x, h - m)], grey))
-            .map_err(|e| err(e.to_string()))?;
-        root.draw(&PathElement::new(vec![(m, y), (w - m, y)], grey))
-            .map_err(|e| err(e.to_string()))?;
-    }
+    let (w, h, m) = (900i32, 500i32, 30i32);
+    let root = grid_canvas(png, w, h, m)?;
     let finite = |s: &Vec<(f64, f64)>| -> Vec<(f64, f64)> {
         s.iter()
             .copied()
@@ -221,6 +210,31 @@ fn lines(
     root.present().map_err(|e| err(e.to_string()))
 }
 
+/// A white `w × h` canvas with a 10 × 10 grey grid inside margin `m`.
+fn grid_canvas(
+    png: &Path,
+    w: i32,
+    h: i32,
+    m: i32,
+) -> Result<DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>, PlotError> {
+    let err = |e: String| PlotError {
+        path: png.display().to_string(),
+        reason: e,
+    };
+    let root = BitMapBackend::new(png, (w as u32, h as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let grey = RGBColor(225, 225, 225);
+    for k in 0..=10 {
+        let x = m + (w - 2 * m) * k / 10;
+        let y = m + (h - 2 * m) * k / 10;
+        root.draw(&PathElement::new(vec![(x, m), (x, h - m)], grey))
+            .map_err(|e| err(e.to_string()))?;
+        root.draw(&PathElement::new(vec![(m, y), (w - m, y)], grey))
+            .map_err(|e| err(e.to_string()))?;
+    }
+    Ok(root)
+}
+
 /// Points `(x, y, colour)` on shared axes (10 × 10 grid over their range), for
 /// scatter diagrams such as accepted (colour 2) vs rejected (colour 3) candidates.
 pub fn scatter(points: &[(f64, f64, usize)], png: &Path) -> Result<(), PlotError> {
@@ -237,19 +251,8 @@ fn lines_dots(series: &[Vec<(f64, f64)>], png: &Path) -> Result<(), PlotError> {
         path: png.display().to_string(),
         reason: e,
     };
-    let (w, h) = (900i32, 500i32);
-    let root = BitMapBackend::new(png, (w as u32, h as u32)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let m = 30;
-    let grey = RGBColor(225, 225, 225);
-    for k in 0..=10 {
-        let x = m + (w - 2 * m) * k / 10;
-        let y = m + (h - 2 * m) * k / 10;
-        root.draw(&PathElement::new(vec![(x, m), (x, h - m)], grey))
-            .map_err(|e| err(e.to_string()))?;
-        root.draw(&PathElement::new(vec![(m, y), (w - m, y)], grey))
-            .map_err(|e| err(e.to_string()))?;
-    }
+    let (w, h, m) = (900i32, 500i32, 30i32);
+    let root = grid_canvas(png, w, h, m)?;
     let pts: Vec<(f64, f64)> = series
         .iter()
         .flatten()

@@ -232,22 +232,39 @@ pub fn read_log(path: &Path) -> Result<Vec<Vec<f64>>, PriorError> {
         .collect())
 }
 
+/// A tiny run (4 envs × 8 steps, 16-unit networks, one iteration) for tests.
+#[cfg(test)]
+pub(crate) fn tiny_config() -> PriorConfig {
+    PriorConfig {
+        ppo: crate::ppo::PpoConfig {
+            num_envs: 4,
+            steps_per_env: 8,
+            actor_hidden: vec![16],
+            critic_hidden: vec![16],
+            ..crate::ppo::PpoConfig::cpu()
+        },
+        iterations: 1,
+        checkpoint_every: 1,
+        context_range: 0.05,
+    }
+}
+
+/// Trains [`tiny_config`] in `dir` and returns its checkpoint, for tests.
+#[cfg(test)]
+pub(crate) fn tiny_prior(dir: &Path) -> PathBuf {
+    train(dir, &tiny_config(), false, |_, _| {}, || false).expect("a tiny prior trains");
+    dir.join("checkpoint.bkppo")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn tiny() -> PriorConfig {
         PriorConfig {
-            ppo: PpoConfig {
-                num_envs: 4,
-                steps_per_env: 8,
-                actor_hidden: vec![16],
-                critic_hidden: vec![16],
-                ..PpoConfig::cpu()
-            },
             iterations: 4,
             checkpoint_every: 2,
-            context_range: 0.05,
+            ..tiny_config()
         }
     }
 

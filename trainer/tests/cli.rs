@@ -501,6 +501,73 @@ fn prior_export_and_play_end_to_end() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // adapt and compare from this checkpoint, one PPO iteration a round
+    let ck = run.join("checkpoint.bkppo");
+    let small = [
+        "--prior",
+        ck.to_str().unwrap(),
+        "--inner",
+        "1",
+        "--bank",
+        "4",
+    ];
+    let adapt = dir.join("adapt");
+    let mut args = vec!["adapt", "--out", adapt.to_str().unwrap(), "--budget", "2"];
+    args.extend(small);
+    let out = bk_train(&args);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("round 1: "), "{text}");
+    assert!(text.contains("finished ("), "{text}");
+    assert!(adapt.join("final.bkp").exists() && adapt.join("state.json").exists());
+    let cmp = dir.join("compare");
+    let mut args = vec![
+        "compare",
+        "--out",
+        cmp.to_str().unwrap(),
+        "--methods",
+        "rise,direct",
+        "--seeds",
+        "1",
+        "--budget",
+        "1",
+        "--contexts",
+        "3",
+    ];
+    args.extend(small);
+    let out = bk_train(&args);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for want in [
+        "Table tab:matched",
+        "Table tab:physical-outcomes",
+        "Direct PPO",
+        "flight.png",
+    ] {
+        assert!(text.contains(want), "{want}: {text}");
+    }
+    assert!(cmp.join("comparison.json").exists() && cmp.join("responses-direct.csv").exists());
+    let out = bk_train(&[
+        "score",
+        "--responses",
+        cmp.join("responses-rise.csv").to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    // bad input: unknown method, seeds that are not numbers
+    let out = bk_train(&["adapt", "--method", "magic", "--out", "/tmp/none"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("expected rise, lp"));
+    let out = bk_train(&["compare", "--seeds", "1,x", "--out", "/tmp/none"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("\"x\" is not a whole number"));
     // bad input: a file that is not a checkpoint
     let out = bk_train(&[
         "export",

@@ -17,6 +17,38 @@ struct Cli {
     command: Command,
 }
 
+/// The settings every adaptation run shares (the `cpu` preset's defaults).
+#[derive(clap::Args)]
+struct RunArgs {
+    /// The prior's PPO checkpoint to start from.
+    #[arg(long, default_value = "policies/prior.bkppo")]
+    prior: PathBuf,
+    /// PPO iterations per round (the inner budget).
+    #[arg(long, default_value_t = 60)]
+    inner: u64,
+    /// PPO iterations per run (the environment-interaction budget).
+    #[arg(long, default_value_t = 480)]
+    budget: u64,
+    /// Matched contexts in the bank the methods evaluate candidates on.
+    #[arg(long, default_value_t = 512)]
+    bank: usize,
+}
+
+impl RunArgs {
+    fn config(
+        &self,
+        method: bk_trainer::adaptation::Method,
+        seed: u64,
+    ) -> bk_trainer::adaptation::AdaptConfig {
+        bk_trainer::adaptation::AdaptConfig {
+            inner_iterations: self.inner,
+            budget_iterations: self.budget,
+            bank_size: self.bank,
+            ..bk_trainer::adaptation::AdaptConfig::cpu(method, seed)
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Print the G1 model, the joint table, the observation/action layouts and their hash.
@@ -104,21 +136,11 @@ enum Command {
         /// Run folder.
         #[arg(long, default_value = "runs/rise")]
         out: PathBuf,
-        /// The prior's PPO checkpoint to start from.
-        #[arg(long, default_value = "policies/prior.bkppo")]
-        prior: PathBuf,
         /// Seed.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// PPO iterations per round.
-        #[arg(long, default_value_t = 60)]
-        inner: u64,
-        /// PPO iterations in all.
-        #[arg(long, default_value_t = 480)]
-        budget: u64,
-        /// Matched contexts in the bank.
-        #[arg(long, default_value_t = 512)]
-        bank: usize,
+        #[command(flatten)]
+        run: RunArgs,
         /// Continue the run in --out.
         #[arg(long)]
         resume: bool,
@@ -131,24 +153,14 @@ enum Command {
         /// Comparison folder.
         #[arg(long, default_value = "runs/compare")]
         out: PathBuf,
-        /// The prior's PPO checkpoint every method starts from.
-        #[arg(long, default_value = "policies/prior.bkppo")]
-        prior: PathBuf,
         /// Methods, comma-separated (rise, lp, no-ranking, no-feedback, direct).
         #[arg(long, default_value = "rise,lp,no-ranking,no-feedback,direct")]
         methods: String,
         /// Seeds, comma-separated (the paper: 5; the cpu preset's default: 2).
         #[arg(long, default_value = "1,2")]
         seeds: String,
-        /// PPO iterations per round.
-        #[arg(long, default_value_t = 60)]
-        inner: u64,
-        /// PPO iterations per run (the environment-interaction budget).
-        #[arg(long, default_value_t = 480)]
-        budget: u64,
-        /// Matched contexts in RISE's bank.
-        #[arg(long, default_value_t = 512)]
-        bank: usize,
+        #[command(flatten)]
+        run: RunArgs,
         /// Matched evaluation contexts for the terminal policies.
         #[arg(long, default_value_t = 4096)]
         contexts: usize,
@@ -668,8 +680,7 @@ fn adapt_run(
         cfg,
         prior,
         resume,
-        |p| {
-            match p {
+        |p| match p {
             Progress::Iteration {
                 round,
                 stats,
@@ -687,19 +698,7 @@ fn adapt_run(
                     tally.right_speed_sum / tally.right.max(1) as f64
                 ));
             }
-            Progress::Round(r) => bar.suspend(|| println!(
-                "round {}: {} η = {:?}; bank: q {:.3}, patch {:.3} m, v_tan {:.2}, spin {:.2} rad/s, ball {:.2} m/s, score {:.1}",
-                r.round,
-                if r.accepted { "ACCEPTED" } else { "rejected" },
-                r.eta.to_array(),
-                r.mean.correct_foot_rate,
-                r.mean.y[0],
-                r.mean.y[1],
-                r.mean.y[2],
-                r.mean.y[3],
-                r.score
-            )),
-        }
+            Progress::Round(r) => bar.suspend(|| println!("{r}")),
         },
         || stop.load(std::sync::atomic::Ordering::Relaxed),
     )?;
@@ -707,18 +706,15 @@ fn adapt_run(
     Ok(state)
 }
 
-#[allow(clippy::too_many_arguments)]
 fn compare_cmd(
     out: &std::path::Path,
-    prior: &std::path::Path,
     methods: &str,
     seeds: &str,
-    inner: u64,
-    budget: u64,
-    bank: usize,
+    run: &RunArgs,
     contexts: usize,
 ) -> Result<()> {
-    use bk_trainer::adaptation::{AdaptConfig, Method, Progress};
+    let (prior, inner, budget, bank) = (&run.prior, run.inner, run.budget, run.bank);
+    use bk_trainer::adaptation::{Method, Progress};
     use bk_trainer::comparison::{CompareConfig, CompareProgress, compare, figures, tables};
     let methods = methods
         .split(',')
@@ -737,12 +733,7 @@ fn compare_cmd(
         })
         .collect::<Result<Vec<_>>>()?;
     let cfg = CompareConfig {
-        template: AdaptConfig {
-            inner_iterations: inner,
-            budget_iterations: budget,
-            bank_size: bank,
-            ..AdaptConfig::cpu(Method::Rise, 0)
-        },
+        template: run.config(Method::Rise, 0),
         methods,
         seeds,
         eval_contexts: contexts,
@@ -761,8 +752,7 @@ fn compare_cmd(
         out,
         &cfg,
         prior,
-        |p| {
-            match p {
+        |p| match p {
             CompareProgress::Start(m, s) => {
                 bar.set_position(done_runs * budget);
                 done_runs += 1;
@@ -772,24 +762,13 @@ fn compare_cmd(
                 "evaluating {} seed {s} on {contexts} contexts",
                 m.label()
             )),
-            CompareProgress::Run(Progress::Iteration { round, stats, used, .. }) => {
+            CompareProgress::Run(Progress::Iteration {
+                round, stats, used, ..
+            }) => {
                 bar.set_position((done_runs - 1) * budget + used);
                 bar.set_message(format!("round {round}: reward {:.3}", stats.mean_reward));
             }
-            CompareProgress::Run(Progress::Round(r)) => bar.suspend(|| {
-                println!(
-                    "  round {}: {}; bank q {:.3}, patch {:.3} m, v_tan {:.2} m/s, spin {:.2} rad/s, ball {:.2} m/s, score {:.1}",
-                    r.round,
-                    if r.accepted { "accepted" } else { "rejected" },
-                    r.mean.correct_foot_rate,
-                    r.mean.y[0],
-                    r.mean.y[1],
-                    r.mean.y[2],
-                    r.mean.y[3],
-                    r.score
-                )
-            }),
-        }
+            CompareProgress::Run(Progress::Round(r)) => bar.suspend(|| println!("  {r}")),
         },
         || stop.load(std::sync::atomic::Ordering::Relaxed),
     )?;
@@ -919,38 +898,25 @@ fn main() -> Result<()> {
         Command::Export { checkpoint, output } => export_cmd(&checkpoint, &output)?,
         Command::Compare {
             out,
-            prior,
             methods,
             seeds,
-            inner,
-            budget,
-            bank,
+            run,
             contexts,
-        } => compare_cmd(
-            &out, &prior, &methods, &seeds, inner, budget, bank, contexts,
-        )?,
+        } => compare_cmd(&out, &methods, &seeds, &run, contexts)?,
         Command::Adapt {
             method,
             out,
-            prior,
             seed,
-            inner,
-            budget,
-            bank,
+            run,
             resume,
         } => {
-            use bk_trainer::adaptation::{AdaptConfig, Method};
+            use bk_trainer::adaptation::Method;
             let m = Method::from_name(&method).with_context(|| {
                 format!("--method {method:?}: expected rise, lp, no-ranking, no-feedback or direct")
             })?;
-            let cfg = AdaptConfig {
-                inner_iterations: inner,
-                budget_iterations: budget,
-                bank_size: bank,
-                ..AdaptConfig::cpu(m, seed)
-            };
+            let cfg = run.config(m, seed);
             let stop = stop_flag()?;
-            let s = adapt_run(&out, &cfg, &prior, resume, &stop)?;
+            let s = adapt_run(&out, &cfg, &run.prior, resume, &stop)?;
             match &s.finished {
                 Some(reason) => println!(
                     "finished ({reason}) after {} rounds, {} accepted; final policy {}",
