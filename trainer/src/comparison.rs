@@ -411,6 +411,33 @@ pub fn figures(dir: &Path, c: &Comparison) -> Result<Vec<(PathBuf, String)>, Ada
                         .collect()
                 })
                 .collect();
+            // fig:geom (b): incumbent scale over the response-matched scale σ*
+            // (eq:sigmastar, = 1/Z) of the two bell channels, per round.
+            let ratio = |k: crate::rise::Channel| -> Vec<(f64, f64)> {
+                r.history()
+                    .iter()
+                    .map(|h| {
+                        let (_, sigma) = c
+                            .config
+                            .template
+                            .rise
+                            .fixed
+                            .weight_and_scale(&h.incumbent, k);
+                        (h.round as f64, sigma * h.normalizers.z[k.index()])
+                    })
+                    .collect()
+            };
+            let p = dir.join("geom-matched-scales.png");
+            shared_curves(
+                &[
+                    ratio(crate::rise::Channel::Patch),
+                    ratio(crate::rise::Channel::Tan),
+                ],
+                &[1.0],
+                &p,
+            )
+            .map_err(plot)?;
+            out.push((p, "fig:geom (b): incumbent scale / response-matched scale σ* (eq:sigmastar) per round, orange σ_patch, blue σ_tan; dashed at 1 (matched)".into()));
             let p = dir.join("geom-patch-scales.png");
             shared_curves(&series, &[0.0], &p).map_err(plot)?;
             out.push((p, "fig:geom (a): patch-channel excitation (w/Z)·mean g over the admissible scales σ_patch ∈ {0.02, 0.06, 0.10} m at each round's incumbent; colours by round (orange, blue, green, red, purple, grey, repeating)".into()));
@@ -626,7 +653,7 @@ mod tests {
             .unwrap();
         assert_eq!(again.rows[0].summary, c.rows[0].summary);
         let figs = figures(&dir, &c).unwrap();
-        assert_eq!(figs.len(), 6);
+        assert_eq!(figs.len(), 7);
         for (p, _) in &figs {
             assert_eq!(&std::fs::read(p).unwrap()[1..4], b"PNG");
         }
