@@ -55,8 +55,9 @@ pub struct RunResult {
     pub finished: String,
     /// Seconds of training and bank evaluation (from the run's rounds).
     pub adapt_s: f64,
-    /// Seconds of the terminal evaluation.
-    pub eval_s: f64,
+    /// Seconds of the terminal evaluation (`None`: read from an earlier
+    /// invocation's cache).
+    pub eval_s: Option<f64>,
     /// The terminal objective.
     pub final_eta: crate::rise::Eta,
 }
@@ -188,7 +189,7 @@ fn cached_evaluation(
     bytes: &[u8],
     task: &Arc<KickTask>,
     contexts: &[Context],
-) -> Result<(Vec<Response>, Vec<FlightFigures>, f64), AdaptError> {
+) -> Result<(Vec<Response>, Vec<FlightFigures>, Option<f64>), AdaptError> {
     let (rp, fp) = (dir.join("eval.responses.csv"), dir.join("eval.flights.csv"));
     if rp.exists() && fp.exists() {
         let t = ResponseTable::read(&rp).map_err(|e| AdaptError::State {
@@ -196,7 +197,7 @@ fn cached_evaluation(
             what: e.to_string(),
         })?;
         if t.rows.len() == contexts.len() {
-            return Ok((t.responses(), read_flights(&fp)?, 0.0));
+            return Ok((t.responses(), read_flights(&fp)?, None));
         }
     }
     let t0 = std::time::Instant::now();
@@ -210,7 +211,7 @@ fn cached_evaluation(
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     std::fs::write(&rp, ResponseTable::to_csv(&rows)).map_err(io(&rp))?;
     std::fs::write(&fp, flights_csv(&flights)).map_err(io(&fp))?;
-    Ok((responses, flights, secs))
+    Ok((responses, flights, Some(secs)))
 }
 
 /// The run folder of `method` and `seed`.
@@ -519,7 +520,7 @@ pub fn figures(dir: &Path, c: &Comparison) -> Result<Vec<(PathBuf, String)>, Ada
     Ok(out)
 }
 
-fn run_result(state: &AdaptState, finished: String, eval_s: f64) -> RunResult {
+fn run_result(state: &AdaptState, finished: String, eval_s: Option<f64>) -> RunResult {
     RunResult {
         method: state.config.method,
         seed: state.config.seed,
@@ -583,15 +584,16 @@ pub fn tables(c: &Comparison) -> String {
         s.push_str(&line(label(r), r));
     }
     s.push_str(&line("(prior, start)", &c.prior));
-    s.push_str("(bow and heading: medians over the kicked balls' flights to 20 m or landing)\n\nWall-clock per run (adaptation incl. bank evaluations; terminal evaluation):\n");
+    s.push_str("(bow and heading: medians over the kicked balls' flights to 20 m or landing)\n\nWall-clock per run (adaptation incl. bank evaluations + terminal evaluation, `cached` when an earlier invocation made it):\n");
     for r in &c.rows {
         for run in &r.runs {
             s.push_str(&format!(
-                "  {:<18} seed {}: {:.0} s + {:.0} s; {} rounds, {} accepted, ended: {}\n",
+                "  {:<18} seed {}: {:.0} s + {}; {} rounds, {} accepted, ended: {}\n",
                 label(r),
                 run.seed,
                 run.adapt_s,
-                run.eval_s,
+                run.eval_s
+                    .map_or("cached".to_string(), |e| format!("{e:.0} s")),
                 run.rounds,
                 run.accepted,
                 run.finished
