@@ -182,6 +182,9 @@ pub fn median(values: &[f64]) -> f64 {
     }
 }
 
+/// Responses, flights and the seconds the evaluation took (`None`: cached).
+type CachedEvaluation = (Vec<Response>, Vec<FlightFigures>, Option<f64>);
+
 /// Evaluated once, cached in `dir`: the responses and flights of `bytes`.
 fn cached_evaluation(
     dir: &Path,
@@ -189,7 +192,7 @@ fn cached_evaluation(
     bytes: &[u8],
     task: &Arc<KickTask>,
     contexts: &[Context],
-) -> Result<(Vec<Response>, Vec<FlightFigures>, Option<f64>), AdaptError> {
+) -> Result<CachedEvaluation, AdaptError> {
     let (rp, fp) = (dir.join("eval.responses.csv"), dir.join("eval.flights.csv"));
     if rp.exists() && fp.exists() {
         let t = ResponseTable::read(&rp).map_err(|e| AdaptError::State {
