@@ -10,6 +10,18 @@ fn bk_train(args: &[&str]) -> std::process::Output {
         .expect("bk-train runs")
 }
 
+/// Runs bk-train, asserts it succeeded (showing its stderr otherwise) and
+/// returns its stdout.
+fn succeeds(args: &[&str]) -> String {
+    let out = bk_train(args);
+    assert!(
+        out.status.success(),
+        "bk-train {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("UTF-8 output")
+}
+
 #[test]
 fn model_prints_the_model_layout_and_hash() {
     let out = bk_train(&["model"]);
@@ -514,13 +526,7 @@ fn prior_export_and_play_end_to_end() {
     let adapt = dir.join("adapt");
     let mut args = vec!["adapt", "--out", adapt.to_str().unwrap(), "--budget", "2"];
     args.extend(small);
-    let out = bk_train(&args);
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let text = succeeds(&args);
     assert!(text.contains("round 1: "), "{text}");
     assert!(text.contains("finished ("), "{text}");
     assert!(adapt.join("final.bkp").exists() && adapt.join("state.json").exists());
@@ -539,13 +545,7 @@ fn prior_export_and_play_end_to_end() {
         "3",
     ];
     args.extend(small);
-    let out = bk_train(&args);
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let text = succeeds(&args);
     for want in [
         "Table tab:matched",
         "Table tab:physical-outcomes",
