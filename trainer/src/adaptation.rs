@@ -403,7 +403,9 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), AdaptError> {
     std::fs::rename(&tmp, path).map_err(io(path))
 }
 
-fn responses_csv(seed: u64, responses: &[Response]) -> String {
+/// `responses` as the responses CSV (`bk-train score`'s input): one row per
+/// context, in order, all under `seed`.
+pub fn responses_csv(seed: u64, responses: &[Response]) -> String {
     let rows: Vec<(u64, u64, Response)> = responses
         .iter()
         .enumerate()

@@ -11,10 +11,11 @@
 //! `comparison.json`, and the PNGs.
 
 use crate::adaptation::{
-    AdaptConfig, AdaptError, AdaptState, Method, Progress, run, scored_response,
+    AdaptConfig, AdaptError, AdaptState, Method, Progress, responses_csv, run, scored_response,
 };
 use crate::evaluation::bootstrap::BootstrapConfig;
 use crate::evaluation::responses::ResponseTable;
+use crate::evaluation::score::win_rate;
 use crate::evaluation::summary::{Summary, table_header, table_row};
 use crate::evaluation::{EvalConstants, Thresholds, summarize};
 use crate::imitation::default_task;
@@ -206,13 +207,8 @@ fn cached_evaluation(
     let t0 = std::time::Instant::now();
     let (responses, flights) = terminal_evaluation(bytes, task, contexts)?;
     let secs = t0.elapsed().as_secs_f64();
-    let rows: Vec<(u64, u64, Response)> = responses
-        .iter()
-        .enumerate()
-        .map(|(i, r)| (seed, i as u64, *r))
-        .collect();
     std::fs::create_dir_all(dir).map_err(io(dir))?;
-    std::fs::write(&rp, ResponseTable::to_csv(&rows)).map_err(io(&rp))?;
+    std::fs::write(&rp, responses_csv(seed, &responses)).map_err(io(&rp))?;
     std::fs::write(&fp, flights_csv(&flights)).map_err(io(&fp))?;
     Ok((responses, flights, Some(secs)))
 }
@@ -302,20 +298,23 @@ pub fn compare(
         Thresholds::default(),
         BootstrapConfig::default(),
     );
-    let rise = per_method
+    // RISE's win rate over a row: the share of matched (seed, context) rows where
+    // RISE scores higher. The prior is evaluated once (seed-independent), so it
+    // is matched with RISE's first seed, the leading rows.
+    let score = |r: &[Response]| -> Vec<f64> { r.iter().map(|y| c.j_eval(y)).collect() };
+    let rise_scores = per_method
         .iter()
         .find(|m| m.0 == Method::Rise)
-        .map(|m| m.1.clone());
+        .map(|m| score(&m.1));
     let row = |method: Option<Method>,
                r: &[Response],
                f: &[FlightFigures],
                runs: Vec<RunResult>| {
-        let against_rise = rise.as_ref().filter(|_| method != Some(Method::Rise));
-        // RISE's win rate over this method, on the same (seed, context) rows.
         let mut summary = summarize(r, None, &c, &th, &boot);
-        if let Some(rr) = against_rise.filter(|rr| rr.len() == r.len()) {
-            summary.win_pct = summarize(rr, Some(r), &c, &th, &boot).win_pct;
-        }
+        summary.win_pct = rise_scores
+            .as_ref()
+            .filter(|rs| method != Some(Method::Rise) && rs.len() >= r.len())
+            .map(|rs| 100.0 * win_rate(&rs[..r.len()], &score(r)));
         MethodRow {
             method,
             summary,
@@ -325,15 +324,7 @@ pub fn compare(
             runs,
         }
     };
-    // The prior is evaluated once (seed-independent); its win column compares
-    // RISE's first seed with it.
-    let mut prior_row = row(None, &prior_resp, &prior_flights, Vec::new());
-    prior_row.summary.win_pct = rise.as_ref().map(|rr| {
-        let first = &rr[..prior_resp.len().min(rr.len())];
-        summarize(first, Some(&prior_resp[..first.len()]), &c, &th, &boot)
-            .win_pct
-            .unwrap_or(f64::NAN)
-    });
+    let prior_row = row(None, &prior_resp, &prior_flights, Vec::new());
     let rows = per_method
         .into_iter()
         .map(|(m, r, f, runs)| row(Some(m), &r, &f, runs))

@@ -111,7 +111,7 @@ pub fn top_view_colored(
 /// Curves `(x, y)` each scaled to its own range (min at the bottom, max at the
 /// top), on a 10 × 10 grid: for the shape of a training log.
 pub fn curves(series: &[Vec<(f64, f64)>], png: &Path) -> Result<(), PlotError> {
-    lines(series, false, &[], png)
+    lines(series, Style::PerSeries, &[], png)
 }
 
 /// Curves on one shared x and y range (so they compare), each in its palette
@@ -122,15 +122,27 @@ pub fn shared_curves(
     marks: &[f64],
     png: &Path,
 ) -> Result<(), PlotError> {
-    lines(series, true, marks, png)
+    lines(series, Style::Shared, marks, png)
+}
+
+/// How [`lines`] draws its series.
+#[derive(Clone, Copy, PartialEq)]
+enum Style {
+    /// Each series on its own range, a line.
+    PerSeries,
+    /// One shared range, a line with a dot at each point.
+    Shared,
+    /// One shared range, dots only.
+    Dots,
 }
 
 fn lines(
     series: &[Vec<(f64, f64)>],
-    shared: bool,
+    style: Style,
     marks: &[f64],
     png: &Path,
 ) -> Result<(), PlotError> {
+    let shared = style != Style::PerSeries;
     let err = |e: String| PlotError {
         path: png.display().to_string(),
         reason: e,
@@ -199,13 +211,16 @@ fn lines(
             .collect();
         let c = PALETTE[i % PALETTE.len()];
         if shared {
+            let radius = if style == Style::Dots { 6 } else { 4 };
             for &p in &px {
-                root.draw(&Circle::new(p, 4, c.filled()))
+                root.draw(&Circle::new(p, radius, c.filled()))
                     .map_err(|e| err(e.to_string()))?;
             }
         }
-        root.draw(&PathElement::new(px, c.stroke_width(2)))
-            .map_err(|e| err(e.to_string()))?;
+        if style != Style::Dots {
+            root.draw(&PathElement::new(px, c.stroke_width(2)))
+                .map_err(|e| err(e.to_string()))?;
+        }
     }
     root.present().map_err(|e| err(e.to_string()))
 }
@@ -242,48 +257,7 @@ pub fn scatter(points: &[(f64, f64, usize)], png: &Path) -> Result<(), PlotError
     for p in points {
         by_colour[p.2 % PALETTE.len()].push((p.0, p.1));
     }
-    lines_dots(&by_colour, png)
-}
-
-fn lines_dots(series: &[Vec<(f64, f64)>], png: &Path) -> Result<(), PlotError> {
-    // A series per palette colour, drawn as dots without connecting lines.
-    let err = |e: String| PlotError {
-        path: png.display().to_string(),
-        reason: e,
-    };
-    let (w, h, m) = (900i32, 500i32, 30i32);
-    let root = grid_canvas(png, w, h, m)?;
-    let pts: Vec<(f64, f64)> = series
-        .iter()
-        .flatten()
-        .copied()
-        .filter(|p| p.0.is_finite() && p.1.is_finite())
-        .collect();
-    if pts.is_empty() {
-        return root.present().map_err(|e| err(e.to_string()));
-    }
-    let (x0, x1, y0, y1) = pts.iter().fold(
-        (
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-        ),
-        |a, p| (a.0.min(p.0), a.1.max(p.0), a.2.min(p.1), a.3.max(p.1)),
-    );
-    let sx = (w - 2 * m) as f64 / (x1 - x0).max(1e-12);
-    let sy = (h - 2 * m) as f64 / (y1 - y0).max(1e-12);
-    for (c, s) in series.iter().enumerate() {
-        for p in s.iter().filter(|p| p.0.is_finite() && p.1.is_finite()) {
-            let q = (
-                m + ((p.0 - x0) * sx) as i32,
-                h - m - ((p.1 - y0) * sy) as i32,
-            );
-            root.draw(&Circle::new(q, 6, PALETTE[c].filled()))
-                .map_err(|e| err(e.to_string()))?;
-        }
-    }
-    root.present().map_err(|e| err(e.to_string()))
+    lines(&by_colour, Style::Dots, &[], png)
 }
 
 /// Overlaid histograms (outlines) of each group of values over one shared range
@@ -326,7 +300,7 @@ pub fn histograms(groups: &[Vec<f64>], bins: usize, png: &Path) -> Result<(), Pl
             steps
         })
         .collect();
-    lines(&series, true, &[0.0], png)
+    lines(&series, Style::Shared, &[0.0], png)
 }
 
 #[cfg(test)]

@@ -588,18 +588,8 @@ fn prior_cmd(
         checkpoint_every,
         context_range: 0.05,
     };
-    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, stop.clone()).context("signal handler")?;
-    }
-    let bar = indicatif::ProgressBar::new(iterations);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {pos}/{len} it ({eta} left) {msg}",
-        )
-        .expect("a valid template")
-        .progress_chars("=> "),
-    );
+    let stop = stop_flag()?;
+    let bar = bar(iterations);
     let samples = (cfg.ppo.num_envs * cfg.ppo.steps_per_env) as f64;
     let ppo = train(
         out,
@@ -854,6 +844,7 @@ fn play_cmd(
     png: Option<&std::path::Path>,
     at_rest: bool,
 ) -> Result<()> {
+    use bk_trainer::adaptation::{responses_csv, scored_response};
     use bk_trainer::rise::Response;
     let bytes = std::fs::read(policy).with_context(|| format!("reading {}", policy.display()))?;
     let task = bk_trainer::imitation::default_task();
@@ -863,13 +854,9 @@ fn play_cmd(
         .with_context(|| format!("{}", policy.display()))?;
     println!("{}", bk_trainer::prior::summary(&episodes));
     if let Some(path) = responses {
-        let untouched = Response::new(2.0 * task.ball.ball.radius, 0.0, 0.0, 0.0, 0.0, false);
-        let rows: Vec<(u64, u64, Response)> = episodes
-            .iter()
-            .enumerate()
-            .map(|(i, e)| (seed, i as u64, e.response.unwrap_or(untouched)))
-            .collect();
-        std::fs::write(path, ResponseTable::to_csv(&rows))
+        let r = task.ball.ball.radius;
+        let rows: Vec<Response> = episodes.iter().map(|e| scored_response(e, r)).collect();
+        std::fs::write(path, responses_csv(seed, &rows))
             .with_context(|| format!("writing {}", path.display()))?;
         println!("responses: {}", path.display());
     }
