@@ -2,12 +2,13 @@
 //! robot's services — low state, ball state (and ground truth) out, joint
 //! commands in — so the unchanged `bk-runtime` drives a simulated robot.
 //!
-//! The simulated motor driver runs each command's PD on the motors (`DriverPd`:
-//! `q`, `dq`, `kp`, `kd`; `Damping`: `kd` only; `Passive`: nothing), implicitly
-//! inside the physics step as the trainer does; configure the runtime with
-//! `control.mode = "driver_pd"` (`configs/g1-sim.toml`). A `Torque` command is
-//! applied as damping, with one warning: rapier's multibody links did not take
-//! external joint torques in our test (see the note of issue 8).
+//! The simulated motor driver is the trainer's actuator
+//! ([`bk_trainer::sim::actuator`]): every physics step, the explicit PD torque of
+//! the newest command, `τ = kp (q* − q) + kd (q̇* − q̇) + τ_ff`, clipped to the
+//! motor's torque–speed envelope (`DriverPd`: all fields; `Damping`: `kd` only;
+//! `Torque`: `τ_ff` only; `Passive`: nothing). The simulated deployment uses
+//! `control.mode = "driver_pd"` (`configs/g1-sim.toml`), as the robot does; a
+//! torque-mode runtime works too.
 //!
 //! Two clocks: real time (a step every 5 ms on absolute deadlines, messages
 //! stamped with `CLOCK_MONOTONIC`) and lock-step (messages stamped with simulated
@@ -22,12 +23,12 @@ use bk_shared::ipc::{
     BallState, CommandMode, JointCommand, LowState, RuntimeMode, RuntimeStatus, SimTruth,
     truth_flags,
 };
-use bk_shared::joints::{DEFAULT_POSE, JOINTS, NUM_JOINTS};
+use bk_shared::joints::{DEFAULT_POSE, NUM_JOINTS};
 use bk_shared::rotation::{Quat, point_in_base, velocity_in_base};
 use bk_trainer::model::Model;
 use bk_trainer::motion::Motion;
 use bk_trainer::sim::env::pinned_strike;
-use bk_trainer::sim::{BallSetup, Foot, G1World, WorldConfig};
+use bk_trainer::sim::{BallSetup, Foot, G1World, MotorCommand, WorldConfig};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -73,7 +74,7 @@ pub struct SimG1 {
     pub world: G1World,
     /// The last command applied.
     pub command: JointCommand,
-    /// Whether a torque-mode command was seen (applied as damping).
+    /// Torque-mode commands applied.
     pub torque_commands: u64,
     prev_base_vel: [f32; 3],
     accel: [f32; 3],
@@ -182,23 +183,30 @@ impl SimG1 {
     /// Applies a joint command to the motors (the simulated driver).
     pub fn apply(&mut self, c: &JointCommand) {
         self.command = *c;
-        let zero = [0.0; NUM_JOINTS];
-        match CommandMode::from_code(c.mode) {
-            Some(CommandMode::DriverPd) => self.world.set_joint_motors(&c.q, &c.dq, &c.kp, &c.kd),
+        let q = self.world.joint_positions();
+        let cmd = |q: f32, dq: f32, kp: f32, kd: f32, tau_ff: f32| MotorCommand {
+            q,
+            dq,
+            kp,
+            kd,
+            tau_ff: if tau_ff.is_finite() { tau_ff } else { 0.0 },
+        };
+        let commands: [MotorCommand; NUM_JOINTS] = match CommandMode::from_code(c.mode) {
+            Some(CommandMode::DriverPd) => {
+                std::array::from_fn(|t| cmd(c.q[t], c.dq[t], c.kp[t], c.kd[t], c.tau_ff[t]))
+            }
             Some(CommandMode::Damping) => {
-                let q = self.world.joint_positions();
-                self.world.set_joint_motors(&q, &zero, &zero, &c.kd)
+                std::array::from_fn(|t| cmd(q[t], 0.0, 0.0, c.kd[t], 0.0))
             }
             Some(CommandMode::Torque) => {
                 self.torque_commands += 1;
-                let q = self.world.joint_positions();
-                let kd: [f32; NUM_JOINTS] = std::array::from_fn(|t| JOINTS[t].kd);
-                self.world.set_joint_motors(&q, &zero, &zero, &kd)
+                std::array::from_fn(|t| cmd(q[t], 0.0, 0.0, 0.0, c.tau_ff[t]))
             }
             Some(CommandMode::Passive) | None => {
-                self.world.set_joint_motors(&zero, &zero, &zero, &zero)
+                std::array::from_fn(|t| cmd(q[t], 0.0, 0.0, 0.0, 0.0))
             }
-        }
+        };
+        self.world.set_commands(&commands);
     }
 
     /// One physics step (5 ms).
@@ -234,16 +242,8 @@ impl SimG1 {
         s.timestamp_ns = now_ns;
         s.joint_pos = self.world.joint_positions();
         s.joint_vel = self.world.joint_velocities();
-        let c = &self.command;
-        for (t, spec) in JOINTS.iter().enumerate() {
-            let tau = c.kp[t] * (c.q[t] - s.joint_pos[t]) + c.kd[t] * (c.dq[t] - s.joint_vel[t]);
-            let lim = spec.effort_limit;
-            s.joint_torque[t] = if tau.is_finite() {
-                tau.clamp(-lim, lim)
-            } else {
-                0.0
-            };
-        }
+        // The driver's torque estimate: what the actuator applied last step.
+        s.joint_torque = *self.world.applied_torques();
         let rot = self.base_rot();
         s.imu_quat = [rot.w, rot.x, rot.y, rot.z];
         let (_, w) = self.world.base_velocity();
@@ -327,7 +327,7 @@ pub struct SimReport {
     pub overruns: u64,
     /// The last ground truth.
     pub truth: SimTruth,
-    /// Torque-mode commands (applied as damping).
+    /// Torque-mode commands applied.
     pub torque_commands: u64,
 }
 

@@ -36,7 +36,7 @@ use crate::prior::{PriorError, evaluate_policy, export};
 use crate::rise::{Eta, MeanResponse, Response, Rise, RiseConfig, Step};
 use crate::rise::{Feedback, Selection};
 use crate::rng::SplitMix64;
-use crate::sim::{Context, KickTask};
+use crate::sim::{Context, KickTask, Randomisation};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -137,6 +137,10 @@ pub struct AdaptConfig {
     pub rise: RiseConfig,
     /// The curriculum's settings.
     pub lp: LpConfig,
+    /// Domain randomisation of the training episodes (the bank is evaluated
+    /// on the nominal robot).
+    #[serde(default)]
+    pub randomisation: Randomisation,
 }
 
 impl AdaptConfig {
@@ -155,6 +159,7 @@ impl AdaptConfig {
             eta0: Eta::initial(),
             rise: RiseConfig::default(),
             lp: LpConfig::default(),
+            randomisation: Randomisation::default(),
         }
     }
 }
@@ -611,11 +616,12 @@ pub fn run(
         let t0 = std::time::Instant::now();
         let mut ppo = Ppo::load(&dir.join(&state.incumbent))?;
         ppo.rng = SplitMix64::new(mix(cfg.seed, round, 0x9905));
-        let mut env = ImitationEnv::new(
+        let mut env = ImitationEnv::with_randomisation(
             task.clone(),
             ppo.config.num_envs,
             mix(cfg.seed, round, 0xE4F),
             cfg.context_range,
+            cfg.randomisation.clone(),
         );
         env.set_objective(KickObjective::Response {
             eta,

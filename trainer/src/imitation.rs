@@ -34,7 +34,7 @@ use crate::motion::Motion;
 use crate::ppo::VecEnv;
 use crate::rise::{Eta, FixedTerms, Response};
 use crate::rng::SplitMix64;
-use crate::sim::{BallSetup, Context, KickEnv, KickTask, Termination, WorldConfig};
+use crate::sim::{BallSetup, Context, KickEnv, KickTask, Randomisation, Termination, WorldConfig};
 use bk_shared::action::ACTION_DIM;
 use bk_shared::joints::{JOINTS, NUM_JOINTS};
 use bk_shared::observation::OBS_DIM;
@@ -72,6 +72,9 @@ pub struct ImitationWeights {
     /// on the robot after the runtime's soft start), the others with the
     /// reference's joint velocities.
     pub rest_start_fraction: f64,
+    /// Penalty per joint for speed above 90 % of its velocity limit, reaching
+    /// its full value at the limit (past it the episode ends as a fall).
+    pub speed_limit: f32,
 }
 
 impl Default for ImitationWeights {
@@ -87,6 +90,7 @@ impl Default for ImitationWeights {
             fall: 10.0,
             max_tracking_rms: 0.5,
             rest_start_fraction: 0.5,
+            speed_limit: 1.0,
         }
     }
 }
@@ -137,6 +141,7 @@ pub struct ImitationEnv {
     targets: Targets,
     rng: SplitMix64,
     context_range: f64,
+    randomisation: Randomisation,
     /// Episodes that ended with a first right-foot contact, a left-foot one,
     /// none; falls; and the ball speeds of right-foot kicks (for reports).
     pub tally: Tally,
@@ -162,25 +167,50 @@ pub struct Tally {
 }
 
 /// The kick task on the embedded reference with the table's PD gains (the
-/// runtime's), a window from 0.5 s before the reference strike to 0.3 s after.
+/// runtime's) on the robot's actuators: a window from 0.5 s before the
+/// reference strike to 1.1 s after (the kicking foot is back on the ground and
+/// settled), then 0.5 s standing in the window's last pose.
 pub fn default_task() -> Arc<KickTask> {
-    Arc::new(KickTask::new(
+    let mut task = KickTask::new(
         Model::builtin_g1(),
         WorldConfig::default(),
         BallSetup::default(),
         &Motion::embedded_kick(),
         0.5,
-        0.3,
-    ))
+        1.1,
+    );
+    task.stand_steps = 25;
+    Arc::new(task)
 }
 
 impl ImitationEnv {
-    /// `n` environments on `task`, contexts within ±`context_range` m, seeded.
+    /// `n` environments on `task`, contexts within ±`context_range` m, seeded,
+    /// with the default domain randomisation.
     pub fn new(task: Arc<KickTask>, n: usize, seed: u64, context_range: f64) -> ImitationEnv {
+        Self::with_randomisation(task, n, seed, context_range, Randomisation::default())
+    }
+
+    /// As [`ImitationEnv::new`] with the given randomisation ranges
+    /// ([`Randomisation::off`]: the nominal robot).
+    pub fn with_randomisation(
+        task: Arc<KickTask>,
+        n: usize,
+        seed: u64,
+        context_range: f64,
+        randomisation: Randomisation,
+    ) -> ImitationEnv {
         let mut rng = SplitMix64::new(seed);
         let weights = ImitationWeights::default();
         let envs = (0..n)
-            .map(|_| reset(&task, &mut rng, context_range, weights.rest_start_fraction))
+            .map(|_| {
+                reset(
+                    &task,
+                    &mut rng,
+                    context_range,
+                    weights.rest_start_fraction,
+                    &randomisation,
+                )
+            })
             .collect();
         let targets = targets(&task);
         ImitationEnv {
@@ -191,6 +221,7 @@ impl ImitationEnv {
             targets,
             rng,
             context_range,
+            randomisation,
             tally: Tally::default(),
         }
     }
@@ -211,15 +242,24 @@ impl ImitationEnv {
     }
 }
 
-/// A reset: a context, and at rest or with the reference's velocities.
-fn reset(task: &Arc<KickTask>, rng: &mut SplitMix64, range: f64, rest_fraction: f64) -> KickEnv {
+/// A reset: a context, at rest or with the reference's velocities, and this
+/// episode's randomisation.
+fn reset(
+    task: &Arc<KickTask>,
+    rng: &mut SplitMix64,
+    range: f64,
+    rest_fraction: f64,
+    randomisation: &Randomisation,
+) -> KickEnv {
     let ctx = Context::sample(rng, range);
     let scale = if rng.uniform() < rest_fraction {
         0.0
     } else {
         1.0
     };
-    KickEnv::reset_with(task.clone(), ctx, scale)
+    let steps = task.episode_end() - task.window.0;
+    let v = randomisation.sample(rng, task.model.bodies.len(), &task.ball, steps);
+    KickEnv::reset_varied(task.clone(), ctx, scale, v)
 }
 
 fn targets(task: &KickTask) -> Targets {
@@ -262,7 +302,9 @@ fn reward(
     prev_action: &[f32; ACTION_DIM],
     impacts_before: usize,
 ) -> (f32, bool) {
-    let k = env.frame.min(task.motion.frames.len() - 1);
+    let k = task.reference_frame(env.frame);
+    // Standing after the window: the held pose, at rest.
+    let standing = env.frame > task.window.1;
     let f = &task.motion.frames[k];
     let q = env.world.joint_positions();
     let dq = env.world.joint_velocities();
@@ -270,7 +312,8 @@ fn reward(
     let mut e_v = 0.0f32;
     for j in 0..NUM_JOINTS {
         e_q += (q[j] - f.q[j] as f32).powi(2);
-        e_v += (dq[j] - f.dq[j] as f32).powi(2);
+        let v_ref = if standing { 0.0 } else { f.dq[j] as f32 };
+        e_v += (dq[j] - v_ref).powi(2);
     }
     let base = env.world.base_pose();
     let b = Isometry3::from_parts(
@@ -315,17 +358,21 @@ fn reward(
     }
     let (_, omega) = env.world.base_velocity();
     let mut rate = 0.0f32;
-    let mut tau = 0.0f32;
     for j in 0..ACTION_DIM {
         rate += (action[j] - prev_action[j]).powi(2);
-        let target = f.q[j] as f32 + 0.25 * action[j];
-        let tj = (JOINTS[j].kp * (target - q[j]) - JOINTS[j].kd * dq[j])
-            .clamp(-JOINTS[j].effort_limit, JOINTS[j].effort_limit);
-        tau += tj * tj;
     }
+    // What the actuators applied in the last physics step.
+    let tau: f32 = env.world.applied_torques().iter().map(|t| t * t).sum();
     let dq2: f32 = dq.iter().map(|v| v * v).sum();
+    // Soft joint-speed limit: nothing below 90 % of the limit, the full
+    // penalty per joint at the limit.
+    let over: f32 = dq
+        .iter()
+        .zip(&JOINTS)
+        .map(|(v, j)| ((v.abs() / j.velocity_limit - 0.9) / 0.1).clamp(0.0, 1.0))
+        .sum();
     let [c_w, c_a, c_v, c_t] = w.regularisers;
-    r -= c_w * omega.length_squared() + c_a * rate + c_v * dq2 + c_t * tau;
+    r -= c_w * omega.length_squared() + c_a * rate + c_v * dq2 + c_t * tau + w.speed_limit * over;
     let failed = (e_q / NUM_JOINTS as f32).sqrt() > w.max_tracking_rms;
     (r, failed)
 }
@@ -346,7 +393,7 @@ impl VecEnv for ImitationEnv {
     fn observe(&self, out: &mut [f32]) {
         out.par_chunks_exact_mut(OBS_DIM)
             .zip(self.envs.par_iter())
-            .for_each(|(o, e)| o.copy_from_slice(&e.observation()));
+            .for_each(|(o, e)| o.copy_from_slice(&e.noisy_observation()));
     }
 
     fn step(
@@ -374,7 +421,8 @@ impl VecEnv for ImitationEnv {
                     return (-w.fall, end, true, None);
                 }
                 let (r, failed) = reward(env, &task, t, w, objective, &a, &prev, before);
-                let fell = matches!(end, Some(Termination::Fall)) || failed;
+                let fell =
+                    matches!(end, Some(Termination::Fall | Termination::JointSpeed)) || failed;
                 let first = env.response().map(|x| (x.correct_foot, x.v_ball));
                 let r = if fell { r - w.fall } else { r };
                 let end = if failed && end.is_none() {
@@ -405,6 +453,7 @@ impl VecEnv for ImitationEnv {
                     &mut self.rng,
                     self.context_range,
                     self.weights.rest_start_fraction,
+                    &self.randomisation,
                 );
             }
         }

@@ -21,6 +21,7 @@ pub mod flight;
 pub mod imitation;
 pub mod model;
 pub mod motion;
+pub mod mujoco;
 pub mod nn;
 pub mod plot;
 pub mod ppo;

@@ -32,6 +32,13 @@ pub struct PriorConfig {
     pub checkpoint_every: u64,
     /// Ball offsets within ± this, m.
     pub context_range: f64,
+    /// Domain randomisation of the training episodes.
+    #[serde(default)]
+    pub randomisation: crate::sim::Randomisation,
+    /// A PPO checkpoint a new run starts from (its networks, normaliser and
+    /// optimiser state; iteration count reset to 0), instead of from scratch.
+    #[serde(default)]
+    pub init: Option<String>,
 }
 
 /// Why training failed.
@@ -75,11 +82,12 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> PriorError + '_ {
 /// environments reset themselves every episode, so a resumed run starts them
 /// afresh from a seed derived from the iteration (the same in both runs).
 fn environments(task: &Arc<KickTask>, cfg: &PriorConfig, iteration: u64) -> ImitationEnv {
-    ImitationEnv::new(
+    ImitationEnv::with_randomisation(
         task.clone(),
         cfg.ppo.num_envs,
         cfg.ppo.seed ^ iteration.wrapping_mul(0x9E37_79B9_7F4A_7C15),
         cfg.context_range,
+        cfg.randomisation.clone(),
     )
 }
 
@@ -142,10 +150,13 @@ pub fn train(
                     path: config_path.clone(),
                     what: e.to_string(),
                 })?;
-        if saved.ppo != cfg.ppo || saved.context_range != cfg.context_range {
+        if saved.ppo != cfg.ppo
+            || saved.context_range != cfg.context_range
+            || saved.randomisation != cfg.randomisation
+        {
             return Err(PriorError::Mismatch {
                 path: config_path,
-                what: "PPO settings or context range".into(),
+                what: "PPO settings, context range or randomisation".into(),
             });
         }
         Ppo::load(&checkpoint)?
@@ -153,7 +164,24 @@ pub fn train(
         let json = serde_json::to_vec_pretty(cfg).expect("serialises");
         std::fs::write(&config_path, json).map_err(io(&config_path))?;
         std::fs::write(&log_path, format!("{LOG_HEADER}\n")).map_err(io(&log_path))?;
-        Ppo::new(cfg.ppo.clone(), OBS_DIM, ACTION_DIM)
+        match &cfg.init {
+            Some(path) => {
+                let mut ppo = Ppo::load(Path::new(path))?;
+                if ppo.config.actor_hidden != cfg.ppo.actor_hidden
+                    || ppo.config.critic_hidden != cfg.ppo.critic_hidden
+                {
+                    return Err(PriorError::Mismatch {
+                        path: PathBuf::from(path),
+                        what: "network widths".into(),
+                    });
+                }
+                ppo.config = cfg.ppo.clone();
+                ppo.iteration = 0;
+                ppo.rng = crate::rng::SplitMix64::new(cfg.ppo.seed);
+                ppo
+            }
+            None => Ppo::new(cfg.ppo.clone(), OBS_DIM, ACTION_DIM),
+        }
     };
     // Keep only the log rows up to the checkpoint (a crash may have left more).
     truncate_log(&log_path, ppo.iteration).map_err(io(&log_path))?;
@@ -246,6 +274,8 @@ pub(crate) fn tiny_config() -> PriorConfig {
         iterations: 1,
         checkpoint_every: 1,
         context_range: 0.05,
+        randomisation: crate::sim::Randomisation::default(),
+        init: None,
     }
 }
 

@@ -32,6 +32,10 @@ struct RunArgs {
     /// Matched contexts in the bank the methods evaluate candidates on.
     #[arg(long, default_value_t = 512)]
     bank: usize,
+    /// Domain randomisation of the training episodes: `on` (the ranges of
+    /// `bk_trainer::sim::randomisation`) or `off` (the nominal robot).
+    #[arg(long, default_value = "on", value_parser = ["on", "off"])]
+    randomisation: String,
 }
 
 impl RunArgs {
@@ -44,8 +48,18 @@ impl RunArgs {
             inner_iterations: self.inner,
             budget_iterations: self.budget,
             bank_size: self.bank,
+            randomisation: randomisation(&self.randomisation),
             ..bk_trainer::adaptation::AdaptConfig::cpu(method, seed)
         }
+    }
+}
+
+/// The randomisation a `--randomisation on|off` names.
+fn randomisation(flag: &str) -> bk_trainer::sim::Randomisation {
+    if flag == "off" {
+        bk_trainer::sim::Randomisation::off()
+    } else {
+        bk_trainer::sim::Randomisation::default()
     }
 }
 
@@ -104,6 +118,22 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Cross-check the simulated actuators against MuJoCo (python3 with the
+    /// `mujoco` package): per-joint step responses with the pelvis pinned and
+    /// two scenarios under load, played in both engines; writes table.txt,
+    /// crosscheck.json and one PNG per scenario (orange rapier, blue MuJoCo,
+    /// dashed: the target) to --out.
+    Crosscheck {
+        /// ASAP's G1 MJCF (its meshes/ beside it).
+        #[arg(
+            long,
+            default_value = "../shared/robots/g1/mjcf/g1_29dof_anneal_23dof.xml"
+        )]
+        mjcf: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "runs/crosscheck")]
+        out: PathBuf,
+    },
     /// Train the ordinary-kick prior (PPO on the imitation task) in a run folder:
     /// checkpoints, log.csv, curve.png; --resume continues a run bit-exactly.
     Prior {
@@ -125,6 +155,13 @@ enum Command {
         /// Continue the run in --out from its checkpoint.
         #[arg(long)]
         resume: bool,
+        /// Start a new run from this PPO checkpoint's networks, normaliser and
+        /// optimiser state (fine-tuning an earlier prior) instead of from scratch.
+        #[arg(long, conflicts_with = "resume")]
+        init: Option<PathBuf>,
+        /// Domain randomisation: `on` or `off`.
+        #[arg(long, default_value = "on", value_parser = ["on", "off"])]
+        randomisation: String,
     },
     /// Adapt the prior with RISE or one of its baselines (one seed) in a run folder:
     /// every candidate's checkpoint and bank responses, state.json, log.csv, final.bkp;
@@ -563,6 +600,7 @@ fn score(
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)]
 fn prior_cmd(
     out: &std::path::Path,
     preset: &str,
@@ -570,6 +608,8 @@ fn prior_cmd(
     checkpoint_every: u64,
     seed: u64,
     resume: bool,
+    init: Option<PathBuf>,
+    randomisation_flag: &str,
 ) -> Result<()> {
     use bk_trainer::ppo::PpoConfig;
     use bk_trainer::prior::{PriorConfig, train};
@@ -587,6 +627,8 @@ fn prior_cmd(
         iterations,
         checkpoint_every,
         context_range: 0.05,
+        randomisation: randomisation(randomisation_flag),
+        init: init.map(|p| p.display().to_string()),
     };
     let stop = stop_flag()?;
     let bar = bar(iterations);
@@ -620,6 +662,64 @@ fn prior_cmd(
         ppo.iteration,
         out.join("checkpoint.bkppo").display(),
         png.display()
+    );
+    Ok(())
+}
+
+fn crosscheck(mjcf: &std::path::Path, out: &std::path::Path) -> Result<()> {
+    use bk_trainer::mujoco::{cross_check, table, tilt};
+    anyhow::ensure!(
+        mjcf.is_file(),
+        "--mjcf {}: no such file (ASAP's G1 MJCF, e.g. ../shared/robots/g1/mjcf/g1_29dof_anneal_23dof.xml)",
+        mjcf.display()
+    );
+    std::fs::create_dir_all(out).with_context(|| out.display().to_string())?;
+    let checks = cross_check(mjcf)?;
+    let text = table(&checks);
+    print!("{text}");
+    std::fs::write(out.join("table.txt"), &text)?;
+    std::fs::write(
+        out.join("crosscheck.json"),
+        serde_json::to_vec(&checks.iter().map(|c| &c.difference).collect::<Vec<_>>())?,
+    )?;
+    for (i, c) in checks.iter().enumerate() {
+        let dt = c.scenario.tick_dt;
+        let series = |f: &dyn Fn(usize) -> f64, n: usize| -> Vec<(f64, f64)> {
+            (0..n).map(|k| ((k + 1) as f64 * dt, f(k))).collect()
+        };
+        let n = c.rapier.q.len().min(c.mujoco.q.len());
+        let (name, curves, marks) = if i < bk_shared::joints::NUM_JOINTS {
+            let target = c.scenario.commands[0].q[i] as f64;
+            (
+                format!("step-{}.png", bk_shared::joints::JOINTS[i].name),
+                vec![
+                    series(&|k| c.rapier.q[k][i], n),
+                    series(&|k| c.mujoco.q[k][i], n),
+                ],
+                vec![target],
+            )
+        } else {
+            let tag = if i == bk_shared::joints::NUM_JOINTS {
+                "one-foot"
+            } else {
+                "squat"
+            };
+            (
+                format!("load-{tag}.png"),
+                vec![
+                    series(&|k| c.rapier.base_position[k][2], n),
+                    series(&|k| c.mujoco.base_position[k][2], n),
+                    series(&|k| tilt(&c.rapier.base_quat[k]), n),
+                    series(&|k| tilt(&c.mujoco.base_quat[k]), n),
+                ],
+                vec![],
+            )
+        };
+        bk_trainer::plot::shared_curves(&curves, &marks, &out.join(&name))?;
+    }
+    println!(
+        "wrote {}: table.txt, crosscheck.json, step-<joint>.png (joint angle, rad, over 0.4 s: orange rapier, blue MuJoCo, dashed the target), load-*.png (orange/blue pelvis height in m, green/red tilt in rad: rapier/MuJoCo)",
+        out.display()
     );
     Ok(())
 }
@@ -881,7 +981,18 @@ fn main() -> Result<()> {
             checkpoint_every,
             seed,
             resume,
-        } => prior_cmd(&out, &preset, iterations, checkpoint_every, seed, resume)?,
+            init,
+            randomisation: r,
+        } => prior_cmd(
+            &out,
+            &preset,
+            iterations,
+            checkpoint_every,
+            seed,
+            resume,
+            init,
+            &r,
+        )?,
         Command::Export { checkpoint, output } => export_cmd(&checkpoint, &output)?,
         Command::Compare {
             out,
@@ -948,6 +1059,7 @@ fn main() -> Result<()> {
             foot_radius,
             json,
         } => calibrate(&data, foot_radius, json)?,
+        Command::Crosscheck { mjcf, out } => crosscheck(&mjcf, &out)?,
         Command::Flight {
             speed,
             elevation_deg,

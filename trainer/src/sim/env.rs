@@ -5,6 +5,7 @@
 //! independent and deterministic, so results do not depend on the thread count.
 
 use super::kick::{BallSetup, Foot, Impact};
+use super::randomisation::Variation;
 use super::world::{G1World, WorldConfig, base_height_and_tilt};
 use crate::model::Model;
 use crate::motion::Motion;
@@ -46,6 +47,10 @@ pub struct KickTask {
     pub fall_height: f32,
     /// Tilt beyond which the robot has fallen, rad.
     pub fall_tilt: f32,
+    /// Policy steps after the window's last frame during which the reference
+    /// holds that frame (phase 1): the robot stands after the follow-through,
+    /// as the runtime keeps the policy running once the reference is over.
+    pub stand_steps: usize,
 }
 
 /// The instep point on the right foot, in the ankle-roll frame.
@@ -163,6 +168,7 @@ impl KickTask {
             kick_direction: heading.inverse() * dir,
             fall_height: 0.45,
             fall_tilt: 1.0,
+            stand_steps: 0,
             motion,
         }
     }
@@ -180,6 +186,17 @@ impl KickTask {
         } else {
             1.0
         }
+    }
+
+    /// The reference frame the policy tracks at episode frame `k`: the window's
+    /// frames, then its last frame held (the stand).
+    pub fn reference_frame(&self, k: usize) -> usize {
+        k.min(self.window.1)
+    }
+
+    /// The frame at which an episode ends: the window's end plus the stand.
+    pub fn episode_end(&self) -> usize {
+        self.window.1 + self.stand_steps
     }
 
     /// The reference joint angles of the kick window (frames `start..=end`), as
@@ -226,6 +243,8 @@ pub enum Termination {
     NonFiniteAction,
     /// The simulation produced a non-finite state.
     NonFiniteState,
+    /// A joint moved faster than its velocity limit.
+    JointSpeed,
 }
 
 /// One environment.
@@ -240,6 +259,16 @@ pub struct KickEnv {
     pub done: Option<Termination>,
     /// The context it was reset with.
     pub context: Context,
+    /// This episode's domain randomisation.
+    pub variation: Variation,
+    /// Policy steps taken.
+    pub steps: usize,
+    /// The action waiting to take effect (one step of latency).
+    pending_action: [f32; ACTION_DIM],
+    /// Largest |q̇| / velocity limit over the joints during the last policy step.
+    pub peak_speed_ratio: f32,
+    noise_rng: SplitMix64,
+    noise: [f32; OBS_DIM],
 }
 
 impl KickEnv {
@@ -250,28 +279,64 @@ impl KickEnv {
 
     /// As [`KickEnv::reset`] with the reference joint velocities scaled by
     /// `velocity_scale` (0: start at rest in the window's first pose, as the
-    /// runtime does after its soft start and hold).
+    /// runtime does after its soft start and hold); the nominal robot and ball.
     pub fn reset_with(task: Arc<KickTask>, context: Context, velocity_scale: f32) -> KickEnv {
+        let nominal = Variation::nominal(task.model.bodies.len(), &task.ball);
+        Self::reset_varied(task, context, velocity_scale, nominal)
+    }
+
+    /// As [`KickEnv::reset_with`] with one episode's domain randomisation.
+    pub fn reset_varied(
+        task: Arc<KickTask>,
+        context: Context,
+        velocity_scale: f32,
+        variation: Variation,
+    ) -> KickEnv {
         let f = &task.motion.frames[task.window.0];
         let tilt_only = heading_of(&f.root_rot).inverse() * f.root_rot;
-        let mut world = G1World::with_base_rotation(&task.model, &task.world, &f.q, tilt_only);
+        let mut world =
+            G1World::with_variation(&task.model, &task.world, &f.q, tilt_only, Some(&variation));
         world.set_joint_velocities(&f.dq.map(|v| v as f32 * velocity_scale));
         let b = world.base_pose().translation;
-        let r = task.ball.ball.radius;
+        let r = variation.ball.ball.radius;
         let center = [
             b.x + (task.ball_nominal.x + context.ball_offset[0]) as f32,
             b.y + (task.ball_nominal.y + context.ball_offset[1]) as f32,
             r as f32,
         ];
-        world.place_ball(task.ball, center);
-        KickEnv {
+        world.place_ball(variation.ball, center);
+        let mut env = KickEnv {
             frame: task.window.0,
             task,
             world,
             prev_action: [0.0; ACTION_DIM],
             done: None,
             context,
+            steps: 0,
+            pending_action: [0.0; ACTION_DIM],
+            peak_speed_ratio: 0.0,
+            noise_rng: SplitMix64::new(variation.noise_seed),
+            noise: [0.0; OBS_DIM],
+            variation,
+        };
+        env.draw_noise();
+        env
+    }
+
+    fn draw_noise(&mut self) {
+        self.noise = [0.0; OBS_DIM];
+        self.variation
+            .add_noise(&mut self.noise_rng, &mut self.noise);
+    }
+
+    /// The observation the policy sees in training: [`KickEnv::observation`]
+    /// plus this step's observation noise (none without randomisation).
+    pub fn noisy_observation(&self) -> [f32; OBS_DIM] {
+        let mut o = self.observation();
+        for (x, n) in o.iter_mut().zip(self.noise) {
+            *x += n;
         }
+        o
     }
 
     /// The previous action (what the observation reports).
@@ -293,7 +358,7 @@ impl KickEnv {
         };
         let omega_b = rot.rotate_inverse(w.to_array());
         let frames = &self.task.motion.frames;
-        let next = (self.frame + 1).min(frames.len() - 1);
+        let next = self.task.reference_frame(self.frame + 1);
         let ref_next: [f32; NUM_JOINTS] = frames[next].q.map(|x| x as f32);
         let (ball_p, ball_v) = match &self.world.ball {
             Some(b) => {
@@ -319,8 +384,10 @@ impl KickEnv {
         o
     }
 
-    /// One policy step: targets = reference frame + 0.25 · action, then four
-    /// physics steps. Returns the termination, if the episode ended.
+    /// One policy step: targets = reference frame + 0.25 · action (the action
+    /// of the step before with one step of latency), then four physics steps
+    /// (a push, if this episode has one now, changes the base velocity first).
+    /// Returns the termination, if the episode ended.
     pub fn step(&mut self, action: &[f32; ACTION_DIM]) -> Option<Termination> {
         if self.done.is_some() {
             return self.done;
@@ -329,24 +396,51 @@ impl KickEnv {
             self.done = Some(Termination::NonFiniteAction);
             return self.done;
         }
-        let origin: [f32; NUM_JOINTS] = self.task.motion.frames[self.frame].q.map(|x| x as f32);
+        let applied = if self.variation.action_delay > 0 {
+            std::mem::replace(&mut self.pending_action, *action)
+        } else {
+            *action
+        };
+        let k = self.task.reference_frame(self.frame);
+        let origin: [f32; NUM_JOINTS] = self.task.motion.frames[k].q.map(|x| x as f32);
         let mut targets = [0.0; NUM_JOINTS];
-        joint_targets(action, &origin, DEFAULT_ACTION_SCALE, &mut targets);
+        joint_targets(&applied, &origin, DEFAULT_ACTION_SCALE, &mut targets);
         self.world.set_targets(&targets);
+        if let Some((at, dv)) = self.variation.push
+            && at == self.steps
+        {
+            let b = &mut self.world.world.bodies[self.world.links[0]];
+            let v = b.linvel();
+            b.set_linvel(
+                rapier3d::glamx::Vec3::new(v.x + dv[0], v.y + dv[1], v.z),
+                true,
+            );
+        }
+        let drives = *self.world.drives();
+        let mut peak = 0.0f32;
         for _ in 0..DECIMATION {
             self.world.step();
+            let dq = self.world.joint_velocities();
+            for (v, d) in dq.iter().zip(&drives) {
+                peak = peak.max(v.abs() / d.velocity_limit);
+            }
         }
+        self.peak_speed_ratio = peak;
         self.prev_action = *action;
         self.frame += 1;
+        self.steps += 1;
+        self.draw_noise();
         let base = self.world.base_pose();
         let finite = base.translation.is_finite()
             && self.world.joint_positions().iter().all(|q| q.is_finite());
         let (h, tilt) = base_height_and_tilt(&base);
-        self.done = if !finite {
+        self.done = if !finite || peak.is_nan() {
             Some(Termination::NonFiniteState)
         } else if h < self.task.fall_height || tilt > self.task.fall_tilt {
             Some(Termination::Fall)
-        } else if self.frame >= self.task.window.1 {
+        } else if peak > 1.0 {
+            Some(Termination::JointSpeed)
+        } else if self.frame >= self.task.episode_end() {
             Some(Termination::WindowEnd)
         } else {
             None
@@ -363,7 +457,7 @@ impl KickEnv {
     /// flag), measured at the first impact; `None` before the ball is touched.
     pub fn response(&self) -> Option<Response> {
         let imp = self.first_impact()?;
-        let r = self.task.ball.ball.radius;
+        let r = self.variation.ball.ball.radius;
         let desired = self.task.desired_strike * r;
         let u = imp.foot_velocity;
         let ut = u - imp.normal * u.dot(&imp.normal);
@@ -398,7 +492,7 @@ impl KickEnv {
             v: (yaw * imp.ball_velocity).into(),
             w: (yaw * imp.ball_spin).into(),
         };
-        let b = &self.task.ball;
+        let b = &self.variation.ball;
         let settings = FlightSettings {
             target_x: distance,
             ground_z: b.ball.radius,

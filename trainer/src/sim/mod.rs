@@ -2,10 +2,14 @@
 //! its aerodynamics and calibrated foot–ball impact ([`kick`]), and batched
 //! kick environments with responses ([`env`]).
 
+pub mod actuator;
 pub mod env;
 pub mod kick;
+pub mod randomisation;
 pub mod world;
 
+pub use actuator::{JointDrive, MotorCommand};
 pub use env::{Context, KickEnv, KickTask, Termination, step_all};
 pub use kick::{BallSetup, Foot, Impact};
-pub use world::{G1World, WorldConfig};
+pub use randomisation::{Randomisation, Variation};
+pub use world::{ActuatorScales, G1World, WorldConfig};

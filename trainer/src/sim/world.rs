@@ -1,8 +1,11 @@
 //! One G1 on a ground plane in rapier3d, built from the [`crate::model::Model`]:
 //! one rigid body per merged link (24), revolute multibody joints (reduced
-//! coordinates, a floating base), PD as rapier's force-based joint motors
-//! (stiffness and damping in N·m/rad, force capped at the effort limit), and a
-//! box sole under each foot in place of the URDF's four 5 mm spheres.
+//! coordinates, a floating base), the robot's actuators ([`super::actuator`]:
+//! the drivers' explicit PD torque every physics step from the newest command,
+//! clipped to the motors' torque–speed envelope, applied as equal and opposite
+//! torques about the joint axis on the child and parent links; the motors'
+//! armature and friction as rapier's per-DoF terms), and a box sole under each
+//! foot in place of the URDF's four 5 mm spheres.
 //!
 //! Why a multibody, and one solver iteration (`cargo bench -p bk-trainer --bench
 //! sim_step`, 2-core VM): an impulse-joint chain costs ≈ 59 µs per step but its
@@ -23,6 +26,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use rapier3d::glamx::{Mat3, Pose3, Quat, Vec3};
 use rapier3d::prelude::*;
 
+use super::actuator::{JointDrive, MotorCommand, g1_drives};
 use super::kick::{BallBody, BallSetup, FEET, Foot, GROUND};
 
 /// World settings.
@@ -44,6 +48,10 @@ pub struct WorldConfig {
     /// default 60 Hz lets the soles rock: the standing robot then leaned or fell
     /// depending on the solver iterations; 240 Hz stood at 1, 2 and 4.
     pub ground_contact_hz: f32,
+    /// The joints' drives (motor envelope, armature, friction), joint-table order.
+    pub drives: [JointDrive; NUM_JOINTS],
+    /// Model the motors' armature and friction (per-DoF engine terms).
+    pub motor_inertia_and_friction: bool,
 }
 
 impl Default for WorldConfig {
@@ -58,6 +66,29 @@ impl Default for WorldConfig {
             sole_center: [0.035, 0.0, -0.015],
             gains: std::array::from_fn(|t| (JOINTS[t].kp, JOINTS[t].kd)),
             ground_contact_hz: 240.0,
+            drives: g1_drives(),
+            motor_inertia_and_friction: true,
+        }
+    }
+}
+
+/// Per-joint scales on the drivers' gains and the motors' strength, joint-table order.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ActuatorScales {
+    /// Factor on each command's kp.
+    pub kp: [f32; NUM_JOINTS],
+    /// Factor on each command's kd.
+    pub kd: [f32; NUM_JOINTS],
+    /// Factor on the torque the motor gives (after the envelope).
+    pub strength: [f32; NUM_JOINTS],
+}
+
+impl Default for ActuatorScales {
+    fn default() -> Self {
+        ActuatorScales {
+            kp: [1.0; NUM_JOINTS],
+            kd: [1.0; NUM_JOINTS],
+            strength: [1.0; NUM_JOINTS],
         }
     }
 }
@@ -72,9 +103,25 @@ pub struct G1World {
     pub joints: Vec<MultibodyJointHandle>,
     /// Model body index of each joint-table joint.
     table_to_body: [usize; NUM_JOINTS],
+    /// The parent link of each joint-table joint.
+    parent_link: [RigidBodyHandle; NUM_JOINTS],
     /// Generalised-coordinate index of each joint-table joint in the multibody.
     assembly: Vec<usize>,
     gains: [(f32, f32); NUM_JOINTS],
+    /// Each joint's axis in its child link's frame.
+    axes: [Vec3; NUM_JOINTS],
+    drives: [JointDrive; NUM_JOINTS],
+    /// The drivers' current commands.
+    commands: [MotorCommand; NUM_JOINTS],
+    /// Per-joint scales of kp, kd and of the torque the motor gives (domain
+    /// randomisation; 1 by default).
+    pub actuator_scales: ActuatorScales,
+    /// The torques applied in the last physics step, N·m.
+    torques: [f32; NUM_JOINTS],
+    /// The fixed ground body.
+    ground: RigidBodyHandle,
+    /// The gantry's pin, while pinned.
+    pin: Option<ImpulseJointHandle>,
     sole: ([f32; 3], [f32; 3]),
     /// The ball, once placed.
     pub ball: Option<BallBody>,
@@ -106,6 +153,61 @@ impl G1World {
         q: &[f64; NUM_JOINTS],
         rotation: UnitQuaternion<f64>,
     ) -> G1World {
+        Self::with_variation(model, cfg, q, rotation, None)
+    }
+
+    /// As [`G1World::with_base_rotation`] with one episode's domain
+    /// randomisation: ground friction, link masses (inertia scaled alike), the
+    /// pelvis's and torso's centres of mass, the actuators' scales. (Pushes,
+    /// latency, noise and the ball are the environment's.)
+    pub fn with_variation(
+        model: &Model,
+        cfg: &WorldConfig,
+        q: &[f64; NUM_JOINTS],
+        rotation: UnitQuaternion<f64>,
+        variation: Option<&super::randomisation::Variation>,
+    ) -> G1World {
+        let q_model = model
+            .q_from_table(q)
+            .expect("a G1 model has every table joint");
+        // Feet on the ground: lowest sole corner at z = 0.
+        let poses0 = model.body_poses(
+            &Isometry3::from_parts(Translation3::identity(), rotation),
+            &q_model,
+        );
+        let sole_bottom = |foot: &str| -> f64 {
+            let f = model.frame(foot).expect("the G1 has ankle-roll links");
+            let p = model.frame_pose(&poses0, f);
+            let [hx, hy, hz] = cfg.sole_half_extents.map(f64::from);
+            let [cx, cy, cz] = cfg.sole_center.map(f64::from);
+            let mut lowest = f64::INFINITY;
+            for sx in [-1.0, 1.0] {
+                for sy in [-1.0, 1.0] {
+                    let c = p * Point3::new(cx + sx * hx, cy + sy * hy, cz - hz);
+                    lowest = lowest.min(c.z);
+                }
+            }
+            lowest
+        };
+        let lowest = sole_bottom("left_ankle_roll_link").min(sole_bottom("right_ankle_roll_link"));
+        let base = Isometry3::from_parts(Translation3::new(0.0, 0.0, -lowest + 1e-3), rotation);
+        Self::with_base(model, cfg, q, &base, variation)
+    }
+
+    /// The world with the pelvis at `base` (world frame), joints at `q`
+    /// (joint-table order), at rest; otherwise as [`G1World::with_variation`].
+    pub fn with_base(
+        model: &Model,
+        cfg: &WorldConfig,
+        q: &[f64; NUM_JOINTS],
+        base: &Isometry3<f64>,
+        variation: Option<&super::randomisation::Variation>,
+    ) -> G1World {
+        let mut cfg = *cfg;
+        if let Some(v) = variation {
+            cfg.ground_friction = v.ground_friction;
+        }
+        let cfg = &cfg;
         let mut world = PhysicsWorld::new();
         world.gravity = Vec3::new(0.0, 0.0, -9.81);
         world.integration_parameters.dt = cfg.dt;
@@ -136,37 +238,29 @@ impl G1World {
         let q_model = model
             .q_from_table(q)
             .expect("a G1 model has every table joint");
-        // Feet on the ground: lowest sole corner at z = 0.
-        let poses0 = model.body_poses(
-            &Isometry3::from_parts(Translation3::identity(), rotation),
-            &q_model,
-        );
-        let sole_bottom = |foot: &str| -> f64 {
-            let f = model.frame(foot).expect("the G1 has ankle-roll links");
-            let p = model.frame_pose(&poses0, f);
-            let [hx, hy, hz] = cfg.sole_half_extents.map(f64::from);
-            let [cx, cy, cz] = cfg.sole_center.map(f64::from);
-            let mut lowest = f64::INFINITY;
-            for sx in [-1.0, 1.0] {
-                for sy in [-1.0, 1.0] {
-                    let c = p * Point3::new(cx + sx * hx, cy + sy * hy, cz - hz);
-                    lowest = lowest.min(c.z);
-                }
-            }
-            lowest
-        };
-        let lowest = sole_bottom("left_ankle_roll_link").min(sole_bottom("right_ankle_roll_link"));
-        let base = Isometry3::from_parts(Translation3::new(0.0, 0.0, -lowest + 1e-3), rotation);
-        let poses = model.body_poses(&base, &q_model);
+        let poses = model.body_poses(base, &q_model);
 
         let mut links = Vec::with_capacity(model.bodies.len());
         for (i, b) in model.bodies.iter().enumerate() {
             let m = &b.mass;
-            let inertia =
-                Mat3::from_cols_array(&std::array::from_fn(|k| m.inertia[(k % 3, k / 3)] as f32));
+            let scale = variation
+                .and_then(|v| v.link_mass_scale.get(i).copied())
+                .unwrap_or(1.0);
+            let shift = match variation {
+                Some(v) if i == 0 => v.com_offset[0],
+                Some(v) if b.name == "torso_link" => v.com_offset[1],
+                _ => [0.0; 3],
+            };
+            let inertia = Mat3::from_cols_array(&std::array::from_fn(|k| {
+                m.inertia[(k % 3, k / 3)] as f32 * scale
+            }));
             let props = MassProperties::with_inertia_matrix(
-                Vec3::new(m.com.x as f32, m.com.y as f32, m.com.z as f32),
-                m.mass as f32,
+                Vec3::new(
+                    m.com.x as f32 + shift[0],
+                    m.com.y as f32 + shift[1],
+                    m.com.z as f32 + shift[2],
+                ),
+                m.mass as f32 * scale,
                 inertia,
             );
             let h = world.insert_body(
@@ -209,15 +303,12 @@ impl G1World {
             // The joint's mechanical range (the table's limits), enforced by the
             // solver, not only on the targets (softly, at one solver iteration:
             // tested).
-            let mut data = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+            // No rapier motor: the actuator's torque is applied explicitly.
+            let data = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
                 .local_frame1(frame1)
                 .local_frame2(frame2)
                 .limits(JointAxis::AngX, [spec.lower, spec.upper])
                 .build();
-            data.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
-            let (kp, kd) = cfg.gains[t];
-            data.set_motor(JointAxis::AngX, q[t] as f32, 0.0, kp, kd);
-            data.set_motor_max_force(JointAxis::AngX, spec.effort_limit);
             let parent = links[b.parent.expect("non-root bodies have parents")];
             let h = world
                 .multibody_joints
@@ -237,20 +328,60 @@ impl G1World {
         let slots_ids: Vec<usize> = slots.iter().map(|(a, _)| *a).collect();
         if let Some((mb, _)) = world.multibody_joints.get_mut(joints[0]) {
             let mut disp = vec![0.0f32; mb.ndofs()];
-            for (a, v) in slots {
+            for &(a, v) in &slots {
                 disp[a] = v;
             }
             mb.apply_displacements(&disp);
             mb.forward_kinematics(&world.bodies, true);
+            if cfg.motor_inertia_and_friction {
+                for (t, &(a, _)) in slots.iter().enumerate() {
+                    let d = &cfg.drives[t];
+                    mb.armature_mut()[a] = d.armature();
+                    mb.damping_mut()[a] = d.viscous_friction();
+                    mb.frictions_mut()[a] = d.static_friction();
+                }
+            }
         }
         let assembly = slots_ids;
+        let axes: [Vec3; NUM_JOINTS] = std::array::from_fn(|t| {
+            let j = model.bodies[table_to_body[t]]
+                .joint
+                .as_ref()
+                .expect("non-root bodies have joints");
+            let a = j.axis.into_inner();
+            Vec3::new(a.x as f32, a.y as f32, a.z as f32)
+        });
+        let parent_link: [RigidBodyHandle; NUM_JOINTS] = std::array::from_fn(|t| {
+            links[model.bodies[table_to_body[t]]
+                .parent
+                .expect("non-root bodies have parents")]
+        });
+        let commands: [MotorCommand; NUM_JOINTS] = std::array::from_fn(|t| MotorCommand {
+            q: q[t] as f32,
+            dq: 0.0,
+            kp: cfg.gains[t].0,
+            kd: cfg.gains[t].1,
+            tau_ff: 0.0,
+        });
         G1World {
             world,
             links,
             joints,
             table_to_body,
+            parent_link,
             assembly,
             gains: cfg.gains,
+            axes,
+            drives: cfg.drives,
+            commands,
+            actuator_scales: variation.map_or_else(ActuatorScales::default, |v| ActuatorScales {
+                kp: v.kp,
+                kd: v.kd,
+                strength: v.strength,
+            }),
+            torques: [0.0; NUM_JOINTS],
+            ground,
+            pin: None,
             sole: (cfg.sole_half_extents, cfg.sole_center),
             ball: None,
             steps: 0,
@@ -265,9 +396,9 @@ impl G1World {
         self.set_joint_motors(q, &[0.0; NUM_JOINTS], &kp, &kd);
     }
 
-    /// Sets each joint's motor to the driver-side PD of a joint command: target
-    /// angle `q` (clamped to the limits), target velocity `dq`, gains `kp`, `kd`
-    /// (joint-table order). The motor's force stays capped at the effort limit.
+    /// Sets each joint's driver to the PD of a joint command: target angle `q`
+    /// (clamped to the limits), target velocity `dq`, gains `kp`, `kd`
+    /// (joint-table order), no feed-forward torque.
     pub fn set_joint_motors(
         &mut self,
         q: &[f32; NUM_JOINTS],
@@ -275,33 +406,102 @@ impl G1World {
         kp: &[f32; NUM_JOINTS],
         kd: &[f32; NUM_JOINTS],
     ) {
-        for (t, h) in self.joints.iter().enumerate() {
-            let link = self
-                .world
-                .multibody_joints
-                .get_mut(*h)
-                .and_then(|(mb, link)| mb.link_mut(link));
-            if let Some(l) = link {
-                l.joint.data.set_motor(
-                    JointAxis::AngX,
-                    JOINTS[t].clamp_position(q[t]),
-                    dq[t],
-                    kp[t].max(0.0),
-                    kd[t].max(0.0),
-                );
-            }
+        self.set_commands(&std::array::from_fn(|t| MotorCommand {
+            q: q[t],
+            dq: dq[t],
+            kp: kp[t],
+            kd: kd[t],
+            tau_ff: 0.0,
+        }));
+    }
+
+    /// Sets each joint's driver command (joint-table order): target angle
+    /// (clamped to the limits), speed, gains (negative ones taken as 0) and
+    /// feed-forward torque. The torque follows every physics step.
+    pub fn set_commands(&mut self, c: &[MotorCommand; NUM_JOINTS]) {
+        for t in 0..NUM_JOINTS {
+            self.commands[t] = MotorCommand {
+                q: JOINTS[t].clamp_position(c[t].q),
+                dq: c[t].dq,
+                kp: c[t].kp.max(0.0),
+                kd: c[t].kd.max(0.0),
+                tau_ff: c[t].tau_ff,
+            };
         }
     }
 
-    /// Pins the pelvis where it is (a kinematic root) or frees it again: for
-    /// playing joint references through PD without a balancing policy.
+    /// The drivers' current commands.
+    pub fn commands(&self) -> &[MotorCommand; NUM_JOINTS] {
+        &self.commands
+    }
+
+    /// The torques the actuators applied in the last physics step, N·m.
+    pub fn applied_torques(&self) -> &[f32; NUM_JOINTS] {
+        &self.torques
+    }
+
+    /// The joints' drives.
+    pub fn drives(&self) -> &[JointDrive; NUM_JOINTS] {
+        &self.drives
+    }
+
+    /// The actuators: each driver's explicit PD torque from the current joint
+    /// state, clipped to its envelope, applied as a torque pair about the joint
+    /// axis (child +τ a, parent −τ a: a generalised force τ on that joint alone).
+    fn apply_actuators(&mut self) {
+        let q = self.joint_positions();
+        let dq = self.joint_velocities();
+        for h in &self.links {
+            self.world.bodies[*h].reset_torques(false);
+        }
+        let s = &self.actuator_scales;
+        for t in 0..NUM_JOINTS {
+            let c = &self.commands[t];
+            let scaled = MotorCommand {
+                kp: c.kp * s.kp[t],
+                kd: c.kd * s.kd[t],
+                ..*c
+            };
+            let tau = if q[t].is_finite() && dq[t].is_finite() {
+                self.drives[t].torque(&scaled, q[t], dq[t]) * s.strength[t]
+            } else {
+                0.0
+            };
+            self.torques[t] = tau;
+            let bi = self.table_to_body[t];
+            let child = self.links[bi];
+            let axis = self.world.bodies[child].rotation() * self.axes[t];
+            self.world.bodies[child].add_torque(axis * tau, true);
+            let parent = self.parent_link[t];
+            self.world.bodies[parent].add_torque(-axis * tau, true);
+        }
+    }
+
+    /// Pins the pelvis where it is, at rest, or frees it again: for playing
+    /// joint references through PD without a balancing policy, and the gantry.
+    /// The pin is a fixed (impulse) joint to the ground; the multibody's root
+    /// stays dynamic. (A kinematic root, what this did before, makes rapier
+    /// 0.36.1 integrate the joint positions twice per step: the speeds are
+    /// right, the angles move twice as far; found against MuJoCo.)
     pub fn set_root_pinned(&mut self, pinned: bool) {
-        let t = if pinned {
-            RigidBodyType::KinematicPositionBased
-        } else {
-            RigidBodyType::Dynamic
-        };
-        self.world.bodies[self.links[0]].set_body_type(t, true);
+        match (pinned, self.pin) {
+            (true, None) => {
+                let pelvis = self.links[0];
+                let at = *self.world.bodies[pelvis].position();
+                let b = &mut self.world.bodies[pelvis];
+                b.set_linvel(Vec3::ZERO, true);
+                b.set_angvel(Vec3::ZERO, true);
+                let joint = FixedJointBuilder::new()
+                    .local_frame1(at)
+                    .local_frame2(Pose3::IDENTITY);
+                self.pin = Some(self.world.insert_impulse_joint(self.ground, pelvis, joint));
+            }
+            (false, Some(h)) => {
+                self.world.remove_impulse_joint(h);
+                self.pin = None;
+            }
+            _ => {}
+        }
     }
 
     /// Places a ball at rest with its centre at `center` (world).
@@ -316,8 +516,10 @@ impl G1World {
         self.links[self.table_to_body[t]]
     }
 
-    /// One physics step, with the ball's forces and the foot–ball impact model.
+    /// One physics step: the actuators' torques, the ball's forces, the step,
+    /// the foot–ball impact model.
     pub fn step(&mut self) {
+        self.apply_actuators();
         if let Some(b) = self.ball.as_mut() {
             b.before_step(&mut self.world);
         }
@@ -392,10 +594,13 @@ impl G1World {
     /// Gains that hold the default pose without a policy: the table's ASAP gains
     /// are too soft for that (ankle kp 20 N·m/rad against a gravity stiffness of
     /// m g h ≈ 110 N·m/rad per ankle; the policy balances). Kp × 5 (kd × √5) and
-    /// ankles 2000 / 10 — for tests and the simulator's idle stance only.
+    /// ankles 300 / 4 — for tests and the simulator's idle stance only. (The
+    /// drivers' PD is explicit at the 5 ms step: stiffer ankles, e.g. 2000 / 10,
+    /// oscillate and throw the robot over; without the motors' armature these
+    /// gains do too.)
     pub fn standing_gains() -> [(f32, f32); NUM_JOINTS] {
         std::array::from_fn(|t| match t {
-            4 | 5 | 10 | 11 => (2000.0, 10.0),
+            4 | 5 | 10 | 11 => (300.0, 4.0),
             _ => (JOINTS[t].kp * 5.0, JOINTS[t].kd * 5f32.sqrt()),
         })
     }
@@ -413,39 +618,67 @@ mod tests {
 
     #[test]
     fn the_solver_keeps_joints_within_their_limits() {
-        // Pinned pelvis; the right ankle pitch's (table 10) motor driven to a
-        // target 1 rad beyond its upper limit (bypassing the target clamp): the
-        // joint stops at the limit.
+        // Pinned pelvis; the right elbow (table 22) pushed towards its upper
+        // limit with the drive's full torque (a feed-forward command): the joint
+        // stops at the limit.
         let model = Model::builtin_g1();
         let mut w = G1World::new(&model, &WorldConfig::default(), &G1World::default_pose());
         w.set_root_pinned(true);
-        let upper = JOINTS[10].upper;
+        let upper = JOINTS[22].upper;
+        let mut c = *w.commands();
+        c[22] = MotorCommand {
+            kp: 0.0,
+            kd: 0.0,
+            tau_ff: 60.0,
+            ..c[22]
+        };
+        w.set_commands(&c);
         let mut highest = f32::MIN;
         for _ in 0..100 {
-            if let Some(l) = w
-                .world
-                .multibody_joints
-                .get_mut(w.joints[10])
-                .and_then(|(mb, link)| mb.link_mut(link))
-            {
-                l.joint
-                    .data
-                    .set_motor(JointAxis::AngX, upper + 1.0, 0.0, 200.0, 2.0);
-            }
             w.step();
-            highest = highest.max(w.joint_positions()[10]);
+            highest = highest.max(w.joint_positions()[22]);
         }
         assert!(
             highest > upper - 0.05,
-            "the motor drove it to the limit ({highest})"
+            "the torque drove it to the limit ({highest})"
         );
-        // With one solver iteration the limit is soft: the full effort (50 N·m)
-        // holds the ankle about 0.3 rad past it; without the limit it reaches
-        // the motor's target, 1 rad past.
+        // The envelope caps 60 N·m at the N5020's 24.8 N·m (at rest, pushing).
+        assert!((w.applied_torques()[22] - 24.8).abs() < 1e-3);
+        // With one solver iteration the limit is soft.
         assert!(
             highest < upper + 0.4,
-            "ankle reached {highest}, limit {upper}"
+            "elbow reached {highest}, limit {upper}"
         );
+    }
+
+    #[test]
+    fn a_torque_pair_turns_its_joint_the_way_it_points() {
+        // Pinned pelvis, no gravity: the right elbow (table 22) from rest under
+        // a constant ±2 N·m, every other joint free (kp = kd = 0): after one
+        // step it turns the way the torque points, at equal and opposite speeds.
+        let model = Model::builtin_g1();
+        let zero = WorldConfig {
+            gains: [(0.0, 0.0); NUM_JOINTS],
+            motor_inertia_and_friction: false,
+            ..WorldConfig::default()
+        };
+        let mut w = G1World::new(&model, &zero, &G1World::default_pose());
+        w.set_root_pinned(true);
+        w.world.gravity = Vec3::ZERO;
+        let mut c = *w.commands();
+        c[22].tau_ff = 2.0;
+        w.set_commands(&c);
+        w.step();
+        let dq = w.joint_velocities();
+        assert!(dq[22] > 0.05, "positive torque, positive speed: {}", dq[22]);
+        // Negative torque: negative speed.
+        let mut w2 = G1World::new(&model, &zero, &G1World::default_pose());
+        w2.set_root_pinned(true);
+        w2.world.gravity = Vec3::ZERO;
+        c[22].tau_ff = -2.0;
+        w2.set_commands(&c);
+        w2.step();
+        assert!((w2.joint_velocities()[22] + dq[22]).abs() < 1e-3 * dq[22]);
     }
 
     #[test]

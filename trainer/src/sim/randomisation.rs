@@ -1,0 +1,284 @@
+//! Domain randomisation, as ASAP and unitree_rl_gym do it: per episode, the
+//! ground's friction, the links' masses and the pelvis's and torso's centres of
+//! mass, the drivers' gain and the motors' strength scales, one policy step of
+//! action latency, pushes, the ball's mass, radius and restitution; per policy
+//! step, observation noise. Every range is in [`Randomisation`] (part of a
+//! run's config), each can be switched off, and every draw comes from the
+//! environment's seeded generator: same seed, same episodes.
+//!
+//! Default ranges and where they come from:
+//!
+//! | what | range | source |
+//! |---|---|---|
+//! | ground friction | 0.5–1.25 | ASAP `domain_rand_base.yaml` |
+//! | link mass | ×0.9–1.1 per link | ASAP ×0.8–1.2 on the base; narrower here on all links |
+//! | pelvis / torso CoM | ±2 cm per axis | ASAP ±10 cm; narrower (the kick is on one foot) |
+//! | kp, kd | ×0.75–1.25 per joint | ASAP |
+//! | motor strength | ×0.9–1.1 per joint | unitree_rl_gym / legged_gym `motor_strength` |
+//! | action latency | 0 or 1 policy step (20 ms), half the episodes each | ASAP 0–2 steps |
+//! | push | one base-velocity kick ≤ 0.3 m/s (horizontal) at a random step, in half the episodes | ASAP ≤ 1 m/s every 5–10 s |
+//! | ball mass, radius | 0.41–0.45 kg, 0.108–0.111 m | IFAB Law 2 (`../shared/data/kick-calibration`) |
+//! | ball restitution | e₀ ± 0.05 | within the boot–ball COR spread of the calibration data |
+//! | observation noise | uniform: q 0.01 rad, q̇ 0.5 rad/s, ω 0.2 rad/s, g 0.05, ball 1 cm / 0.1 m/s | ASAP's noise model (added before scaling), smaller |
+
+use super::BallSetup;
+use crate::rng::SplitMix64;
+use bk_shared::joints::NUM_JOINTS;
+use bk_shared::observation::{
+    BALL_POS, BALL_VEL, BALL_VEL_SCALE, BASE_ANG_VEL, BASE_ANG_VEL_SCALE, JOINT_POS, JOINT_VEL,
+    JOINT_VEL_SCALE, OBS_DIM, PROJECTED_GRAVITY,
+};
+use serde::{Deserialize, Serialize};
+
+/// A closed interval to draw from uniformly.
+pub type Range = (f64, f64);
+
+/// The randomisation ranges; `None` switches a term off.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Randomisation {
+    /// Ground (sole) friction.
+    pub ground_friction: Option<Range>,
+    /// Scale on every link's mass (each link drawn on its own).
+    pub link_mass_scale: Option<Range>,
+    /// Offset of the pelvis's and torso's centres of mass per axis, m.
+    pub com_offset: Option<f64>,
+    /// Scale on the drivers' kp (per joint).
+    pub kp_scale: Option<Range>,
+    /// Scale on the drivers' kd (per joint).
+    pub kd_scale: Option<Range>,
+    /// Scale on the torque each motor gives (per joint).
+    pub motor_strength: Option<Range>,
+    /// Fraction of episodes whose actions take effect one policy step late.
+    pub action_delay_fraction: Option<f64>,
+    /// Push: fraction of episodes pushed once, largest horizontal base-velocity change, m/s.
+    pub push: Option<(f64, f64)>,
+    /// Ball mass, kg.
+    pub ball_mass: Option<Range>,
+    /// Ball radius, m.
+    pub ball_radius: Option<Range>,
+    /// Offset on the contact's low-speed restitution e₀.
+    pub ball_restitution_offset: Option<f64>,
+    /// Observation noise amplitudes (uniform ±): q, q̇, ω, g, ball position, ball velocity.
+    pub observation_noise: Option<[f64; 6]>,
+}
+
+impl Default for Randomisation {
+    fn default() -> Self {
+        Randomisation {
+            ground_friction: Some((0.5, 1.25)),
+            link_mass_scale: Some((0.9, 1.1)),
+            com_offset: Some(0.02),
+            kp_scale: Some((0.75, 1.25)),
+            kd_scale: Some((0.75, 1.25)),
+            motor_strength: Some((0.9, 1.1)),
+            action_delay_fraction: Some(0.5),
+            push: Some((0.5, 0.3)),
+            ball_mass: Some((0.41, 0.45)),
+            ball_radius: Some((0.108, 0.111)),
+            ball_restitution_offset: Some(0.05),
+            observation_noise: Some([0.01, 0.5, 0.2, 0.05, 0.01, 0.1]),
+        }
+    }
+}
+
+impl Randomisation {
+    /// Everything off: the nominal robot, ball and sensors.
+    pub fn off() -> Randomisation {
+        Randomisation {
+            ground_friction: None,
+            link_mass_scale: None,
+            com_offset: None,
+            kp_scale: None,
+            kd_scale: None,
+            motor_strength: None,
+            action_delay_fraction: None,
+            push: None,
+            ball_mass: None,
+            ball_radius: None,
+            ball_restitution_offset: None,
+            observation_noise: None,
+        }
+    }
+
+    /// Draws one episode's variation for a robot of `links` bodies, a ball
+    /// `ball` and episodes of `steps` policy steps.
+    pub fn sample(
+        &self,
+        rng: &mut SplitMix64,
+        links: usize,
+        ball: &BallSetup,
+        steps: usize,
+    ) -> Variation {
+        let mut u = |r: Option<Range>, nominal: f64| match r {
+            Some((a, b)) => a + (b - a) * rng.uniform(),
+            None => nominal,
+        };
+        let ground_friction = u(self.ground_friction, 1.0) as f32;
+        let link_mass_scale = (0..links)
+            .map(|_| u(self.link_mass_scale, 1.0) as f32)
+            .collect();
+        let c = self.com_offset.unwrap_or(0.0);
+        let com = |u: &mut dyn FnMut(Option<Range>, f64) -> f64| {
+            std::array::from_fn(|_| u(Some((-c, c)), 0.0) as f32)
+        };
+        let com_offset = [com(&mut u), com(&mut u)];
+        let kp: [f32; NUM_JOINTS] = std::array::from_fn(|_| u(self.kp_scale, 1.0) as f32);
+        let kd: [f32; NUM_JOINTS] = std::array::from_fn(|_| u(self.kd_scale, 1.0) as f32);
+        let strength: [f32; NUM_JOINTS] =
+            std::array::from_fn(|_| u(self.motor_strength, 1.0) as f32);
+        let delayed = u(Some((0.0, 1.0)), 0.0) < self.action_delay_fraction.unwrap_or(0.0);
+        let push = match self.push {
+            Some((fraction, max)) if u(Some((0.0, 1.0)), 0.0) < fraction => {
+                let step = (u(Some((0.0, steps as f64)), 0.0) as usize).min(steps);
+                let angle = u(Some((0.0, std::f64::consts::TAU)), 0.0);
+                let speed = u(Some((0.0, max)), 0.0);
+                Some((
+                    step,
+                    [(speed * angle.cos()) as f32, (speed * angle.sin()) as f32],
+                ))
+            }
+            _ => None,
+        };
+        let mut ball = *ball;
+        ball.ball.mass = u(self.ball_mass, ball.ball.mass);
+        ball.ball.radius = u(self.ball_radius, ball.ball.radius);
+        if let Some(e) = self.ball_restitution_offset {
+            ball.contact.restitution =
+                (ball.contact.restitution + u(Some((-e, e)), 0.0)).clamp(0.0, 1.0);
+        }
+        Variation {
+            ground_friction,
+            link_mass_scale,
+            com_offset,
+            kp,
+            kd,
+            strength,
+            action_delay: delayed as usize,
+            push,
+            ball,
+            noise: self.observation_noise,
+            noise_seed: rng.next_u64(),
+        }
+    }
+}
+
+/// One episode's draw.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Variation {
+    /// Ground (sole) friction.
+    pub ground_friction: f32,
+    /// Scale on each model body's mass (model body order).
+    pub link_mass_scale: Vec<f32>,
+    /// Offsets of the pelvis's and the torso's centres of mass, m.
+    pub com_offset: [[f32; 3]; 2],
+    /// Per-joint kp scales.
+    pub kp: [f32; NUM_JOINTS],
+    /// Per-joint kd scales.
+    pub kd: [f32; NUM_JOINTS],
+    /// Per-joint motor strength.
+    pub strength: [f32; NUM_JOINTS],
+    /// Policy steps by which actions are late (0 or 1).
+    pub action_delay: usize,
+    /// The push: at which policy step, the horizontal base-velocity change (m/s).
+    pub push: Option<(usize, [f32; 2])>,
+    /// The ball.
+    pub ball: BallSetup,
+    /// Observation noise amplitudes, if any.
+    pub noise: Option<[f64; 6]>,
+    /// Seed of the episode's observation noise.
+    pub noise_seed: u64,
+}
+
+impl Variation {
+    /// The nominal robot: no variation at all.
+    pub fn nominal(links: usize, ball: &BallSetup) -> Variation {
+        Randomisation::off().sample(&mut SplitMix64::new(0), links, ball, 1)
+    }
+
+    /// Adds this episode's observation noise for one step to `obs` (an
+    /// assembled observation: noise is scaled as its segment is), drawing from
+    /// `rng`.
+    pub fn add_noise(&self, rng: &mut SplitMix64, obs: &mut [f32; OBS_DIM]) {
+        let Some([q, dq, w, g, bp, bv]) = self.noise else {
+            return;
+        };
+        let mut add = |range: std::ops::Range<usize>, amp: f64, scale: f32| {
+            for i in range {
+                obs[i] += ((2.0 * rng.uniform() - 1.0) * amp) as f32 * scale;
+            }
+        };
+        add(JOINT_POS, q, 1.0);
+        add(JOINT_VEL, dq, JOINT_VEL_SCALE);
+        add(BASE_ANG_VEL, w, BASE_ANG_VEL_SCALE);
+        add(PROJECTED_GRAVITY, g, 1.0);
+        add(BALL_POS, bp, 1.0);
+        add(BALL_VEL, bv, BALL_VEL_SCALE);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn same_seed_same_draw_and_every_draw_inside_its_range() {
+        let r = Randomisation::default();
+        let ball = BallSetup::default();
+        let a = r.sample(&mut SplitMix64::new(7), 24, &ball, 100);
+        let b = r.sample(&mut SplitMix64::new(7), 24, &ball, 100);
+        assert_eq!(a, b);
+        let mut rng = SplitMix64::new(1);
+        let mut delayed = 0;
+        let mut pushed = 0;
+        for _ in 0..500 {
+            let v = r.sample(&mut rng, 24, &ball, 100);
+            assert!((0.5..=1.25).contains(&v.ground_friction));
+            assert!(v.link_mass_scale.iter().all(|s| (0.9..=1.1).contains(s)));
+            assert!(v.com_offset.iter().flatten().all(|c| c.abs() <= 0.02));
+            assert!(v.kp.iter().chain(&v.kd).all(|s| (0.75..=1.25).contains(s)));
+            assert!(v.strength.iter().all(|s| (0.9..=1.1).contains(s)));
+            assert!((0.41..=0.45).contains(&v.ball.ball.mass));
+            assert!((0.108..=0.111).contains(&v.ball.ball.radius));
+            assert!((v.ball.contact.restitution - ball.contact.restitution).abs() <= 0.05);
+            delayed += v.action_delay;
+            if let Some((step, dv)) = v.push {
+                pushed += 1;
+                assert!(step <= 100 && (dv[0].hypot(dv[1]) as f64) <= 0.3 + 1e-6);
+            }
+        }
+        // about half delayed, about half pushed
+        assert!((200..300).contains(&delayed), "{delayed}");
+        assert!((200..300).contains(&pushed), "{pushed}");
+    }
+
+    #[test]
+    fn off_is_the_nominal_robot() {
+        let ball = BallSetup::default();
+        let v = Variation::nominal(24, &ball);
+        assert_eq!(v.ground_friction, 1.0);
+        assert!(v.link_mass_scale.iter().all(|s| *s == 1.0));
+        assert_eq!(v.com_offset, [[0.0; 3]; 2]);
+        assert_eq!(
+            (v.kp, v.kd, v.strength),
+            ([1.0; NUM_JOINTS], [1.0; NUM_JOINTS], [1.0; NUM_JOINTS])
+        );
+        assert_eq!((v.action_delay, v.push), (0, None));
+        assert_eq!(v.ball, ball);
+        let mut o = [0.5f32; OBS_DIM];
+        v.add_noise(&mut SplitMix64::new(3), &mut o);
+        assert!(o.iter().all(|x| *x == 0.5), "no noise when off");
+    }
+
+    #[test]
+    fn noise_is_scaled_like_its_segment() {
+        let mut r = Randomisation::off();
+        r.observation_noise = Some([0.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
+        let v = r.sample(&mut SplitMix64::new(2), 24, &BallSetup::default(), 10);
+        let mut o = [0.0f32; OBS_DIM];
+        v.add_noise(&mut SplitMix64::new(9), &mut o);
+        // q̇ noise ±1 rad/s, scaled by 0.05; nothing elsewhere.
+        assert!(o[JOINT_VEL].iter().all(|x| x.abs() <= 0.05 + 1e-7));
+        assert!(o[JOINT_VEL].iter().any(|x| x.abs() > 0.01));
+        assert!(o[JOINT_POS].iter().all(|x| *x == 0.0));
+    }
+}
