@@ -16,15 +16,18 @@
 //!
 //! ```text
 //! WaitingForState ──fresh low state──▶ SoftStart ──ramp done──▶ Hold ──Start (or auto)──▶ Running
-//!        ▲                                  ▲                                                  │
-//!        │ Reset                            └────────────── reference motion finished ─────────┘
+//!        ▲
+//!        │ Reset
 //!     Damping ◀── any fault or an operator Stop, from every mode
 //! ```
 //!
 //! The policy's reference timing: at policy step `k` (from 0 when `Running`
 //! starts) the observation carries reference frame `k + 1` (the next step) and
 //! the phase `(k + 1) / (F − 1)`; with [`ActionOrigin::ReferencePose`] the action
-//! is an offset from frame `k`. Soft start ramps to, and `Hold` holds, reference
+//! is an offset from frame `k`. Once the reference is over the policy keeps
+//! running on its last frame (phase 1): the robot stands after the kick, as
+//! the policy was trained to (the table's PD alone cannot hold a G1 up), until
+//! the operator stops it. Soft start ramps to, and `Hold` holds, reference
 //! frame 0 (the default pose when the policy has no reference).
 
 use crate::policy::FrozenPolicy;
@@ -376,15 +379,11 @@ impl Controller {
     fn policy_tick(&mut self) {
         let reference = self.policy.reference();
         let frames = reference.len();
-        if frames > 0 && self.policy_step >= frames {
-            // The reference motion is over: ramp back to the hold pose.
-            self.start_soft_start();
-            return;
-        }
         let (ref_now, ref_next, phase) = if frames == 0 {
             (DEFAULT_POSE, DEFAULT_POSE, 0.0)
         } else {
-            let k = self.policy_step;
+            // Past the reference's end: its last frame, held (the stand).
+            let k = self.policy_step.min(frames - 1);
             let next = (k + 1).min(frames - 1);
             let phase = if frames > 1 {
                 next as f32 / (frames - 1) as f32
@@ -422,7 +421,7 @@ impl Controller {
             &mut self.q_target,
         );
         self.prev_action = self.action;
-        self.policy_step += 1;
+        self.policy_step = self.policy_step.saturating_add(1);
     }
 
     /// Writes the joint command and the status record for this tick.

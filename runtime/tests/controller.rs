@@ -9,7 +9,7 @@ use bk_shared::ipc::{
     BallState, CommandMode, JointCommand, LowState, OperatorAction, RuntimeMode, fault,
 };
 use bk_shared::joints::{DEFAULT_POSE, JOINTS, NUM_JOINTS};
-use bk_shared::observation::{OBS_DIM, ObservationInput, assemble};
+use bk_shared::observation::{OBS_DIM, ObservationInput, REF_JOINT_POS, REF_PHASE, assemble};
 use bk_shared::rotation::Quat;
 
 const WIDTHS: [usize; 4] = [OBS_DIM, 32, 32, ACTION_DIM];
@@ -129,7 +129,7 @@ fn waits_then_soft_starts_from_the_measured_pose_then_holds() {
 }
 
 #[test]
-fn runs_the_policy_every_fourth_tick_then_returns_to_hold() {
+fn runs_the_policy_every_fourth_tick_then_stands_on_the_last_frame() {
     let mut c = controller(true, 12);
     let mut obs_changes = Vec::new();
     let mut last_obs = *c.observation();
@@ -154,9 +154,16 @@ fn runs_the_policy_every_fourth_tick_then_returns_to_hold() {
         obs_changes.windows(2).all(|w| w[1] - w[0] == 4),
         "{obs_changes:?}"
     );
-    // 12 reference frames = 12 policy steps, then a soft start back to Hold.
-    assert_eq!(obs_changes.len(), 12);
-    assert_eq!(*modes.last().unwrap(), RuntimeMode::Hold as u32);
+    // 12 reference frames, then the policy keeps running on the last one
+    // (phase 1): the stand after the kick.
+    assert!(obs_changes.len() > 12, "{obs_changes:?}");
+    assert_eq!(*modes.last().unwrap(), RuntimeMode::Running as u32);
+    let o = c.observation();
+    assert_eq!(o[REF_PHASE.start], 1.0);
+    let last = reference(12)[11];
+    for (j, x) in o[REF_JOINT_POS].iter().enumerate() {
+        assert!((x - (last[j] - DEFAULT_POSE[j])).abs() < 1e-6);
+    }
 }
 
 #[test]
