@@ -10,6 +10,8 @@
 //! - [`channels`]: the channel layout both share;
 //! - [`demo`] (`bk-demo`): sim, runtime and recorder together, one kick, its figures;
 //! - [`hil`]: `bk-replay --hil`, a recording fed into a running runtime;
+//! - [`sim2sim`] (`bk-sim2sim`): one kick through the runtime's controller in
+//!   lock-step with our rapier G1 or MuJoCo's, the figures side by side;
 //! - `bk-replay`: a recording through the runtime's own loop
 //!   ([`bk_runtime::replay`]), compared bit-exactly.
 #![deny(missing_docs)]
@@ -20,6 +22,7 @@ pub mod hil;
 pub mod log;
 pub mod record;
 pub mod sim;
+pub mod sim2sim;
 
 /// A flag raised by SIGINT or SIGTERM, for the binaries' clean stops.
 pub fn stop_on_signals() -> std::io::Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {

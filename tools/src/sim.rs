@@ -149,24 +149,19 @@ impl SimG1 {
         }
     }
 
+    /// Where the ball goes, relative to the pelvis, when the gantry lets go.
+    pub fn set_ball_from_pelvis(&mut self, offset: [f32; 2]) {
+        self.ball_from_pelvis = Some(offset);
+    }
+
     /// Lets go of the gantry: the robot, at rest in its current joint angles, is
     /// set down on its left (support) foot — pelvis tilted so that sole is flat,
     /// the lowest sole corner on the ground — with the current motor commands,
     /// and the ball is put down.
     pub fn release(&mut self) {
         let q: [f64; NUM_JOINTS] = self.world.joint_positions().map(f64::from);
-        let qm = self.model.q_from_table(&q).expect("G1");
-        let poses = self.model.body_poses(&Isometry3::identity(), &qm);
-        let left = self
-            .model
-            .frame("left_ankle_roll_link")
-            .expect("the G1 has a left foot");
-        let r_foot = self.model.frame_pose(&poses, left).rotation;
-        let r = r_foot.inverse();
-        let (_, _, yaw) = r.euler_angles();
-        let base_rot = UnitQuaternion::from_euler_angles(0.0, 0.0, -yaw) * r;
         let steps = self.world.steps;
-        let mut world = G1World::with_base_rotation(&self.model, &self.cfg, &q, base_rot);
+        let mut world = set_down_on_left_foot(&self.model, &self.cfg, &q);
         world.steps = steps;
         if let Some(mut c) = self.pending_ball.take() {
             if let Some([dx, dy]) = self.ball_from_pelvis {
@@ -305,6 +300,21 @@ impl SimG1 {
         }
         t
     }
+}
+
+/// The robot at rest in joint angles `q`, set down on its left (support) foot:
+/// the pelvis tilted so that sole is flat, the lowest sole corner on the
+/// ground (how the gantry lets go).
+pub fn set_down_on_left_foot(model: &Model, cfg: &WorldConfig, q: &[f64; NUM_JOINTS]) -> G1World {
+    let qm = model.q_from_table(q).expect("G1");
+    let poses = model.body_poses(&Isometry3::identity(), &qm);
+    let left = model
+        .frame("left_ankle_roll_link")
+        .expect("the G1 has a left foot");
+    let r = model.frame_pose(&poses, left).rotation.inverse();
+    let (_, _, yaw) = r.euler_angles();
+    let base_rot = UnitQuaternion::from_euler_angles(0.0, 0.0, -yaw) * r;
+    G1World::with_base_rotation(model, cfg, q, base_rot)
 }
 
 /// How the simulator keeps time.
@@ -453,6 +463,7 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use bk_shared::joints::JOINTS;
 
     #[test]
     fn sensors_report_the_standing_robot_and_the_ball_ahead() {
@@ -493,10 +504,9 @@ mod tests {
         for _ in 0..50 {
             sim.step();
         }
-        assert!(
-            (sim.world.base_pose().translation.z - z0).abs() < 1e-6,
-            "pinned"
-        );
+        // (a fixed impulse joint: held to within millimetres)
+        let sag = (sim.world.base_pose().translation.z - z0).abs();
+        assert!(sag < 0.003, "pinned: moved {sag} m");
         sim.release();
         let base = sim.world.base_pose().translation;
         let t = sim.truth(0);
@@ -533,5 +543,33 @@ mod tests {
         assert!((q[22] - c.q[22]).abs() < 0.05, "{} vs {}", q[22], c.q[22]);
         let s = sim.low_state(0, 0);
         assert!(s.joint_torque.iter().all(|t| t.is_finite()));
+    }
+
+    #[test]
+    fn torque_commands_drive_the_motors_and_the_torque_estimate_reports_them() {
+        let mut sim = SimG1::new(&SimSetup {
+            pin_pelvis: true,
+            place_ball: false,
+            ..SimSetup::default()
+        });
+        let before = sim.world.joint_positions()[22];
+        let mut c = JointCommand::new();
+        c.mode = CommandMode::Torque as u32;
+        c.tau_ff[22] = 3.0;
+        for _ in 0..20 {
+            sim.apply(&c);
+            sim.step();
+        }
+        let q = sim.world.joint_positions()[22];
+        assert!(q > before + 0.05, "the elbow turned with the torque: {before} -> {q}");
+        assert_eq!(sim.torque_commands, 20);
+        // The driver's torque estimate is what the actuator applied.
+        let s = sim.low_state(0, 0);
+        assert!((s.joint_torque[22] - 3.0).abs() < 1e-6, "{}", s.joint_torque[22]);
+        // A non-finite feed-forward torque applies nothing.
+        c.tau_ff[22] = f32::NAN;
+        sim.apply(&c);
+        sim.step();
+        assert_eq!(sim.low_state(0, 0).joint_torque[22], 0.0);
     }
 }

@@ -168,8 +168,9 @@ pub struct Tally {
 
 /// The kick task on the embedded reference with the table's PD gains (the
 /// runtime's) on the robot's actuators: a window from 0.5 s before the
-/// reference strike to 1.1 s after (the kicking foot is back on the ground and
-/// settled), then 0.5 s standing in the window's last pose.
+/// reference strike to 0.9 s after (the kicking foot back on the ground), a
+/// 0.4 s return to the default stance ([`KickTask::return_to`]), then 0.5 s
+/// standing in it.
 pub fn default_task() -> Arc<KickTask> {
     let mut task = KickTask::new(
         Model::builtin_g1(),
@@ -177,8 +178,9 @@ pub fn default_task() -> Arc<KickTask> {
         BallSetup::default(),
         &Motion::embedded_kick(),
         0.5,
-        1.1,
-    );
+        0.9,
+    )
+    .return_to(&bk_shared::joints::DEFAULT_POSE.map(f64::from), 20);
     task.stand_steps = 25;
     Arc::new(task)
 }

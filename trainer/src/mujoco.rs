@@ -133,7 +133,8 @@ pub enum MujocoError {
     Output(String),
 }
 
-fn drives(cfg: &WorldConfig) -> Vec<DriveSpec> {
+/// The drives of `cfg` as the MuJoCo scripts take them.
+pub fn drive_specs(cfg: &WorldConfig) -> Vec<DriveSpec> {
     cfg.drives
         .iter()
         .zip(&JOINTS)
@@ -190,7 +191,7 @@ fn scenario_at(
         dq0: vec![0.0; NUM_JOINTS],
         tick_dt: cfg.dt as f64,
         physics_dt: 0.001,
-        drives: drives(cfg),
+        drives: drive_specs(cfg),
         motor_inertia_and_friction: cfg.motor_inertia_and_friction,
         sole_half_extents: cfg.sole_half_extents,
         sole_center: cfg.sole_center,

@@ -175,6 +175,55 @@ impl KickTask {
 }
 
 impl KickTask {
+    /// Ends the window with a return to `pose` over `steps` policy steps: the
+    /// frames after the window's last are dropped and replaced by joint angles
+    /// blended (smoothstep) from that frame to `pose`, the pelvis turning
+    /// upright about its heading and moving to the height that keeps the lower
+    /// sole on the ground; the window then ends on `pose` (what the stand
+    /// holds). The kick reference's own last frames are not a balanced stance
+    /// on this model (held with stiff gains they topple; the default pose stands).
+    pub fn return_to(mut self, pose: &[f64; NUM_JOINTS], steps: usize) -> KickTask {
+        let end = self.window.1;
+        self.motion.frames.truncate(end + 1);
+        let last = self.motion.frames[end];
+        let upright = heading_of(&last.root_rot);
+        let dt = 1.0 / self.motion.rate_hz;
+        let right = self.model.frame("right_ankle_roll_link").expect("G1");
+        let left = self.model.frame("left_ankle_roll_link").expect("G1");
+        let lowest = |root: &Isometry3<f64>, q: &[f64; NUM_JOINTS]| -> f64 {
+            let poses = self
+                .model
+                .body_poses(root, &self.model.q_from_table(q).expect("G1"));
+            [left, right]
+                .iter()
+                .map(|f| (self.model.frame_pose(&poses, f) * Point3::origin()).z)
+                .fold(f64::INFINITY, f64::min)
+        };
+        let ground = lowest(
+            &Isometry3::from_parts(Translation3::from(last.root_pos), last.root_rot),
+            &last.q,
+        );
+        for k in 1..=steps {
+            let u = k as f64 / steps as f64;
+            let w = u * u * (3.0 - 2.0 * u);
+            let q: [f64; NUM_JOINTS] =
+                std::array::from_fn(|j| last.q[j] + w * (pose[j] - last.q[j]));
+            let rot = last.root_rot.slerp(&upright, w);
+            let mut root = Isometry3::from_parts(Translation3::from(last.root_pos), rot);
+            root.translation.vector.z += ground - lowest(&root, &q);
+            let prev = *self.motion.frames.last().expect("frames");
+            self.motion.frames.push(crate::motion::Frame {
+                time: prev.time + dt,
+                root_pos: root.translation.vector,
+                root_rot: rot,
+                q,
+                dq: std::array::from_fn(|j| (q[j] - prev.q[j]) / dt),
+            });
+        }
+        self.window.1 = self.motion.frames.len() - 1;
+        self
+    }
+
     /// The phase of reference frame `k` within the kick window, `(k − start) /
     /// (end − start)`: the runtime plays the window as the policy file's
     /// reference ([`KickTask::window_reference`]) and computes the same phase
@@ -483,28 +532,48 @@ impl KickEnv {
     /// ([`crate::flight`]) in a frame whose +x is the intended kick direction,
     /// to the target plane `distance` m ahead or to the ground.
     pub fn flight(&self, distance: f64) -> Option<crate::flight::Flight> {
-        use crate::flight::{BallState, FlightSettings, fly};
         let imp = self.first_impact()?;
-        let d = self.task.kick_direction;
-        let yaw = UnitQuaternion::from_euler_angles(0.0, 0.0, -d.y.atan2(d.x));
-        let start = BallState {
-            p: [0.0, 0.0, imp.ball_position.z],
-            v: (yaw * imp.ball_velocity).into(),
-            w: (yaw * imp.ball_spin).into(),
-        };
-        let b = &self.variation.ball;
-        let settings = FlightSettings {
-            target_x: distance,
-            ground_z: b.ball.radius,
-            ..FlightSettings::default()
-        };
-        // Kicked along the ground (the reference kicks are ground passes), the
-        // ball rolls; kicked upwards, it flies.
-        Some(if start.v[2] > 0.2 {
-            fly(&b.ball, &b.aero, &settings, start)
-        } else {
-            crate::flight::roll(&b.ball, &b.aero, &settings, start)
-        })
+        Some(flight_of(
+            &self.variation.ball,
+            &self.task.kick_direction,
+            imp.ball_position.z,
+            &imp.ball_velocity,
+            &imp.ball_spin,
+            distance,
+        ))
+    }
+}
+
+/// The flight of a ball launched at height `z` with `velocity` and `spin`
+/// (world frame), integrated alone ([`crate::flight`]) in a frame whose +x is
+/// `kick_direction`, to the target plane `distance` m ahead or to the ground:
+/// kicked along the ground (the reference kicks are ground passes) it rolls,
+/// kicked upwards it flies.
+pub fn flight_of(
+    ball: &BallSetup,
+    kick_direction: &Vector3<f64>,
+    z: f64,
+    velocity: &Vector3<f64>,
+    spin: &Vector3<f64>,
+    distance: f64,
+) -> crate::flight::Flight {
+    use crate::flight::{BallState, FlightSettings, fly};
+    let d = kick_direction;
+    let yaw = UnitQuaternion::from_euler_angles(0.0, 0.0, -d.y.atan2(d.x));
+    let start = BallState {
+        p: [0.0, 0.0, z],
+        v: (yaw * velocity).into(),
+        w: (yaw * spin).into(),
+    };
+    let settings = FlightSettings {
+        target_x: distance,
+        ground_z: ball.ball.radius,
+        ..FlightSettings::default()
+    };
+    if start.v[2] > 0.2 {
+        fly(&ball.ball, &ball.aero, &settings, start)
+    } else {
+        crate::flight::roll(&ball.ball, &ball.aero, &settings, start)
     }
 }
 

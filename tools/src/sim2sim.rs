@@ -1,0 +1,628 @@
+//! Sim-to-sim: one kick through the runtime's own controller
+//! ([`bk_runtime::Controller`], the code `bk-runtime` runs every tick), in
+//! lock-step with a simulated G1 — ours (rapier, [`crate::sim::SimG1`]) or
+//! MuJoCo (ASAP's G1 MJCF, the embedded `mujoco/g1_live.py` over a pipe) —
+//! started as `bk-demo` starts it: the robot on a gantry through the soft start
+//! and hold, let go on a flat left foot when the runtime runs the policy, the
+//! ball put where training puts it relative to the pelvis. Both engines get the
+//! same driver commands every 5 ms and apply the same actuator law (explicit PD,
+//! the motors' envelope, armature and friction); they differ in their
+//! integrators and contacts (rapier: stiff soles, our calibrated foot–ball
+//! impact model; MuJoCo: its soft contacts, the ball a free sphere).
+
+use crate::sim::{SimG1, SimSetup, set_down_on_left_foot};
+use bk_firmware_config::{DeploymentConfig, G1_SIM_TOML};
+use bk_runtime::{Controller, ControllerConfig, FrozenPolicy, TickInputs};
+use bk_shared::ipc::{BallState, CommandMode, JointCommand, LowState, RuntimeMode};
+use bk_shared::joints::{JOINTS, NUM_JOINTS};
+use bk_shared::rotation::{Quat, point_in_base, velocity_in_base};
+use bk_trainer::model::Model;
+use bk_trainer::sim::{BallSetup, Foot, WorldConfig, env::flight_of};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+
+/// The MuJoCo side, embedded.
+pub const SCRIPT: &str = include_str!("../mujoco/g1_live.py");
+
+/// Why a run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum Sim2SimError {
+    /// The policy file.
+    #[error(transparent)]
+    Policy(#[from] bk_runtime::policy::PolicyLoadError),
+    /// A file.
+    #[error("{path}: {source}")]
+    Io {
+        /// File.
+        path: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// The MuJoCo process.
+    #[error("MuJoCo (python3 with the `mujoco` package, `pip install mujoco==4.0.1`): {0}")]
+    Mujoco(String),
+}
+
+/// What a plant reports after each tick.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlantState {
+    /// Simulated time, s.
+    #[serde(default)]
+    pub t: f64,
+    /// Joint angles (joint-table order), rad.
+    pub q: Vec<f64>,
+    /// Joint speeds, rad/s.
+    pub dq: Vec<f64>,
+    /// Torques applied, N·m.
+    pub tau: Vec<f64>,
+    /// Pelvis position, m.
+    pub base_position: [f64; 3],
+    /// Pelvis orientation (w, x, y, z).
+    pub base_quat: [f64; 4],
+    /// Pelvis velocity (world), m/s.
+    pub base_velocity: [f64; 3],
+    /// Pelvis angular velocity in the pelvis frame (the IMU's gyro), rad/s.
+    pub gyro: [f64; 3],
+    /// Specific force in the pelvis frame (the IMU's accelerometer), m/s².
+    pub accel: [f64; 3],
+    /// Ball centre (world), m.
+    pub ball_position: [f64; 3],
+    /// Ball velocity (world), m/s.
+    pub ball_velocity: [f64; 3],
+    /// Ball angular velocity (world), rad/s.
+    pub ball_spin: [f64; 3],
+    /// The first foot–ball contact, if any.
+    pub first_contact: Option<FirstContact>,
+}
+
+/// The first foot–ball contact.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FirstContact {
+    /// `left` or `right`.
+    pub foot: String,
+    /// The foot's velocity then (world), m/s.
+    pub foot_velocity: [f64; 3],
+}
+
+/// A simulated G1 one tick at a time.
+pub trait Plant {
+    /// Its name.
+    fn name(&self) -> String;
+    /// The state now.
+    fn state(&self) -> PlantState;
+    /// Applies `c` for one 5 ms tick.
+    fn step(&mut self, c: &JointCommand) -> Result<(), Sim2SimError>;
+    /// Lets go of the gantry: the robot, at rest in joint angles `q`, on a flat
+    /// left foot, the ball at `ball_from_pelvis` (x, y) from the pelvis.
+    fn release(&mut self, ball_from_pelvis: [f64; 2]) -> Result<(), Sim2SimError>;
+}
+
+/// Our rapier G1 ([`SimG1`], as `bk-sim --gantry` runs it).
+pub struct Rapier {
+    sim: SimG1,
+    prev_base_velocity: [f64; 3],
+}
+
+impl Rapier {
+    /// On the gantry, the ball away until released.
+    pub fn new() -> Rapier {
+        Rapier {
+            sim: SimG1::new(&SimSetup {
+                gantry: true,
+                ball_from_pelvis: Some([0.0, 0.0]),
+                ..SimSetup::default()
+            }),
+            prev_base_velocity: [0.0; 3],
+        }
+    }
+}
+
+impl Default for Rapier {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+fn v3(v: rapier3d::glamx::Vec3) -> [f64; 3] {
+    [v.x as f64, v.y as f64, v.z as f64]
+}
+
+impl Plant for Rapier {
+    fn name(&self) -> String {
+        "rapier3d 0.36".into()
+    }
+
+    fn state(&self) -> PlantState {
+        let w = &self.sim.world;
+        let b = w.base_pose();
+        let (v, _) = w.base_velocity();
+        let low = self.sim.low_state(0, 0);
+        let mut s = PlantState {
+            t: w.steps as f64 * crate::sim::DT,
+            q: w.joint_positions().iter().map(|x| *x as f64).collect(),
+            dq: w.joint_velocities().iter().map(|x| *x as f64).collect(),
+            tau: w.applied_torques().iter().map(|x| *x as f64).collect(),
+            base_position: v3(b.translation),
+            base_quat: [
+                b.rotation.w as f64,
+                b.rotation.x as f64,
+                b.rotation.y as f64,
+                b.rotation.z as f64,
+            ],
+            base_velocity: v3(v),
+            gyro: low.imu_ang_vel.map(f64::from),
+            accel: low.imu_accel.map(f64::from),
+            ..PlantState::default()
+        };
+        let _ = self.prev_base_velocity;
+        if let Some(ball) = w.ball.as_ref() {
+            let body = &w.world.bodies[ball.handle];
+            s.ball_position = v3(body.translation());
+            s.ball_velocity = v3(body.linvel());
+            s.ball_spin = v3(body.angvel());
+            s.first_contact = ball.impacts.first().map(|i| FirstContact {
+                foot: if i.foot == Foot::Right {
+                    "right"
+                } else {
+                    "left"
+                }
+                .into(),
+                foot_velocity: i.foot_velocity.into(),
+            });
+        }
+        s
+    }
+
+    fn step(&mut self, c: &JointCommand) -> Result<(), Sim2SimError> {
+        self.sim.apply(c);
+        self.sim.step();
+        Ok(())
+    }
+
+    fn release(&mut self, ball_from_pelvis: [f64; 2]) -> Result<(), Sim2SimError> {
+        self.sim
+            .set_ball_from_pelvis([ball_from_pelvis[0] as f32, ball_from_pelvis[1] as f32]);
+        self.sim.release();
+        Ok(())
+    }
+}
+
+/// MuJoCo on ASAP's G1 MJCF, as a child process.
+pub struct Mujoco {
+    child: Child,
+    stdin: ChildStdin,
+    stdout: BufReader<ChildStdout>,
+    state: PlantState,
+    dir: PathBuf,
+    model: Model,
+    cfg: WorldConfig,
+}
+
+#[derive(Serialize)]
+struct Init<'a> {
+    mjcf: &'a Path,
+    drives: Vec<bk_trainer::mujoco::DriveSpec>,
+    sole_half_extents: [f32; 3],
+    sole_center: [f32; 3],
+    ground_friction: f32,
+    physics_dt: f64,
+    tick_dt: f64,
+    base_position: [f64; 3],
+    base_quat: [f64; 4],
+    q0: Vec<f64>,
+    ball: InitBall,
+}
+
+#[derive(Serialize)]
+struct InitBall {
+    radius: f64,
+    mass: f64,
+    inertia_factor: f64,
+    friction: f64,
+    solref: [f64; 2],
+}
+
+impl Mujoco {
+    /// Starts MuJoCo on `mjcf` with the robot on the gantry in the default pose.
+    pub fn new(mjcf: &Path) -> Result<Mujoco, Sim2SimError> {
+        let dir = std::env::temp_dir().join(format!("bk-sim2sim-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).map_err(|source| Sim2SimError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+        let script = dir.join("g1_live.py");
+        std::fs::write(&script, SCRIPT).map_err(|source| Sim2SimError::Io {
+            path: script.clone(),
+            source,
+        })?;
+        let mut child = Command::new("python3")
+            .arg(&script)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .map_err(|e| Sim2SimError::Mujoco(format!("python3: {e}")))?;
+        let stdin = child.stdin.take().expect("piped");
+        let stdout = BufReader::new(child.stdout.take().expect("piped"));
+        let cfg = WorldConfig::default();
+        let ball = BallSetup::default();
+        let mjcf = std::fs::canonicalize(mjcf).map_err(|source| Sim2SimError::Io {
+            path: mjcf.to_path_buf(),
+            source,
+        })?;
+        let init = Init {
+            mjcf: &mjcf,
+            drives: bk_trainer::mujoco::drive_specs(&cfg),
+            sole_half_extents: cfg.sole_half_extents,
+            sole_center: cfg.sole_center,
+            ground_friction: cfg.ground_friction,
+            physics_dt: 0.001,
+            tick_dt: crate::sim::DT,
+            // The MJCF's reference pose: where its gantry weld holds the pelvis.
+            base_position: [0.0, 0.0, 0.793],
+            base_quat: [1.0, 0.0, 0.0, 0.0],
+            q0: bk_shared::joints::DEFAULT_POSE
+                .iter()
+                .map(|x| *x as f64)
+                .collect(),
+            ball: InitBall {
+                radius: ball.ball.radius,
+                mass: ball.ball.mass,
+                inertia_factor: ball.ball.inertia_factor,
+                friction: ball.contact.friction,
+                // A lively ball: 5 ms time constant, damping ratio 0.1 (MuJoCo's
+                // default 0.02 / 1 makes it a bean bag).
+                solref: [0.005, 0.1],
+            },
+        };
+        let mut m = Mujoco {
+            child,
+            stdin,
+            stdout,
+            state: PlantState::default(),
+            dir,
+            model: Model::builtin_g1(),
+            cfg,
+        };
+        m.request(&serde_json::json!({ "init": init }))?;
+        Ok(m)
+    }
+
+    fn request(&mut self, req: &serde_json::Value) -> Result<(), Sim2SimError> {
+        let e = |e: std::io::Error| Sim2SimError::Mujoco(e.to_string());
+        writeln!(self.stdin, "{req}").map_err(e)?;
+        self.stdin.flush().map_err(e)?;
+        let mut line = String::new();
+        let n = self.stdout.read_line(&mut line).map_err(e)?;
+        if n == 0 {
+            return Err(Sim2SimError::Mujoco(
+                "the MuJoCo process ended (its error is above)".into(),
+            ));
+        }
+        self.state = serde_json::from_str(&line)
+            .map_err(|e| Sim2SimError::Mujoco(format!("its answer: {e}")))?;
+        Ok(())
+    }
+}
+
+impl Drop for Mujoco {
+    fn drop(&mut self) {
+        let _ = writeln!(self.stdin, "{{\"quit\": {{}}}}");
+        let _ = self.stdin.flush();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+impl Plant for Mujoco {
+    fn name(&self) -> String {
+        "MuJoCo 4.0.1".into()
+    }
+
+    fn state(&self) -> PlantState {
+        self.state.clone()
+    }
+
+    fn step(&mut self, c: &JointCommand) -> Result<(), Sim2SimError> {
+        let zero = [0.0f32; NUM_JOINTS];
+        let q = self.state.q.iter().map(|x| *x as f32).collect::<Vec<_>>();
+        // The driver modes, as the rapier driver applies them.
+        let (tq, dq, kp, kd, tau): DriverFields = match CommandMode::from_code(c.mode) {
+            Some(CommandMode::DriverPd) => (c.q.to_vec(), c.dq, c.kp, c.kd, c.tau_ff),
+            Some(CommandMode::Damping) => (q, zero, zero, c.kd, zero),
+            Some(CommandMode::Torque) => (q, zero, zero, zero, c.tau_ff),
+            Some(CommandMode::Passive) | None => (q, zero, zero, zero, zero),
+        };
+        let tq: Vec<f32> = tq
+            .iter()
+            .enumerate()
+            .map(|(t, v)| JOINTS[t].clamp_position(*v))
+            .collect();
+        self.request(&serde_json::json!({ "step": {
+            "q": tq, "dq": dq.to_vec(), "kp": kp.to_vec(), "kd": kd.to_vec(), "tau_ff": tau.to_vec(),
+        }}))
+    }
+
+    fn release(&mut self, ball_from_pelvis: [f64; 2]) -> Result<(), Sim2SimError> {
+        let q: [f64; NUM_JOINTS] = std::array::from_fn(|t| self.state.q[t]);
+        let w = set_down_on_left_foot(&self.model, &self.cfg, &q);
+        let b = w.base_pose();
+        let r = BallSetup::default().ball.radius;
+        let ball = [
+            b.translation.x as f64 + ball_from_pelvis[0],
+            b.translation.y as f64 + ball_from_pelvis[1],
+            r,
+        ];
+        self.request(&serde_json::json!({ "release": {
+            "base_position": [b.translation.x, b.translation.y, b.translation.z],
+            "base_quat": [b.rotation.w, b.rotation.x, b.rotation.y, b.rotation.z],
+            "q": q.to_vec(),
+            "ball": ball,
+        }}))
+    }
+}
+
+/// A command's fields as the driver applies them: q, dq, kp, kd, τ_ff.
+type DriverFields = (
+    Vec<f32>,
+    [f32; NUM_JOINTS],
+    [f32; NUM_JOINTS],
+    [f32; NUM_JOINTS],
+    [f32; NUM_JOINTS],
+);
+
+/// One kick's figures.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sim2SimReport {
+    /// The engine.
+    pub engine: String,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Ticks in `Running` (the policy).
+    pub running_ticks: u64,
+    /// Whether the runtime faulted (entered `Damping`), and its fault flags.
+    pub faults: u32,
+    /// Seconds after release of the first fault, if any.
+    pub fault_after_s: Option<f64>,
+    /// Lowest pelvis height after release, m.
+    pub min_pelvis_height: f64,
+    /// Pelvis height and tilt (rad) at the end.
+    pub final_pelvis: (f64, f64),
+    /// Standing at the end (pelvis above 0.6 m, tilt under 0.5 rad).
+    pub standing: bool,
+    /// The first foot on the ball (`right`, `left`, `none`).
+    pub first_foot: String,
+    /// The kicking foot's speed at the first contact, m/s.
+    pub foot_speed: f64,
+    /// The ball's velocity after the contact (world), m/s.
+    pub ball_velocity: [f64; 3],
+    /// Its spin then (world), rad/s.
+    pub ball_spin: [f64; 3],
+    /// Bow and heading change of its flight (our flight model), m and degrees.
+    pub bow_m: f64,
+    /// Heading change, degrees.
+    pub heading_change_deg: f64,
+    /// Per joint (joint-table order): peak |q̇| after release, rad/s.
+    pub peak_joint_speed: Vec<f64>,
+    /// RMS of command − measured angle while running, rad.
+    pub tracking_rms: f64,
+    /// The largest |command − measured| while running, rad.
+    pub tracking_max: f64,
+}
+
+/// The state as the robot's sensors report it.
+fn low_state(s: &PlantState, tick: u64, now_ns: u64) -> LowState {
+    let mut l = LowState::new();
+    l.sequence = tick;
+    l.timestamp_ns = now_ns;
+    for t in 0..NUM_JOINTS {
+        l.joint_pos[t] = s.q[t] as f32;
+        l.joint_vel[t] = s.dq[t] as f32;
+        l.joint_torque[t] = s.tau.get(t).copied().unwrap_or(0.0) as f32;
+    }
+    l.imu_quat = s.base_quat.map(|x| x as f32);
+    l.imu_ang_vel = s.gyro.map(|x| x as f32);
+    l.imu_accel = s.accel.map(|x| x as f32);
+    l
+}
+
+fn ball_state(s: &PlantState, tick: u64, now_ns: u64) -> BallState {
+    let mut b = BallState::new();
+    b.sequence = tick;
+    b.timestamp_ns = now_ns;
+    b.valid = 1;
+    let [w, x, y, z] = s.base_quat.map(|v| v as f32);
+    let rot = Quat { w, x, y, z };
+    let bp = s.base_position.map(|v| v as f32);
+    let p = s.ball_position.map(|v| v as f32);
+    // The base's angular velocity in the world frame.
+    let omega = rot.rotate(s.gyro.map(|v| v as f32));
+    b.position = point_in_base(bp, rot, p);
+    b.velocity = velocity_in_base(
+        bp,
+        rot,
+        s.base_velocity.map(|v| v as f32),
+        omega,
+        p,
+        s.ball_velocity.map(|v| v as f32),
+    );
+    b
+}
+
+/// Runs `policy` through the runtime's controller (the simulated deployment's
+/// configuration, `g1-sim.toml`) against `plant` for `ticks` ticks.
+pub fn run(
+    plant: &mut dyn Plant,
+    policy: &Path,
+    ticks: u64,
+) -> Result<Sim2SimReport, Sim2SimError> {
+    let cfg =
+        DeploymentConfig::parse(G1_SIM_TOML, "g1-sim.toml").expect("the embedded config is valid");
+    let policy = FrozenPolicy::load(policy)?;
+    let mut c = Controller::new(ControllerConfig::from_deployment(&cfg), policy);
+    let task = bk_trainer::imitation::default_task();
+    let ball_from_pelvis = [task.ball_nominal.x, task.ball_nominal.y];
+    let mut released: Option<u64> = None;
+    let mut report = Sim2SimReport {
+        engine: plant.name(),
+        ticks,
+        running_ticks: 0,
+        faults: 0,
+        fault_after_s: None,
+        min_pelvis_height: f64::INFINITY,
+        final_pelvis: (0.0, 0.0),
+        standing: false,
+        first_foot: "none".into(),
+        foot_speed: 0.0,
+        ball_velocity: [0.0; 3],
+        ball_spin: [0.0; 3],
+        bow_m: 0.0,
+        heading_change_deg: 0.0,
+        peak_joint_speed: vec![0.0; NUM_JOINTS],
+        tracking_rms: 0.0,
+        tracking_max: 0.0,
+    };
+    let (mut sq, mut n) = (0.0f64, 0u64);
+    let mut contact_tick: Option<u64> = None;
+    let dt_ns = 5_000_000u64;
+    for tick in 1..=ticks {
+        let s = plant.state();
+        let now = tick * dt_ns;
+        let (cmd, st) = c.tick(&TickInputs {
+            now_ns: now,
+            low_state: Some(low_state(&s, tick, now)),
+            ball_state: Some(ball_state(&s, tick, now)),
+            operator: None,
+        });
+        let cmd = *cmd;
+        let (mode, flags) = (st.mode, st.fault_flags);
+        if released.is_none() && mode == RuntimeMode::Running as u32 {
+            plant.release(ball_from_pelvis)?;
+            released = Some(tick);
+        }
+        if mode == RuntimeMode::Running as u32 {
+            report.running_ticks += 1;
+            let s = plant.state();
+            for t in 0..NUM_JOINTS {
+                let e = (cmd.q[t] as f64 - s.q[t]).abs();
+                sq += e * e;
+                n += 1;
+                report.tracking_max = report.tracking_max.max(e);
+            }
+        }
+        if let Some(r) = released {
+            if flags != 0 && report.faults == 0 {
+                report.fault_after_s = Some((tick - r) as f64 * 0.005);
+            }
+            report.faults |= flags;
+        }
+        plant.step(&cmd)?;
+        let s = plant.state();
+        if released.is_some() {
+            report.min_pelvis_height = report.min_pelvis_height.min(s.base_position[2]);
+            for t in 0..NUM_JOINTS {
+                report.peak_joint_speed[t] = report.peak_joint_speed[t].max(s.dq[t].abs());
+            }
+        }
+        if let Some(fc) = &s.first_contact
+            && contact_tick.is_none()
+        {
+            contact_tick = Some(tick);
+            report.first_foot = fc.foot.clone();
+            report.foot_speed = Vector3::from(fc.foot_velocity).norm();
+        }
+        // The ball's launch: 20 ms after the first contact (past MuJoCo's
+        // soft contact; our impact model resolves in one step).
+        if contact_tick.is_some_and(|k| tick == k + 4) {
+            report.ball_velocity = s.ball_velocity;
+            report.ball_spin = s.ball_spin;
+            let f = flight_of(
+                &BallSetup::default(),
+                &task.kick_direction,
+                s.ball_position[2],
+                &Vector3::from(s.ball_velocity),
+                &Vector3::from(s.ball_spin),
+                20.0,
+            );
+            report.bow_m = f.bow_m;
+            report.heading_change_deg = f.heading_change_deg;
+        }
+    }
+    let s = plant.state();
+    let tilt = bk_trainer::mujoco::tilt(&s.base_quat);
+    report.final_pelvis = (s.base_position[2], tilt);
+    report.standing = s.base_position[2] > 0.6 && tilt < 0.5;
+    if n > 0 {
+        report.tracking_rms = (sq / n as f64).sqrt();
+    }
+    Ok(report)
+}
+
+impl std::fmt::Display for Sim2SimReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let b = Vector3::from(self.ball_velocity);
+        let w = Vector3::from(self.ball_spin);
+        writeln!(
+            f,
+            "{}: {} ticks, {} running",
+            self.engine, self.ticks, self.running_ticks
+        )?;
+        writeln!(
+            f,
+            "  faults: {:#x}{}",
+            self.faults,
+            self.fault_after_s.map_or(String::new(), |s| format!(
+                " (first {s:.3} s after release)"
+            ))
+        )?;
+        writeln!(
+            f,
+            "  pelvis: lowest {:.3} m after release, final {:.3} m, tilt {:.3} rad: {}",
+            self.min_pelvis_height,
+            self.final_pelvis.0,
+            self.final_pelvis.1,
+            if self.standing { "standing" } else { "down" }
+        )?;
+        writeln!(
+            f,
+            "  first foot: {}, foot speed {:.2} m/s; ball {:.2} m/s ({:.2}, {:.2}, {:.2}), spin {:.1} rad/s ({:.1}, {:.1}, {:.1})",
+            self.first_foot,
+            self.foot_speed,
+            b.norm(),
+            b.x,
+            b.y,
+            b.z,
+            w.norm(),
+            w.x,
+            w.y,
+            w.z
+        )?;
+        writeln!(
+            f,
+            "  flight: bow {:.3} m, heading change {:.1} deg",
+            self.bow_m, self.heading_change_deg
+        )?;
+        writeln!(
+            f,
+            "  tracking (command - measured): RMS {:.3} rad, max {:.3} rad",
+            self.tracking_rms, self.tracking_max
+        )?;
+        let worst = (0..NUM_JOINTS)
+            .max_by(|&a, &b| {
+                (self.peak_joint_speed[a] / JOINTS[a].velocity_limit as f64)
+                    .total_cmp(&(self.peak_joint_speed[b] / JOINTS[b].velocity_limit as f64))
+            })
+            .unwrap_or(0);
+        write!(
+            f,
+            "  peak joint speed: {} {:.1} of {:.0} rad/s ({:.0} % of its limit)",
+            JOINTS[worst].name,
+            self.peak_joint_speed[worst],
+            JOINTS[worst].velocity_limit,
+            100.0 * self.peak_joint_speed[worst] / JOINTS[worst].velocity_limit as f64
+        )
+    }
+}
