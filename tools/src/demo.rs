@@ -93,6 +93,23 @@ pub struct DemoReport {
     pub distance_m: f64,
     /// Ticks replayed and commands identical.
     pub replay: (u64, u64),
+    /// Fault flags the runtime raised after it started running (0: none).
+    pub faults: u32,
+    /// The runtime's mode at the end.
+    pub final_mode: String,
+    /// Pelvis height (m) and tilt (rad) at the end, from the ground truth.
+    pub final_pelvis: (f64, f64),
+    /// Lowest pelvis height after the runtime started running, m.
+    pub min_pelvis_height: f64,
+    /// Each joint's peak |q̇| while running (joint-table order), rad/s.
+    pub peak_joint_speed: Vec<f64>,
+}
+
+impl DemoReport {
+    /// Standing on its own at the end: the pelvis above 0.6 m, tilted under 0.5 rad.
+    pub fn standing(&self) -> bool {
+        self.final_pelvis.0 > 0.6 && self.final_pelvis.1 < 0.5
+    }
 }
 
 impl std::fmt::Display for DemoReport {
@@ -108,6 +125,33 @@ impl std::fmt::Display for DemoReport {
             "path: {:.2} m, bow {:.3} m, heading change {:.1} deg",
             self.distance_m, self.bow_m, self.heading_change_deg
         )?;
+        writeln!(
+            f,
+            "runtime: faults {:#x} after it started running, {} at the end",
+            self.faults, self.final_mode
+        )?;
+        writeln!(
+            f,
+            "robot: pelvis {:.3} m, tilt {:.3} rad at the end ({}), lowest {:.3} m",
+            self.final_pelvis.0,
+            self.final_pelvis.1,
+            if self.standing() { "standing on its own" } else { "down" },
+            self.min_pelvis_height
+        )?;
+        let joints = bk_shared::joints::JOINTS;
+        let worst = (0..self.peak_joint_speed.len())
+            .max_by(|&a, &b| {
+                (self.peak_joint_speed[a] / joints[a].velocity_limit as f64)
+                    .total_cmp(&(self.peak_joint_speed[b] / joints[b].velocity_limit as f64))
+            })
+            .unwrap_or(0);
+        if let Some(v) = self.peak_joint_speed.get(worst) {
+            writeln!(
+                f,
+                "fastest joint (of its limit): {} {:.1} of {:.0} rad/s",
+                joints[worst].name, v, joints[worst].velocity_limit
+            )?;
+        }
         writeln!(
             f,
             "replay: {} ticks, {} commands bit-identical",
@@ -319,6 +363,39 @@ pub fn figures(rec: &Recording, mcap: PathBuf, png: PathBuf) -> DemoReport {
         }
         _ => (0.0, 0.0, 0.0),
     };
+    // The runtime's own view: faults once running, peak joint speeds.
+    let running = bk_shared::ipc::RuntimeMode::Running as u32;
+    let start = rec.status.iter().position(|s| s.mode == running);
+    let faults = start.map_or(0, |i| rec.status[i..].iter().fold(0, |a, s| a | s.fault_flags));
+    let final_mode = rec
+        .status
+        .last()
+        .and_then(|s| bk_shared::ipc::RuntimeMode::from_code(s.mode))
+        .map_or("unknown".to_string(), |m| format!("{m:?}"));
+    let run_start_ns = start.map(|i| rec.status[i].timestamp_ns);
+    let mut peak = vec![0.0f64; NUM_JOINTS];
+    if let Some(t0) = run_start_ns {
+        for r in rec.records.iter().filter(|r| r.low_state.timestamp_ns >= t0) {
+            for (p, v) in peak.iter_mut().zip(r.low_state.joint_vel) {
+                *p = p.max((v as f64).abs());
+            }
+        }
+    }
+    let tilt = |t: &SimTruth| {
+        let q = t.base_quat.map(f64::from);
+        bk_trainer::mujoco::tilt(&q)
+    };
+    let final_pelvis = rec
+        .truth
+        .last()
+        .map_or((0.0, 0.0), |t| (t.base_position[2] as f64, tilt(t)));
+    let min_pelvis_height = run_start_ns.map_or(f64::NAN, |t0| {
+        rec.truth
+            .iter()
+            .filter(|t| t.timestamp_ns >= t0)
+            .map(|t| t.base_position[2] as f64)
+            .fold(f64::INFINITY, f64::min)
+    });
     DemoReport {
         mcap,
         png,
@@ -329,6 +406,11 @@ pub fn figures(rec: &Recording, mcap: PathBuf, png: PathBuf) -> DemoReport {
         heading_change_deg,
         distance_m,
         replay: (0, 0),
+        faults,
+        final_mode,
+        final_pelvis,
+        min_pelvis_height,
+        peak_joint_speed: peak,
     }
 }
 

@@ -11,10 +11,17 @@
 //!   + w_r e^{−k_h (h−h*)² − k_t tilt²}                                   (tracking)
 //!   + at the first foot contact: [right foot] kick(y) − w_l [left foot]
 //!   − c_ω ‖ω_base‖² − c_a ‖a − a_prev‖² − c_q̇ ‖q̇‖² − c_τ ‖τ‖²           (regularisers)
-//!   − w_fall  on an early termination
+//!   − w_lim Σ_j clamp((|q̇_j|/q̇max_j − 0.9)/0.1, 0, 1)                 (soft speed limit)
+//!   − w_fall  on an early termination (a fall, a tracking failure, a joint
+//!             past its velocity limit)
 //! ```
 //!
-//! where `kick(y)` is the [`KickObjective`] of the response `y`: for the prior
+//! τ is what the actuators applied (the drivers' clipped PD). After the kick
+//! window the reference returns to the default stance and holds it (the
+//! stand), with zero target velocity. Training episodes are domain-randomised
+//! ([`crate::sim::randomisation`]); evaluations run on the nominal robot.
+//!
+//! In the reward above, `kick(y)` is the [`KickObjective`] of the response `y`: for the prior
 //! the straight-kick term `w_k min(v_ball, v_cap)/v_cap · α − c_s spin` (`α`:
 //! the alignment of the foot's velocity with the kick direction; the paper's
 //! straight kick: fast, aligned, near-zero spin); for the adaptation the
@@ -72,6 +79,13 @@ pub struct ImitationWeights {
     /// on the robot after the runtime's soft start), the others with the
     /// reference's joint velocities.
     pub rest_start_fraction: f64,
+    /// Fraction of episodes that start late in the window, at a random frame
+    /// of its last `late_start_frames` (the return to the stance; the ball
+    /// away): DeepMimic's reference-state initialisation, so the stand after
+    /// the kick is trained as often as the kick.
+    pub late_start_fraction: f64,
+    /// How many of the window's last frames a late start draws from.
+    pub late_start_frames: usize,
     /// Penalty per joint for speed above 90 % of its velocity limit, reaching
     /// its full value at the limit (past it the episode ends as a fall).
     pub speed_limit: f32,
@@ -90,6 +104,8 @@ impl Default for ImitationWeights {
             fall: 10.0,
             max_tracking_rms: 0.5,
             rest_start_fraction: 0.5,
+            late_start_fraction: 0.3,
+            late_start_frames: 20,
             speed_limit: 1.0,
         }
     }
@@ -204,15 +220,7 @@ impl ImitationEnv {
         let mut rng = SplitMix64::new(seed);
         let weights = ImitationWeights::default();
         let envs = (0..n)
-            .map(|_| {
-                reset(
-                    &task,
-                    &mut rng,
-                    context_range,
-                    weights.rest_start_fraction,
-                    &randomisation,
-                )
-            })
+            .map(|_| reset(&task, &mut rng, context_range, &weights, &randomisation))
             .collect();
         let targets = targets(&task);
         ImitationEnv {
@@ -250,18 +258,27 @@ fn reset(
     task: &Arc<KickTask>,
     rng: &mut SplitMix64,
     range: f64,
-    rest_fraction: f64,
+    w: &ImitationWeights,
     randomisation: &Randomisation,
 ) -> KickEnv {
     let ctx = Context::sample(rng, range);
-    let scale = if rng.uniform() < rest_fraction {
+    let scale = if rng.uniform() < w.rest_start_fraction {
         0.0
     } else {
         1.0
     };
     let steps = task.episode_end() - task.window.0;
     let v = randomisation.sample(rng, task.model.bodies.len(), &task.ball, steps);
-    KickEnv::reset_varied(task.clone(), ctx, scale, v)
+    let late = rng.uniform() < w.late_start_fraction;
+    let frame = if late {
+        let n = w.late_start_frames.max(1);
+        task.window.1 - (rng.next_u64() % n as u64) as usize
+    } else {
+        task.window.0
+    };
+    // A late start keeps the reference's velocities (it starts mid-motion).
+    let scale = if late { 1.0 } else { scale };
+    KickEnv::reset_at(task.clone(), ctx, scale, v, frame)
 }
 
 fn targets(task: &KickTask) -> Targets {
@@ -366,17 +383,20 @@ fn reward(
     // What the actuators applied in the last physics step.
     let tau: f32 = env.world.applied_torques().iter().map(|t| t * t).sum();
     let dq2: f32 = dq.iter().map(|v| v * v).sum();
-    // Soft joint-speed limit: nothing below 90 % of the limit, the full
-    // penalty per joint at the limit.
-    let over: f32 = dq
-        .iter()
-        .zip(&JOINTS)
-        .map(|(v, j)| ((v.abs() / j.velocity_limit - 0.9) / 0.1).clamp(0.0, 1.0))
-        .sum();
+    let over = speed_over_limit(&dq);
     let [c_w, c_a, c_v, c_t] = w.regularisers;
     r -= c_w * omega.length_squared() + c_a * rate + c_v * dq2 + c_t * tau + w.speed_limit * over;
     let failed = (e_q / NUM_JOINTS as f32).sqrt() > w.max_tracking_rms;
     (r, failed)
+}
+
+/// The soft joint-speed limit: per joint 0 below 90 % of its velocity limit,
+/// rising linearly to 1 at the limit (and staying 1 past it), summed.
+pub fn speed_over_limit(dq: &[f32; NUM_JOINTS]) -> f32 {
+    dq.iter()
+        .zip(&JOINTS)
+        .map(|(v, j)| ((v.abs() / j.velocity_limit - 0.9) / 0.1).clamp(0.0, 1.0))
+        .sum()
 }
 
 impl VecEnv for ImitationEnv {
@@ -454,7 +474,7 @@ impl VecEnv for ImitationEnv {
                     &self.task,
                     &mut self.rng,
                     self.context_range,
-                    self.weights.rest_start_fraction,
+                    &self.weights,
                     &self.randomisation,
                 );
             }
@@ -487,6 +507,16 @@ mod tests {
         assert_eq!(env.objective(), &KickObjective::Straight);
         env.set_objective(o);
         assert_eq!(env.objective(), &o);
+    }
+
+    #[test]
+    fn the_soft_speed_limit_hand_computed() {
+        let mut dq = [0.0f32; NUM_JOINTS];
+        assert_eq!(speed_over_limit(&dq), 0.0);
+        dq[9] = -19.0; // right knee, limit 20: (0.95 − 0.9) / 0.1 = 0.5
+        dq[22] = 40.0; // right elbow, limit 37: past it, 1
+        dq[0] = 28.0; // left hip pitch, limit 32: 0.875 < 0.9, 0
+        assert!((speed_over_limit(&dq) - 1.5).abs() < 1e-5);
     }
 
     #[test]

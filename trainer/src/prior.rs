@@ -175,7 +175,7 @@ pub fn train(
                         what: "network widths".into(),
                     });
                 }
-                ppo.config = cfg.ppo.clone();
+                ppo.reconfigure(cfg.ppo.clone());
                 ppo.iteration = 0;
                 ppo.rng = crate::rng::SplitMix64::new(cfg.ppo.seed);
                 ppo

@@ -162,6 +162,9 @@ enum Command {
         /// Domain randomisation: `on` or `off`.
         #[arg(long, default_value = "on", value_parser = ["on", "off"])]
         randomisation: String,
+        /// Parallel environments (the preset's by default: 64 for `cpu`).
+        #[arg(long)]
+        envs: Option<usize>,
     },
     /// Adapt the prior with RISE or one of its baselines (one seed) in a run folder:
     /// every candidate's checkpoint and bank responses, state.json, log.csv, final.bkp;
@@ -610,6 +613,7 @@ fn prior_cmd(
     resume: bool,
     init: Option<PathBuf>,
     randomisation_flag: &str,
+    envs: Option<usize>,
 ) -> Result<()> {
     use bk_trainer::ppo::PpoConfig;
     use bk_trainer::prior::{PriorConfig, train};
@@ -622,8 +626,14 @@ fn prior_cmd(
         checkpoint_every > 0,
         "--checkpoint-every must be at least 1"
     );
+    anyhow::ensure!(envs != Some(0), "--envs must be at least 1");
+    let num_envs = envs.unwrap_or(ppo.num_envs);
     let cfg = PriorConfig {
-        ppo: PpoConfig { seed, ..ppo },
+        ppo: PpoConfig {
+            seed,
+            num_envs,
+            ..ppo
+        },
         iterations,
         checkpoint_every,
         context_range: 0.05,
@@ -983,6 +993,7 @@ fn main() -> Result<()> {
             resume,
             init,
             randomisation: r,
+            envs,
         } => prior_cmd(
             &out,
             &preset,
@@ -992,6 +1003,7 @@ fn main() -> Result<()> {
             resume,
             init,
             &r,
+            envs,
         )?,
         Command::Export { checkpoint, output } => export_cmd(&checkpoint, &output)?,
         Command::Compare {

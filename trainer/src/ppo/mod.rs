@@ -224,6 +224,14 @@ impl Ppo {
         &self.params[..self.split().0]
     }
 
+    /// Continues with other settings (same network widths): e.g. fine-tuning
+    /// a checkpoint with more environments. The per-environment episode
+    /// counters restart.
+    pub fn reconfigure(&mut self, config: PpoConfig) {
+        self.episode = (vec![0.0; config.num_envs], vec![0; config.num_envs]);
+        self.config = config;
+    }
+
     /// The action std.
     pub fn action_std(&self) -> Vec<f32> {
         let (a, b) = self.split();

@@ -341,21 +341,43 @@ impl KickEnv {
         velocity_scale: f32,
         variation: Variation,
     ) -> KickEnv {
-        let f = &task.motion.frames[task.window.0];
+        let start = task.window.0;
+        Self::reset_at(task, context, velocity_scale, variation, start)
+    }
+
+    /// As [`KickEnv::reset_varied`] at reference frame `frame` of the window
+    /// (DeepMimic's reference-state initialisation at a later phase: the
+    /// robot in that frame's pose and joint velocities, the lower sole on the
+    /// ground). Starting after the strike the ball is put 5 m away (the kick is
+    /// over; the episode trains what follows it).
+    pub fn reset_at(
+        task: Arc<KickTask>,
+        context: Context,
+        velocity_scale: f32,
+        variation: Variation,
+        frame: usize,
+    ) -> KickEnv {
+        let frame = frame.clamp(task.window.0, task.window.1);
+        let f = &task.motion.frames[frame];
         let tilt_only = heading_of(&f.root_rot).inverse() * f.root_rot;
         let mut world =
             G1World::with_variation(&task.model, &task.world, &f.q, tilt_only, Some(&variation));
         world.set_joint_velocities(&f.dq.map(|v| v as f32 * velocity_scale));
         let b = world.base_pose().translation;
         let r = variation.ball.ball.radius;
+        let away = if frame > task.strike_frame.saturating_sub(5) {
+            5.0
+        } else {
+            0.0
+        };
         let center = [
-            b.x + (task.ball_nominal.x + context.ball_offset[0]) as f32,
+            b.x + (task.ball_nominal.x + context.ball_offset[0]) as f32 + away,
             b.y + (task.ball_nominal.y + context.ball_offset[1]) as f32,
             r as f32,
         ];
         world.place_ball(variation.ball, center);
         let mut env = KickEnv {
-            frame: task.window.0,
+            frame,
             task,
             world,
             prev_action: [0.0; ACTION_DIM],
@@ -789,6 +811,127 @@ mod tests {
         assert!(e.frame <= task.window.1);
     }
 }
+#[cfg(test)]
+mod actuator_task_tests {
+    use super::*;
+    use crate::sim::Randomisation;
+    use bk_shared::joints::DEFAULT_POSE;
+
+    fn task() -> Arc<KickTask> {
+        crate::imitation::default_task()
+    }
+
+    #[test]
+    fn the_window_returns_to_the_default_stance_and_the_stand_holds_it() {
+        let t = task();
+        let last = &t.motion.frames[t.window.1];
+        for j in 0..NUM_JOINTS {
+            assert!((last.q[j] - DEFAULT_POSE[j] as f64).abs() < 1e-9);
+        }
+        // the stand holds the last frame, phase 1
+        assert_eq!(t.reference_frame(t.window.1 + 7), t.window.1);
+        assert_eq!(t.window_phase(t.reference_frame(t.window.1 + 7)), 1.0);
+        assert_eq!(t.episode_end(), t.window.1 + t.stand_steps);
+        // the blend is smooth: no joint jumps by more than 0.1 rad a step
+        for w in t.motion.frames[t.window.1 - 20..=t.window.1].windows(2) {
+            for j in 0..NUM_JOINTS {
+                assert!((w[1].q[j] - w[0].q[j]).abs() < 0.1);
+            }
+        }
+        // the policy file's reference ends on the default pose too
+        let r = t.window_reference();
+        assert_eq!(r.len(), t.window.1 - t.window.0 + 1);
+        assert_eq!(*r.last().unwrap(), DEFAULT_POSE);
+    }
+
+    #[test]
+    fn a_delayed_action_takes_effect_one_step_late() {
+        let t = task();
+        let c = Context {
+            ball_offset: [0.0; 2],
+        };
+        let mut v = Variation::nominal(t.model.bodies.len(), &t.ball);
+        v.action_delay = 1;
+        let mut late = KickEnv::reset_varied(t.clone(), c, 0.0, v);
+        let mut a = [0.0f32; ACTION_DIM];
+        a[22] = 1.0;
+        late.step(&a);
+        // the driver still has the reference's target: the zero action before
+        let origin = t.motion.frames[t.window.0].q[22] as f32;
+        assert!((late.world.commands()[22].q - origin).abs() < 1e-6);
+        late.step(&a);
+        let origin = t.motion.frames[t.window.0 + 1].q[22] as f32;
+        assert!((late.world.commands()[22].q - (origin + 0.25)).abs() < 1e-6);
+        // without latency it takes effect at once
+        let mut now = KickEnv::reset_with(t.clone(), c, 0.0);
+        now.step(&a);
+        let origin = t.motion.frames[t.window.0].q[22] as f32;
+        assert!((now.world.commands()[22].q - (origin + 0.25)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_push_changes_the_base_velocity_at_its_step() {
+        let t = task();
+        let c = Context {
+            ball_offset: [0.0; 2],
+        };
+        let mut v = Variation::nominal(t.model.bodies.len(), &t.ball);
+        v.push = Some((1, [0.3, 0.0]));
+        let mut pushed = KickEnv::reset_varied(t.clone(), c, 0.0, v);
+        let mut calm = KickEnv::reset_with(t.clone(), c, 0.0);
+        let a = [0.0f32; ACTION_DIM];
+        pushed.step(&a);
+        calm.step(&a);
+        assert_eq!(pushed.world.base_pose(), calm.world.base_pose(), "not yet");
+        pushed.step(&a);
+        calm.step(&a);
+        let (vp, _) = pushed.world.base_velocity();
+        let (vc, _) = calm.world.base_velocity();
+        assert!(vp.x - vc.x > 0.1, "{vp:?} vs {vc:?}");
+    }
+
+    #[test]
+    fn joints_past_their_velocity_limit_end_the_episode() {
+        let t = task();
+        let c = Context {
+            ball_offset: [0.0; 2],
+        };
+        let mut env = KickEnv::reset_with(t, c, 0.0);
+        // Spin the right elbow (limit 37 rad/s) past its limit by hand.
+        let mut dq = env.world.joint_velocities();
+        dq[22] = 60.0;
+        env.world.set_joint_velocities(&dq);
+        let end = env.step(&[0.0; ACTION_DIM]);
+        assert!(env.peak_speed_ratio > 1.0, "{}", env.peak_speed_ratio);
+        assert_eq!(end, Some(Termination::JointSpeed));
+    }
+
+    #[test]
+    fn randomised_episodes_are_deterministic_and_differ_from_the_nominal() {
+        let t = task();
+        let c = Context {
+            ball_offset: [0.01, -0.02],
+        };
+        let draw = |seed: u64| {
+            let v = Randomisation::default().sample(
+                &mut crate::rng::SplitMix64::new(seed),
+                t.model.bodies.len(),
+                &t.ball,
+                t.episode_end() - t.window.0,
+            );
+            let mut e = KickEnv::reset_varied(t.clone(), c, 0.0, v);
+            let mut out = Vec::new();
+            for _ in 0..5 {
+                e.step(&[0.1; ACTION_DIM]);
+                out.extend(e.noisy_observation().map(f32::to_bits));
+            }
+            out
+        };
+        assert_eq!(draw(4), draw(4));
+        assert_ne!(draw(4), draw(5));
+    }
+}
+
 #[cfg(test)]
 mod strike_tests {
     use super::*;

@@ -1,0 +1,50 @@
+//! Sim-to-sim through the runtime's controller (`bk_tools::sim2sim`): the
+//! shipped policy in lock-step with our rapier G1 and with MuJoCo's, started
+//! from the gantry as `bk-demo` starts it. MuJoCo needs `python3` with the
+//! `mujoco` package (CI installs it); skipped with the reason elsewhere.
+
+use bk_shared::joints::NUM_JOINTS;
+use bk_tools::sim2sim::{Mujoco, Rapier, Sim2SimReport, run};
+
+fn policy() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/banana_kick.bkp")
+}
+
+fn sane(r: &Sim2SimReport, ticks: u64) {
+    assert_eq!(r.ticks, ticks);
+    // The soft start (1 s) and hold ran on the gantry, then the policy ran.
+    assert!(r.running_ticks > 0 && r.running_ticks < ticks - 150, "{r:?}");
+    assert_eq!(r.peak_joint_speed.len(), NUM_JOINTS);
+    assert!(r.min_pelvis_height.is_finite() && r.tracking_rms.is_finite());
+    // The kick reached the ball in both engines, with one foot or the other.
+    assert!(r.first_foot == "right" || r.first_foot == "left", "{r:?}");
+}
+
+#[test]
+fn the_shipped_kick_runs_through_the_runtime_against_rapier_deterministically() {
+    let a = run(&mut Rapier::new(), &policy(), 500).unwrap();
+    sane(&a, 500);
+    // Lock-step: the same run twice gives the same figures.
+    let b = run(&mut Rapier::new(), &policy(), 500).unwrap();
+    assert_eq!(a, b);
+}
+
+#[test]
+fn the_shipped_kick_runs_through_the_runtime_against_mujoco() {
+    let Some(mjcf) = bk_tests::shared_file("robots/g1/mjcf/g1_29dof_anneal_23dof.xml") else {
+        return;
+    };
+    let ok = std::process::Command::new("python3")
+        .args(["-c", "import mujoco"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        assert!(std::env::var_os("CI").is_none(), "CI installs mujoco");
+        println!("SKIPPED: python3 with the mujoco package not found");
+        return;
+    }
+    let mut m = Mujoco::new(&mjcf).unwrap();
+    let r = run(&mut m, &policy(), 500).unwrap();
+    sane(&r, 500);
+    println!("{r}");
+}
