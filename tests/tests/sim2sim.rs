@@ -13,7 +13,10 @@ fn policy() -> std::path::PathBuf {
 fn sane(r: &Sim2SimReport, ticks: u64) {
     assert_eq!(r.ticks, ticks);
     // The soft start (1 s) and hold ran on the gantry, then the policy ran.
-    assert!(r.running_ticks > 0 && r.running_ticks < ticks - 150, "{r:?}");
+    assert!(
+        r.running_ticks > 0 && r.running_ticks < ticks - 150,
+        "{r:?}"
+    );
     assert_eq!(r.peak_joint_speed.len(), NUM_JOINTS);
     assert!(r.min_pelvis_height.is_finite() && r.tracking_rms.is_finite());
     // The kick reached the ball in both engines, with one foot or the other.

@@ -135,7 +135,11 @@ impl std::fmt::Display for DemoReport {
             "robot: pelvis {:.3} m, tilt {:.3} rad at the end ({}), lowest {:.3} m",
             self.final_pelvis.0,
             self.final_pelvis.1,
-            if self.standing() { "standing on its own" } else { "down" },
+            if self.standing() {
+                "standing on its own"
+            } else {
+                "down"
+            },
             self.min_pelvis_height
         )?;
         let joints = bk_shared::joints::JOINTS;
@@ -366,7 +370,9 @@ pub fn figures(rec: &Recording, mcap: PathBuf, png: PathBuf) -> DemoReport {
     // The runtime's own view: faults once running, peak joint speeds.
     let running = bk_shared::ipc::RuntimeMode::Running as u32;
     let start = rec.status.iter().position(|s| s.mode == running);
-    let faults = start.map_or(0, |i| rec.status[i..].iter().fold(0, |a, s| a | s.fault_flags));
+    let faults = start.map_or(0, |i| {
+        rec.status[i..].iter().fold(0, |a, s| a | s.fault_flags)
+    });
     let final_mode = rec
         .status
         .last()
@@ -375,7 +381,11 @@ pub fn figures(rec: &Recording, mcap: PathBuf, png: PathBuf) -> DemoReport {
     let run_start_ns = start.map(|i| rec.status[i].timestamp_ns);
     let mut peak = vec![0.0f64; NUM_JOINTS];
     if let Some(t0) = run_start_ns {
-        for r in rec.records.iter().filter(|r| r.low_state.timestamp_ns >= t0) {
+        for r in rec
+            .records
+            .iter()
+            .filter(|r| r.low_state.timestamp_ns >= t0)
+        {
             for (p, v) in peak.iter_mut().zip(r.low_state.joint_vel) {
                 *p = p.max((v as f64).abs());
             }

@@ -561,11 +561,18 @@ mod tests {
             sim.step();
         }
         let q = sim.world.joint_positions()[22];
-        assert!(q > before + 0.05, "the elbow turned with the torque: {before} -> {q}");
+        assert!(
+            q > before + 0.05,
+            "the elbow turned with the torque: {before} -> {q}"
+        );
         assert_eq!(sim.torque_commands, 20);
         // The driver's torque estimate is what the actuator applied.
         let s = sim.low_state(0, 0);
-        assert!((s.joint_torque[22] - 3.0).abs() < 1e-6, "{}", s.joint_torque[22]);
+        assert!(
+            (s.joint_torque[22] - 3.0).abs() < 1e-6,
+            "{}",
+            s.joint_torque[22]
+        );
         // A non-finite feed-forward torque applies nothing.
         c.tau_ff[22] = f32::NAN;
         sim.apply(&c);

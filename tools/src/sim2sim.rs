@@ -1,7 +1,8 @@
 //! Sim-to-sim: one kick through the runtime's own controller
 //! ([`bk_runtime::Controller`], the code `bk-runtime` runs every tick), in
 //! lock-step with a simulated G1 — ours (rapier, [`crate::sim::SimG1`]) or
-//! MuJoCo (ASAP's G1 MJCF, the embedded `mujoco/g1_live.py` over a pipe) —
+//! MuJoCo (ASAP's G1 MJCF, the trainer's embedded MuJoCo script in its `live`
+//! mode over a pipe) —
 //! started as `bk-demo` starts it: the robot on a gantry through the soft start
 //! and hold, let go on a flat left foot when the runtime runs the policy, the
 //! ball put where training puts it relative to the pelvis. Both engines get the
@@ -23,9 +24,6 @@ use serde::{Deserialize, Serialize};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
-
-/// The MuJoCo side, embedded.
-pub const SCRIPT: &str = include_str!("../mujoco/g1_live.py");
 
 /// Why a run failed.
 #[derive(Debug, thiserror::Error)]
@@ -233,13 +231,14 @@ impl Mujoco {
             path: dir.clone(),
             source,
         })?;
-        let script = dir.join("g1_live.py");
-        std::fs::write(&script, SCRIPT).map_err(|source| Sim2SimError::Io {
+        let script = dir.join("g1_mujoco.py");
+        std::fs::write(&script, bk_trainer::mujoco::SCRIPT).map_err(|source| Sim2SimError::Io {
             path: script.clone(),
             source,
         })?;
         let mut child = Command::new("python3")
             .arg(&script)
+            .arg("live")
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())

@@ -45,7 +45,7 @@ use crate::sim::{BallSetup, Context, KickEnv, KickTask, Randomisation, Terminati
 use bk_shared::action::ACTION_DIM;
 use bk_shared::joints::{JOINTS, NUM_JOINTS};
 use bk_shared::observation::OBS_DIM;
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -335,19 +335,7 @@ fn reward(
         e_v += (dq[j] - v_ref).powi(2);
     }
     let base = env.world.base_pose();
-    let b = Isometry3::from_parts(
-        Translation3::new(
-            base.translation.x as f64,
-            base.translation.y as f64,
-            base.translation.z as f64,
-        ),
-        UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-            base.rotation.w as f64,
-            base.rotation.x as f64,
-            base.rotation.y as f64,
-            base.rotation.z as f64,
-        )),
-    );
+    let b = crate::sim::world::isometry(&base);
     let mut e_feet = 0.0f64;
     for (i, joint) in [5usize, 11].into_iter().enumerate() {
         let p = env.world.link_pose(joint).translation;

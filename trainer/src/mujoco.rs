@@ -6,7 +6,8 @@
 //! trajectories compared joint by joint.
 //!
 //! MuJoCo runs as a Python subprocess (`python3` with the `mujoco` package) on
-//! the embedded script `mujoco/g1_scenario.py`; the MJCF comes from the caller
+//! the embedded script `mujoco/g1_mujoco.py` (its `scenario` mode; its `live`
+//! mode serves `bk_tools::sim2sim`); the MJCF comes from the caller
 //! (`../shared/robots/g1/mjcf/g1_29dof_anneal_23dof.xml` in this repository's
 //! layout). Nothing here is needed to train or run a policy.
 
@@ -19,8 +20,8 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// The MuJoCo side, embedded so the product carries it.
-pub const SCRIPT: &str = include_str!("../mujoco/g1_scenario.py");
+/// The MuJoCo side (both modes), embedded so the product carries it.
+pub const SCRIPT: &str = include_str!("../mujoco/g1_mujoco.py");
 
 /// One joint's drive as the MuJoCo script needs it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -305,20 +306,7 @@ pub fn one_foot_under_load() -> Scenario {
 }
 
 fn iso(w: &G1World) -> Isometry3<f64> {
-    let b = w.base_pose();
-    Isometry3::from_parts(
-        Translation3::new(
-            b.translation.x as f64,
-            b.translation.y as f64,
-            b.translation.z as f64,
-        ),
-        UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-            b.rotation.w as f64,
-            b.rotation.x as f64,
-            b.rotation.y as f64,
-            b.rotation.z as f64,
-        )),
-    )
+    crate::sim::world::isometry(&w.base_pose())
 }
 
 /// Plays `s` in our rapier world.
@@ -386,7 +374,7 @@ pub fn run_mujoco(scenarios: &[Scenario], mjcf: &Path) -> Result<Vec<Trajectory>
         })?;
         Ok(p)
     };
-    let script = write("g1_scenario.py", SCRIPT.as_bytes())?;
+    let script = write("g1_mujoco.py", SCRIPT.as_bytes())?;
     let input = write(
         "scenarios.json",
         &serde_json::to_vec(scenarios).expect("serialises"),
@@ -394,6 +382,7 @@ pub fn run_mujoco(scenarios: &[Scenario], mjcf: &Path) -> Result<Vec<Trajectory>
     let output = dir.join("trajectories.json");
     let run = std::process::Command::new("python3")
         .arg(&script)
+        .arg("scenario")
         .arg(mjcf)
         .arg(&input)
         .arg(&output)

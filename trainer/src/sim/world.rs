@@ -606,6 +606,17 @@ impl G1World {
     }
 }
 
+/// A rapier pose as a nalgebra isometry (f64), the model's kinematics type.
+pub fn isometry(p: &Pose3) -> Isometry3<f64> {
+    let (t, r) = (p.translation, p.rotation);
+    Isometry3::from_parts(
+        Translation3::new(t.x as f64, t.y as f64, t.z as f64),
+        UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            r.w as f64, r.x as f64, r.y as f64, r.z as f64,
+        )),
+    )
+}
+
 /// Height of the pelvis above the ground and its tilt from upright, rad.
 pub fn base_height_and_tilt(p: &Pose3) -> (f32, f32) {
     let up = p.rotation * Vec3::Z;
@@ -721,14 +732,7 @@ mod tests {
             w.step();
         }
         let q = w.joint_positions();
-        let bp = w.base_pose();
-        let (t, r) = (bp.translation, bp.rotation);
-        let base = Isometry3::from_parts(
-            Translation3::new(t.x as f64, t.y as f64, t.z as f64),
-            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                r.w as f64, r.x as f64, r.y as f64, r.z as f64,
-            )),
-        );
+        let base = isometry(&w.base_pose());
         let fk = model.body_poses(&base, &model.q_from_table(&q.map(f64::from)).unwrap());
         for (i, h) in w.links.iter().enumerate() {
             let p = w.world.bodies[*h].position().translation;

@@ -1,0 +1,294 @@
+#!/usr/bin/env python3
+"""MuJoCo side of the actuator cross-check (`bk_trainer::mujoco`) and of
+sim-to-sim (`bk_tools::sim2sim`): ASAP's G1 MJCF with box soles like the
+rapier world's, the motor drivers' explicit PD computed here every MuJoCo step
+(1 kHz) from the command of the current 5 ms tick and clipped to the same
+torque-speed envelope, the motors' armature, viscous and dry friction as
+MuJoCo's per-DoF terms.
+
+Usage:
+  g1_mujoco.py scenario MJCF SCENARIOS.json OUT.json
+      plays a JSON list of scenarios, writes the list of trajectories;
+  g1_mujoco.py live
+      a G1 (and a regulation ball, a free sphere) driven one tick at a time,
+      one JSON object per line each way: {"init": {...}}, {"step": {"q", "dq",
+      "kp", "kd", "tau_ff"}}, {"release": {"base_position", "base_quat", "q",
+      "ball"}}, {"quit": {}}; every request but quit is answered with the
+      state after it. Until `release` the pelvis is welded at the model's
+      reference pose (a gantry).
+"""
+import json
+import os
+import re
+import sys
+
+import mujoco
+import numpy as np
+
+
+def torque_limit(d, dq, tau):
+    """The drive's largest torque at joint speed dq in the direction of tau."""
+    if tau * dq < 0.0:
+        return min(d["count"] * d["y2"], d["effort"])
+    peak = d["count"] * d["y1"]
+    x2 = min(d["x2"], d["velocity_limit"])
+    s = abs(dq)
+    if s <= d["x1"]:
+        avail = peak
+    elif x2 > d["x1"]:
+        avail = max(peak * (x2 - s) / (x2 - d["x1"]), 0.0)
+    else:
+        avail = 0.0
+    return min(avail, d["effort"])
+
+
+def g1_xml(mjcf, c):
+    """The MJCF text with absolute mesh paths and a box sole under each foot."""
+    with open(mjcf) as f:
+        xml = f.read()
+    mesh_dir = os.path.join(os.path.dirname(os.path.abspath(mjcf)), "meshes")
+    xml = re.sub(r'meshdir="[^"]*"', 'meshdir="%s"' % mesh_dir, xml, count=1)
+    hx, hy, hz = c["sole_half_extents"]
+    cx, cy, cz = c["sole_center"]
+    mu = c["ground_friction"]
+    for side in ("left", "right"):
+        tag = re.search(r'<body name="%s_ankle_roll_link"[^>]*>' % side, xml)
+        sole = ('<geom name="%s_sole" type="box" size="%g %g %g" pos="%g %g %g" '
+                'friction="%g 0.005 0.0001"/>' % (side, hx, hy, hz, cx, cy, cz, mu))
+        xml = xml[: tag.end()] + sole + xml[tag.end():]
+    return xml
+
+
+def only_soles_collide(m, mu, ball_geom=-1):
+    """Soles (and the ball) against the floor (geom 0) and each other; nothing else."""
+    soles = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, s + "_sole"): s for s in ("left", "right")}
+    for k in range(m.ngeom):
+        if k in soles or k == ball_geom:
+            m.geom_contype[k], m.geom_conaffinity[k] = 1, 3 if k == ball_geom else 2
+        elif k == 0:
+            m.geom_contype[k], m.geom_conaffinity[k] = 2, 1
+        else:
+            m.geom_contype[k], m.geom_conaffinity[k] = 0, 0
+    m.geom_friction[0][0] = mu
+    return soles
+
+
+class Drives:
+    """The 23 drives on a model: joint addresses, actuators, motor terms."""
+
+    def __init__(self, m, drives, motor_terms=True):
+        jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j["name"]) for j in drives]
+        if min(jid) < 0:
+            missing = [j["name"] for j, i in zip(drives, jid) if i < 0]
+            raise SystemExit("joints missing from the MJCF: %s" % missing)
+        self.drives = drives
+        self.qadr = [m.jnt_qposadr[j] for j in jid]
+        self.vadr = [m.jnt_dofadr[j] for j in jid]
+        act_of = {m.actuator_trnid[a][0]: a for a in range(m.nu)}
+        self.acts = [act_of[j] for j in jid]
+        self.tau = [0.0] * len(drives)
+        if motor_terms:
+            for k, j in enumerate(drives):
+                m.dof_armature[self.vadr[k]] = j["armature"]
+                m.dof_damping[self.vadr[k]] = j["damping"]
+                m.dof_frictionloss[self.vadr[k]] = j["frictionloss"]
+
+    def apply(self, d, c):
+        """The drivers' explicit PD from the command c, clipped, into d.ctrl."""
+        for k, j in enumerate(self.drives):
+            q = d.qpos[self.qadr[k]]
+            dq = d.qvel[self.vadr[k]]
+            tau = c["kp"][k] * (c["q"][k] - q) + c["kd"][k] * (c["dq"][k] - dq) + c["tau_ff"][k]
+            if not np.isfinite(tau):
+                tau = 0.0
+            lim = torque_limit(j, dq, tau)
+            self.tau[k] = float(np.clip(tau, -lim, lim))
+            d.ctrl[self.acts[k]] = self.tau[k]
+
+    def q(self, d):
+        return [float(d.qpos[a]) for a in self.qadr]
+
+    def dq(self, d):
+        return [float(d.qvel[a]) for a in self.vadr]
+
+
+# ---------------------------------------------------------------- scenarios
+
+def play(mjcf, sc):
+    xml = g1_xml(mjcf, sc)
+    if sc["pinned"]:
+        xml = re.sub(r'<joint name="floating_base_joint"[^>]*/>', "", xml, count=1)
+    m = mujoco.MjModel.from_xml_string(xml)
+    m.opt.timestep = sc["physics_dt"]
+    only_soles_collide(m, sc["ground_friction"])
+    drv = Drives(m, sc["drives"], sc["motor_inertia_and_friction"])
+    d = mujoco.MjData(m)
+    pos, quat = sc["base_position"], sc["base_quat"]
+    if sc["pinned"]:
+        b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "pelvis")
+        m.body_pos[b] = pos
+        m.body_quat[b] = quat
+    else:
+        d.qpos[0:3] = pos
+        d.qpos[3:7] = quat
+    for k in range(len(drv.drives)):
+        d.qpos[drv.qadr[k]] = sc["q0"][k]
+        d.qvel[drv.vadr[k]] = sc["dq0"][k]
+    mujoco.mj_forward(m, d)
+    sub = int(round(sc["tick_dt"] / sc["physics_dt"]))
+    out = {"engine": "mujoco " + mujoco.__version__, "q": [], "tau": [], "base_position": [], "base_quat": []}
+    for c in sc["commands"]:
+        for _ in range(sub):
+            drv.apply(d, c)
+            mujoco.mj_step(m, d)
+        out["q"].append(drv.q(d))
+        out["tau"].append(list(drv.tau))
+        if sc["pinned"]:
+            out["base_position"].append(list(map(float, pos)))
+            out["base_quat"].append(list(map(float, quat)))
+        else:
+            out["base_position"].append([float(x) for x in d.qpos[0:3]])
+            out["base_quat"].append([float(x) for x in d.qpos[3:7]])
+    return out
+
+
+# --------------------------------------------------------------------- live
+
+class G1:
+    def __init__(self, c):
+        xml = g1_xml(c["mjcf"], c)
+        b = c["ball"]
+        r, mass = b["radius"], b["mass"]
+        i = b["inertia_factor"] * mass * r * r
+        ball = ('<body name="ball" pos="3 0 %g"><freejoint name="ball_free"/>'
+                '<inertial pos="0 0 0" mass="%g" diaginertia="%g %g %g"/>'
+                '<geom name="ball" type="sphere" size="%g" friction="%g 0.005 0.0001" '
+                'solref="%g %g"/></body>' % (r, mass, i, i, i, r, b["friction"], b["solref"][0], b["solref"][1]))
+        xml = xml.replace("</worldbody>", ball + "</worldbody>", 1)
+        xml = xml.replace("</mujoco>", '<equality><weld name="gantry" body1="pelvis"/></equality></mujoco>', 1)
+        self.m = mujoco.MjModel.from_xml_string(xml)
+        m = self.m
+        m.opt.timestep = c["physics_dt"]
+        self.sub = int(round(c["tick_dt"] / c["physics_dt"]))
+        self.ball_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ball")
+        self.soles = only_soles_collide(m, c["ground_friction"], self.ball_geom)
+        self.drv = Drives(m, c["drives"])
+        self.drives = self.drv.drives
+        self.qadr, self.vadr = self.drv.qadr, self.drv.vadr
+        self.pelvis = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "pelvis")
+        self.ball_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "ball")
+        self.bq = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "ball_free")]
+        self.bv = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "ball_free")]
+        self.d = mujoco.MjData(m)
+        d = self.d
+        d.qpos[0:3] = c["base_position"]
+        d.qpos[3:7] = c["base_quat"]
+        for k in range(len(self.drives)):
+            d.qpos[self.qadr[k]] = c["q0"][k]
+        mujoco.mj_forward(m, d)
+        self.set_weld()
+        self.cmd = {"q": list(c["q0"]), "dq": [0.0] * 23, "kp": [0.0] * 23, "kd": [0.0] * 23, "tau_ff": [0.0] * 23}
+        self.first = None
+        self.prev_v = np.zeros(3)
+        self.t = 0.0
+
+    def set_weld(self):
+        # The weld holds the pelvis at the model's reference pose (qpos0: the
+        # MJCF's pelvis at 0.793 m, upright), where `init` puts it.
+        self.d.eq_active[0] = 1
+
+    def step(self, c):
+        self.cmd = c
+        m, d = self.m, self.d
+        for _ in range(self.sub):
+            self.drv.apply(d, c)
+            mujoco.mj_step(m, d)
+            self.t += m.opt.timestep
+            if self.first is None:
+                for i in range(d.ncon):
+                    con = d.contact[i]
+                    pair = {con.geom1, con.geom2}
+                    if self.ball_geom in pair:
+                        other = (pair - {self.ball_geom}).pop() if len(pair) == 2 else None
+                        if other in self.soles:
+                            foot = self.soles[other]
+                            fb = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, foot + "_ankle_roll_link")
+                            v = np.zeros(6)
+                            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, fb, v, 0)
+                            self.first = {"foot": foot, "t": self.t, "foot_velocity": list(map(float, v[3:6]))}
+        return self.state()
+
+    def release(self, c):
+        m, d = self.m, self.d
+        d.eq_active[0] = 0
+        d.qpos[0:3] = c["base_position"]
+        d.qpos[3:7] = c["base_quat"]
+        for k in range(len(self.drives)):
+            d.qpos[self.qadr[k]] = c["q"][k]
+        d.qvel[:] = 0.0
+        d.qpos[self.bq:self.bq + 3] = c["ball"]
+        d.qpos[self.bq + 3:self.bq + 7] = [1, 0, 0, 0]
+        mujoco.mj_forward(m, d)
+        return self.state()
+
+    def state(self):
+        m, d = self.m, self.d
+        quat = d.qpos[3:7]
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, quat)
+        rot = rot.reshape(3, 3)
+        v = d.qvel[0:3].copy()
+        acc = (v - self.prev_v) / (m.opt.timestep * self.sub)
+        self.prev_v = v
+        spec = rot.T @ (acc + np.array([0, 0, 9.81]))
+        return {
+            "t": self.t,
+            "q": [float(d.qpos[a]) for a in self.qadr],
+            "dq": [float(d.qvel[a]) for a in self.vadr],
+            "tau": list(self.drv.tau),
+            "base_position": [float(x) for x in d.qpos[0:3]],
+            "base_quat": [float(x) for x in quat],
+            "base_velocity": [float(x) for x in v],
+            "gyro": [float(x) for x in d.qvel[3:6]],
+            "accel": [float(x) for x in spec],
+            "ball_position": [float(x) for x in d.qpos[self.bq:self.bq + 3]],
+            "ball_velocity": [float(x) for x in d.qvel[self.bv:self.bv + 3]],
+            "ball_spin": [float(x) for x in d.qvel[self.bv + 3:self.bv + 6]],
+            "first_contact": self.first,
+        }
+
+
+def live():
+    g1 = None
+    for line in sys.stdin:
+        req = json.loads(line)
+        if "quit" in req:
+            break
+        if "init" in req:
+            g1 = G1(req["init"])
+            out = g1.state()
+        elif "step" in req:
+            out = g1.step(req["step"])
+        elif "release" in req:
+            out = g1.release(req["release"])
+        else:
+            raise SystemExit("unknown request %s" % list(req))
+        sys.stdout.write(json.dumps(out) + "\n")
+        sys.stdout.flush()
+
+
+def main():
+    if len(sys.argv) >= 2 and sys.argv[1] == "live":
+        live()
+    elif len(sys.argv) == 5 and sys.argv[1] == "scenario":
+        mjcf, sc_path, out_path = sys.argv[2:5]
+        with open(sc_path) as f:
+            scenarios = json.load(f)
+        with open(out_path, "w") as f:
+            json.dump([play(mjcf, sc) for sc in scenarios], f)
+    else:
+        raise SystemExit(__doc__)
+
+
+if __name__ == "__main__":
+    main()
