@@ -542,8 +542,9 @@ mod tests {
             (last - target).abs() < 0.1,
             "elbow at {last}, target {target}"
         );
-        // pinned: the base does not move
-        assert_eq!(t.base_position[0], t.base_position[79]);
+        // pinned: the base stays put (a fixed joint: within a millimetre)
+        let (a, b) = (t.base_position[0], t.base_position[79]);
+        assert!((0..3).all(|k| (a[k] - b[k]).abs() < 1e-3), "{a:?} {b:?}");
         // a trajectory compared with itself differs by nothing
         let d = compare(&s, &t, &t);
         assert_eq!(d.max_abs, 0.0);

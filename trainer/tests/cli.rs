@@ -473,6 +473,35 @@ fn prior_export_and_play_end_to_end() {
     );
     let log = std::fs::read_to_string(run.join("log.csv")).unwrap();
     assert_eq!(log.lines().count(), 4, "{log}");
+    // fine-tune from that checkpoint with other settings: more environments,
+    // no randomisation; the config records both
+    let tuned = dir.join("tuned");
+    let out = bk_train(&[
+        "prior",
+        "--out",
+        tuned.to_str().unwrap(),
+        "--iterations",
+        "1",
+        "--init",
+        run.join("checkpoint.bkppo").to_str().unwrap(),
+        "--envs",
+        "8",
+        "--randomisation",
+        "off",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let cfg = std::fs::read_to_string(tuned.join("config.json")).unwrap();
+    assert!(
+        cfg.contains("\"num_envs\": 8") && cfg.contains("\"ground_friction\": null"),
+        "{cfg}"
+    );
+    assert!(cfg.contains("checkpoint.bkppo"), "{cfg}");
+    let out = bk_train(&["prior", "--out", tuned.to_str().unwrap(), "--envs", "0"]);
+    assert!(!out.status.success());
     let policy = dir.join("prior.bkp");
     let out = bk_train(&[
         "export",

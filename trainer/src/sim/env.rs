@@ -480,12 +480,7 @@ impl KickEnv {
         if let Some((at, dv)) = self.variation.push
             && at == self.steps
         {
-            let b = &mut self.world.world.bodies[self.world.links[0]];
-            let v = b.linvel();
-            b.set_linvel(
-                rapier3d::glamx::Vec3::new(v.x + dv[0], v.y + dv[1], v.z),
-                true,
-            );
+            self.world.push_base([dv[0], dv[1], 0.0]);
         }
         let drives = *self.world.drives();
         let mut peak = 0.0f32;

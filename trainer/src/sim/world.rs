@@ -546,6 +546,23 @@ impl G1World {
         })
     }
 
+    /// Adds `dv` (world frame, m/s) to the pelvis's velocity: a push. (The
+    /// multibody's generalised velocity carries it; a link body's own
+    /// velocity would be overwritten by the next step.)
+    pub fn push_base(&mut self, dv: [f32; 3]) {
+        if let Some((mb, _)) = self.world.multibody_joints.get_mut(self.joints[0]) {
+            let mut v = mb.generalized_velocity_mut();
+            if v.len() >= 3 {
+                for (k, d) in dv.iter().enumerate() {
+                    v[k] += d;
+                }
+            }
+        }
+        if let Some((mb, _)) = self.world.multibody_joints.get_mut(self.joints[0]) {
+            mb.forward_kinematics(&self.world.bodies, true);
+        }
+    }
+
     /// Base (pelvis) pose.
     pub fn base_pose(&self) -> Pose3 {
         *self.world.bodies[self.links[0]].position()
@@ -653,8 +670,10 @@ mod tests {
             highest > upper - 0.05,
             "the torque drove it to the limit ({highest})"
         );
-        // The envelope caps 60 N·m at the N5020's 24.8 N·m (at rest, pushing).
-        assert!((w.applied_torques()[22] - 24.8).abs() < 1e-3);
+        // The envelope caps 60 N·m at the N5020's 24.8 N·m pushing (25, the
+        // table's cap on its 31.9 N·m braking peak, while it bounces back).
+        let tau = w.applied_torques()[22];
+        assert!((24.8 - 1e-3..=25.0 + 1e-3).contains(&tau), "{tau}");
         // With one solver iteration the limit is soft.
         assert!(
             highest < upper + 0.4,
