@@ -302,19 +302,10 @@ impl SimG1 {
     }
 }
 
-/// The robot at rest in joint angles `q`, set down on its left (support) foot:
-/// the pelvis tilted so that sole is flat, the lowest sole corner on the
-/// ground (how the gantry lets go).
+/// The robot at rest in joint angles `q`, set down on its left (support) foot
+/// ([`G1World::set_down_on_left_foot`]).
 pub fn set_down_on_left_foot(model: &Model, cfg: &WorldConfig, q: &[f64; NUM_JOINTS]) -> G1World {
-    let qm = model.q_from_table(q).expect("G1");
-    let poses = model.body_poses(&Isometry3::identity(), &qm);
-    let left = model
-        .frame("left_ankle_roll_link")
-        .expect("the G1 has a left foot");
-    let r = model.frame_pose(&poses, left).rotation.inverse();
-    let (_, _, yaw) = r.euler_angles();
-    let base_rot = UnitQuaternion::from_euler_angles(0.0, 0.0, -yaw) * r;
-    G1World::with_base_rotation(model, cfg, q, base_rot)
+    G1World::set_down_on_left_foot(model, cfg, q, None)
 }
 
 /// How the simulator keeps time.

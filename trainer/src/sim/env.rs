@@ -327,8 +327,9 @@ impl KickEnv {
     }
 
     /// As [`KickEnv::reset`] with the reference joint velocities scaled by
-    /// `velocity_scale` (0: start at rest in the window's first pose, as the
-    /// runtime does after its soft start and hold); the nominal robot and ball.
+    /// `velocity_scale` (0: start at rest in the window's first pose set down
+    /// on a flat left foot, as the gantry lets go after the runtime's soft
+    /// start and hold); the nominal robot and ball.
     pub fn reset_with(task: Arc<KickTask>, context: Context, velocity_scale: f32) -> KickEnv {
         let nominal = Variation::nominal(task.model.bodies.len(), &task.ball);
         Self::reset_varied(task, context, velocity_scale, nominal)
@@ -359,9 +360,14 @@ impl KickEnv {
     ) -> KickEnv {
         let frame = frame.clamp(task.window.0, task.window.1);
         let f = &task.motion.frames[frame];
-        let tilt_only = heading_of(&f.root_rot).inverse() * f.root_rot;
-        let mut world =
-            G1World::with_variation(&task.model, &task.world, &f.q, tilt_only, Some(&variation));
+        let mut world = if frame == task.window.0 && velocity_scale == 0.0 {
+            // At rest in the window's first pose: as the gantry sets the robot
+            // down after the runtime's soft start, on a flat left sole.
+            G1World::set_down_on_left_foot(&task.model, &task.world, &f.q, Some(&variation))
+        } else {
+            let tilt_only = heading_of(&f.root_rot).inverse() * f.root_rot;
+            G1World::with_variation(&task.model, &task.world, &f.q, tilt_only, Some(&variation))
+        };
         world.set_joint_velocities(&f.dq.map(|v| v as f32 * velocity_scale));
         let b = world.base_pose().translation;
         let r = variation.ball.ball.radius;

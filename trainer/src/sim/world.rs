@@ -194,6 +194,29 @@ impl G1World {
         Self::with_base(model, cfg, q, &base, variation)
     }
 
+    /// The robot at rest in joint angles `q`, set down on its left (support)
+    /// foot: the pelvis tilted so that sole is flat, the lowest sole corner on
+    /// the ground — how the gantry lets go on the robot and in `bk-sim`, and how
+    /// training starts the episodes that start at rest.
+    pub fn set_down_on_left_foot(
+        model: &Model,
+        cfg: &WorldConfig,
+        q: &[f64; NUM_JOINTS],
+        variation: Option<&super::randomisation::Variation>,
+    ) -> G1World {
+        let qm = model
+            .q_from_table(q)
+            .expect("a G1 model has every table joint");
+        let poses = model.body_poses(&Isometry3::identity(), &qm);
+        let left = model
+            .frame("left_ankle_roll_link")
+            .expect("the G1 has a left foot");
+        let r = model.frame_pose(&poses, left).rotation.inverse();
+        let (_, _, yaw) = r.euler_angles();
+        let base_rot = UnitQuaternion::from_euler_angles(0.0, 0.0, -yaw) * r;
+        Self::with_variation(model, cfg, q, base_rot, variation)
+    }
+
     /// The world with the pelvis at `base` (world frame), joints at `q`
     /// (joint-table order), at rest; otherwise as [`G1World::with_variation`].
     pub fn with_base(
