@@ -155,13 +155,12 @@ impl SimG1 {
     }
 
     /// Lets go of the gantry: the robot, at rest in its current joint angles, is
-    /// set down on its left (support) foot — pelvis tilted so that sole is flat,
-    /// the lowest sole corner on the ground — with the current motor commands,
-    /// and the ball is put down.
+    /// set down on both feet ([`G1World::set_down_on_both_feet`]) with the
+    /// current motor commands, and the ball is put down.
     pub fn release(&mut self) {
         let q: [f64; NUM_JOINTS] = self.world.joint_positions().map(f64::from);
         let steps = self.world.steps;
-        let mut world = set_down_on_left_foot(&self.model, &self.cfg, &q);
+        let mut world = set_down(&self.model, &self.cfg, &q);
         world.steps = steps;
         if let Some(mut c) = self.pending_ball.take() {
             if let Some([dx, dy]) = self.ball_from_pelvis {
@@ -302,10 +301,10 @@ impl SimG1 {
     }
 }
 
-/// The robot at rest in joint angles `q`, set down on its left (support) foot
-/// ([`G1World::set_down_on_left_foot`]).
-pub fn set_down_on_left_foot(model: &Model, cfg: &WorldConfig, q: &[f64; NUM_JOINTS]) -> G1World {
-    G1World::set_down_on_left_foot(model, cfg, q, None)
+/// The robot at rest in joint angles `q`, set down on both feet
+/// ([`G1World::set_down_on_both_feet`]).
+pub fn set_down(model: &Model, cfg: &WorldConfig, q: &[f64; NUM_JOINTS]) -> G1World {
+    G1World::set_down_on_both_feet(model, cfg, q, None)
 }
 
 /// How the simulator keeps time.
@@ -503,9 +502,10 @@ mod tests {
         let t = sim.truth(0);
         assert!((t.ball_position[0] - (base.x + 0.25)).abs() < 1e-4);
         assert!((t.ball_position[1] - (base.y - 0.2)).abs() < 1e-4);
-        // the left sole is flat: its link's z axis points up
-        let up = sim.world.link_pose(5).rotation * rapier3d::glamx::Vec3::Z;
-        assert!(up.z > 0.999, "{up:?}");
+        // both soles level on average: their z axes tilt equally (and little)
+        let up = |t| sim.world.link_pose(t).rotation * rapier3d::glamx::Vec3::Z;
+        let (l, r) = (up(5), up(11));
+        assert!(l.z > 0.98 && r.z > 0.98, "{l:?} {r:?}");
         // and free: the robot settles under gravity (the pelvis moves)
         for _ in 0..20 {
             sim.step();

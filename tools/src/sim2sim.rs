@@ -4,14 +4,14 @@
 //! MuJoCo (ASAP's G1 MJCF, the trainer's embedded MuJoCo script in its `live`
 //! mode over a pipe) —
 //! started as `bk-demo` starts it: the robot on a gantry through the soft start
-//! and hold, let go on a flat left foot when the runtime runs the policy, the
+//! and hold, set down on both feet when the runtime runs the policy, the
 //! ball put where training puts it relative to the pelvis. Both engines get the
 //! same driver commands every 5 ms and apply the same actuator law (explicit PD,
 //! the motors' envelope, armature and friction); they differ in their
 //! integrators and contacts (rapier: stiff soles, our calibrated foot–ball
 //! impact model; MuJoCo: its soft contacts, the ball a free sphere).
 
-use crate::sim::{SimG1, SimSetup, set_down_on_left_foot};
+use crate::sim::{SimG1, SimSetup, set_down};
 use bk_firmware_config::{DeploymentConfig, G1_SIM_TOML};
 use bk_runtime::{Controller, ControllerConfig, FrozenPolicy, TickInputs};
 use bk_shared::ipc::{BallState, CommandMode, JointCommand, LowState, RuntimeMode};
@@ -93,8 +93,8 @@ pub trait Plant {
     fn state(&self) -> PlantState;
     /// Applies `c` for one 5 ms tick.
     fn step(&mut self, c: &JointCommand) -> Result<(), Sim2SimError>;
-    /// Lets go of the gantry: the robot, at rest in joint angles `q`, on a flat
-    /// left foot, the ball at `ball_from_pelvis` (x, y) from the pelvis.
+    /// Lets go of the gantry: the robot, at rest in its joint angles, set down
+    /// on both feet, the ball at `ball_from_pelvis` (x, y) from the pelvis.
     fn release(&mut self, ball_from_pelvis: [f64; 2]) -> Result<(), Sim2SimError>;
 }
 
@@ -347,7 +347,7 @@ impl Plant for Mujoco {
 
     fn release(&mut self, ball_from_pelvis: [f64; 2]) -> Result<(), Sim2SimError> {
         let q: [f64; NUM_JOINTS] = std::array::from_fn(|t| self.state.q[t]);
-        let w = set_down_on_left_foot(&self.model, &self.cfg, &q);
+        let w = set_down(&self.model, &self.cfg, &q);
         let b = w.base_pose();
         let r = BallSetup::default().ball.radius;
         let ball = [

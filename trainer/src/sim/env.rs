@@ -328,7 +328,7 @@ impl KickEnv {
 
     /// As [`KickEnv::reset`] with the reference joint velocities scaled by
     /// `velocity_scale` (0: start at rest in the window's first pose set down
-    /// on a flat left foot, as the gantry lets go after the runtime's soft
+    /// on both feet, as the gantry lets go after the runtime's soft
     /// start and hold); the nominal robot and ball.
     pub fn reset_with(task: Arc<KickTask>, context: Context, velocity_scale: f32) -> KickEnv {
         let nominal = Variation::nominal(task.model.bodies.len(), &task.ball);
@@ -362,8 +362,8 @@ impl KickEnv {
         let f = &task.motion.frames[frame];
         let mut world = if frame == task.window.0 && velocity_scale == 0.0 {
             // At rest in the window's first pose: as the gantry sets the robot
-            // down after the runtime's soft start, on a flat left sole.
-            G1World::set_down_on_left_foot(&task.model, &task.world, &f.q, Some(&variation))
+            // down after the runtime's soft start, on both feet.
+            G1World::set_down_on_both_feet(&task.model, &task.world, &f.q, Some(&variation))
         } else {
             let tilt_only = heading_of(&f.root_rot).inverse() * f.root_rot;
             G1World::with_variation(&task.model, &task.world, &f.q, tilt_only, Some(&variation))

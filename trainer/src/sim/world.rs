@@ -194,11 +194,15 @@ impl G1World {
         Self::with_base(model, cfg, q, &base, variation)
     }
 
-    /// The robot at rest in joint angles `q`, set down on its left (support)
-    /// foot: the pelvis tilted so that sole is flat, the lowest sole corner on
-    /// the ground — how the gantry lets go on the robot and in `bk-sim`, and how
-    /// training starts the episodes that start at rest.
-    pub fn set_down_on_left_foot(
+    /// The robot at rest in joint angles `q`, set down on both feet: the pelvis
+    /// tilted so that the soles are level on average (the rotation halfway
+    /// between the two soles' orientations, undone, yaw kept), the lowest sole
+    /// corner on the ground — how the gantry lets go on the robot and in
+    /// `bk-sim`, and how training starts the episodes that start at rest. (For
+    /// the kick window's first pose this is within a few degrees of the
+    /// reference's own pelvis tilt; setting it down on the left sole alone
+    /// left it standing on one foot, and the policy fell.)
+    pub fn set_down_on_both_feet(
         model: &Model,
         cfg: &WorldConfig,
         q: &[f64; NUM_JOINTS],
@@ -208,12 +212,15 @@ impl G1World {
             .q_from_table(q)
             .expect("a G1 model has every table joint");
         let poses = model.body_poses(&Isometry3::identity(), &qm);
-        let left = model
-            .frame("left_ankle_roll_link")
-            .expect("the G1 has a left foot");
-        let r = model.frame_pose(&poses, left).rotation.inverse();
-        let (_, _, yaw) = r.euler_angles();
-        let base_rot = UnitQuaternion::from_euler_angles(0.0, 0.0, -yaw) * r;
+        let sole = |name: &str| {
+            let f = model.frame(name).expect("the G1 has two feet");
+            model.frame_pose(&poses, f).rotation
+        };
+        let (l, r) = (sole("left_ankle_roll_link"), sole("right_ankle_roll_link"));
+        let mean = l.slerp(&r, 0.5);
+        let undo = mean.inverse();
+        let (_, _, yaw) = undo.euler_angles();
+        let base_rot = UnitQuaternion::from_euler_angles(0.0, 0.0, -yaw) * undo;
         Self::with_variation(model, cfg, q, base_rot, variation)
     }
 
