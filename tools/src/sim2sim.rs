@@ -105,12 +105,15 @@ pub struct Rapier {
 }
 
 impl Rapier {
-    /// On the gantry, the ball away until released.
+    /// On the gantry, the ball in front of it.
     pub fn new() -> Rapier {
+        // The ball where training puts it relative to the pelvis (as bk-demo
+        // starts bk-sim), from the start: not under the robot.
+        let n = bk_trainer::imitation::default_task().ball_nominal;
         Rapier {
             sim: SimG1::new(&SimSetup {
                 gantry: true,
-                ball_from_pelvis: Some([0.0, 0.0]),
+                ball_from_pelvis: Some([n.x as f32, n.y as f32]),
                 ..SimSetup::default()
             }),
             prev_base_velocity: [0.0; 3],

@@ -103,8 +103,8 @@ impl Default for ImitationWeights {
             regularisers: [0.005, 0.002, 1e-4, 1e-5],
             fall: 10.0,
             max_tracking_rms: 0.5,
-            rest_start_fraction: 0.5,
-            late_start_fraction: 0.3,
+            rest_start_fraction: 0.7,
+            late_start_fraction: 0.2,
             late_start_frames: 20,
             speed_limit: 1.0,
         }
