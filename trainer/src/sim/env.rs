@@ -826,8 +826,8 @@ mod actuator_task_tests {
     fn the_window_returns_to_the_default_stance_and_the_stand_holds_it() {
         let t = task();
         let last = &t.motion.frames[t.window.1];
-        for j in 0..NUM_JOINTS {
-            assert!((last.q[j] - DEFAULT_POSE[j] as f64).abs() < 1e-9);
+        for (q, d) in last.q.iter().zip(DEFAULT_POSE) {
+            assert!((q - d as f64).abs() < 1e-9);
         }
         // the stand holds the last frame, phase 1
         assert_eq!(t.reference_frame(t.window.1 + 7), t.window.1);
