@@ -101,7 +101,6 @@ pub trait Plant {
 /// Our rapier G1 ([`SimG1`], as `bk-sim --gantry` runs it).
 pub struct Rapier {
     sim: SimG1,
-    prev_base_velocity: [f64; 3],
 }
 
 impl Rapier {
@@ -116,7 +115,6 @@ impl Rapier {
                 ball_from_pelvis: Some([n.x as f32, n.y as f32]),
                 ..SimSetup::default()
             }),
-            prev_base_velocity: [0.0; 3],
         }
     }
 }
@@ -158,7 +156,6 @@ impl Plant for Rapier {
             accel: low.imu_accel.map(f64::from),
             ..PlantState::default()
         };
-        let _ = self.prev_base_velocity;
         if let Some(ball) = w.ball.as_ref() {
             let body = &w.world.bodies[ball.handle];
             s.ball_position = v3(body.translation());
