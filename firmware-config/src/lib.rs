@@ -218,6 +218,63 @@ pub struct JointOverride {
     pub upper: Option<f64>,
 }
 
+/// `[g1_bridge]`: `bk-g1-bridge`, between the runtime's services and the
+/// G1's DDS topics.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct G1BridgeConfig {
+    /// DDS domain (0 on the robot; Unitree's simulator uses 1).
+    pub domain: u32,
+    /// Network interface towards the robot (its IPv4 addresses are the only
+    /// ones DDS uses); absent: every interface.
+    #[serde(default)]
+    pub interface: Option<String>,
+    /// The robot's state topic.
+    pub low_state_topic: String,
+    /// The robot's command topic.
+    pub low_cmd_topic: String,
+    /// LowCmd send rate, Hz (Unitree's examples send at 500).
+    pub send_hz: u32,
+    /// No fresh joint command for this long: the bridge sends damping until
+    /// commands resume and an operator reset, ms.
+    pub command_timeout_ms: f64,
+    /// No low state for this long: the bridge sends nothing, ms.
+    pub state_timeout_ms: f64,
+    /// Damping gain of the bridge's own damping, N·m·s/rad.
+    pub damping_kd: f64,
+    /// Stiffness holding the six wrist motors at 0 rad (left roll, pitch, yaw,
+    /// right roll, pitch, yaw), N·m/rad.
+    pub wrist_kp: [f64; 6],
+    /// Their damping, N·m·s/rad.
+    pub wrist_kd: [f64; 6],
+    /// `[g1_bridge.remote]`.
+    pub remote: RemoteMapping,
+}
+
+/// `[g1_bridge.remote]`: the wireless remote's button combinations (names:
+/// r1 l1 start select r2 l2 f1 f2 a b x y up right down left) for the
+/// operator's commands; a command fires when its whole combination becomes held.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RemoteMapping {
+    /// Leave damping: soft start, hold (unitree_rl_gym's deploy: start).
+    pub reset: Vec<String>,
+    /// Start the kick from the hold (the deploy's A).
+    pub start: Vec<String>,
+    /// Stop: damping (the deploy's select).
+    pub stop: Vec<String>,
+}
+
+impl RemoteMapping {
+    /// The key-word mask of a combination (validated names).
+    pub fn mask(combo: &[String]) -> u16 {
+        combo
+            .iter()
+            .filter_map(|n| bk_shared::unitree::Button::from_name(n))
+            .fold(0, |m, b| m | b.mask())
+    }
+}
+
 /// The whole deployment configuration.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -238,6 +295,9 @@ pub struct DeploymentConfig {
     pub services: ServiceNames,
     /// `[realtime]`.
     pub realtime: RealtimeConfig,
+    /// `[g1_bridge]` (the real robot's configuration has it; the simulator's need not).
+    #[serde(default)]
+    pub g1_bridge: Option<G1BridgeConfig>,
     /// `[[joints]]` overrides.
     #[serde(default)]
     pub joints: Vec<JointOverride>,
@@ -539,6 +599,9 @@ impl DeploymentConfig {
         if let Some(cpu) = rt.cpu {
             c.range(&[K("realtime"), K("cpu")], cpu as f64, 0.0, 1023.0, "")?;
         }
+        if let Some(b) = &self.g1_bridge {
+            self.validate_bridge(b, c)?;
+        }
         let mut seen = [false; NUM_JOINTS];
         for (i, o) in self.joints.iter().enumerate() {
             let at = |f: &'static str| [K("joints"), I(i), K(f)];
@@ -616,6 +679,118 @@ impl DeploymentConfig {
         Ok(())
     }
 
+    fn validate_bridge(&self, b: &G1BridgeConfig, c: &Check<'_>) -> Result<(), ConfigError> {
+        use Seg::{Index as I, Key as K};
+        let g = K("g1_bridge");
+        c.range(&[g, K("domain")], b.domain as f64, 0.0, 232.0, "")?;
+        if let Some(name) = &b.interface {
+            let ok = !name.is_empty()
+                && name.len() < 16
+                && name.chars().all(|ch| ch.is_ascii_graphic() && ch != '/');
+            if !ok {
+                return Err(c.invalid(
+                    &[g, K("interface")],
+                    format!("{name:?}"),
+                    "must be a network interface name (1..=15 printable characters, no '/')".into(),
+                ));
+            }
+        }
+        for (key, topic) in [
+            ("low_state_topic", &b.low_state_topic),
+            ("low_cmd_topic", &b.low_cmd_topic),
+        ] {
+            if topic.is_empty() || !topic.chars().all(|ch| ch.is_ascii_graphic()) {
+                return Err(c.invalid(
+                    &[g, K(key)],
+                    format!("{topic:?}"),
+                    "must be a DDS topic name (printable ASCII, no spaces)".into(),
+                ));
+            }
+        }
+        if b.low_state_topic == b.low_cmd_topic {
+            return Err(c.invalid(
+                &[g, K("low_cmd_topic")],
+                format!("{:?}", b.low_cmd_topic),
+                "must differ from g1_bridge.low_state_topic".into(),
+            ));
+        }
+        c.range(&[g, K("send_hz")], b.send_hz as f64, 50.0, 1000.0, "Hz")?;
+        c.range(
+            &[g, K("command_timeout_ms")],
+            b.command_timeout_ms,
+            5.0,
+            1000.0,
+            "ms",
+        )?;
+        c.range(
+            &[g, K("state_timeout_ms")],
+            b.state_timeout_ms,
+            2.0,
+            1000.0,
+            "ms",
+        )?;
+        c.range(
+            &[g, K("damping_kd")],
+            b.damping_kd,
+            0.0,
+            50.0,
+            "N·m·s/rad",
+        )?;
+        for i in 0..6 {
+            c.range(&[g, K("wrist_kp"), I(i)], b.wrist_kp[i], 0.0, 100.0, "N·m/rad")?;
+            c.range(
+                &[g, K("wrist_kd"), I(i)],
+                b.wrist_kd[i],
+                0.0,
+                10.0,
+                "N·m·s/rad",
+            )?;
+        }
+        let r = &b.remote;
+        let combos = [("reset", &r.reset), ("start", &r.start), ("stop", &r.stop)];
+        for (key, combo) in combos {
+            let at = [g, K("remote"), K(key)];
+            if combo.is_empty() {
+                return Err(c.invalid(
+                    &at,
+                    "[]".into(),
+                    "must name at least one button".into(),
+                ));
+            }
+            for name in combo {
+                if bk_shared::unitree::Button::from_name(name).is_none() {
+                    return Err(c.invalid(
+                        &at,
+                        format!("{name:?}"),
+                        "is not a remote button; allowed: r1 l1 start select r2 l2 f1 f2 a b x y up right down left".into(),
+                    ));
+                }
+            }
+        }
+        for (i, (ka, a)) in combos.iter().enumerate() {
+            for (kb, b2) in &combos[..i] {
+                if RemoteMapping::mask(a) == RemoteMapping::mask(b2) {
+                    return Err(c.invalid(
+                        &[g, K("remote"), K(ka)],
+                        format!("{a:?}"),
+                        format!("must differ from g1_bridge.remote.{kb}"),
+                    ));
+                }
+            }
+        }
+        // The bridge's command watchdog must not fire before the runtime could
+        // have sent a command: one PD period, with margin.
+        let pd_ms = 1000.0 / self.rates.pd_hz as f64;
+        if b.command_timeout_ms < 3.0 * pd_ms {
+            return Err(c.invalid(
+                &[g, K("command_timeout_ms")],
+                b.command_timeout_ms.to_string(),
+                format!("must be at least 3 PD periods ({} ms at rates.pd_hz = {})", 3.0 * pd_ms, self.rates.pd_hz),
+            ));
+        }
+        Ok(())
+    }
+
     /// The joint table with this configuration's overrides applied.
     pub fn joint_table(&self) -> [JointSpec; NUM_JOINTS] {
         let mut table = JOINTS;
@@ -686,6 +861,46 @@ mod tests {
                 "test.toml:{line}: safety.max_tilt_rad = 2.5: is out of range: allowed 0.1 ..= 1.57 rad"
             )
         );
+    }
+
+    #[test]
+    fn the_bridge_section_is_checked() {
+        let g1 = DeploymentConfig::embedded_g1();
+        let b = g1.g1_bridge.as_ref().expect("g1.toml configures the bridge");
+        assert_eq!(b.domain, 0);
+        assert_eq!(b.low_cmd_topic, "rt/lowcmd");
+        assert_eq!(RemoteMapping::mask(&b.remote.start), 1 << 8, "A");
+        assert_eq!(RemoteMapping::mask(&b.remote.reset), 1 << 2, "start");
+        let t = with("command_timeout_ms = 50.0", "command_timeout_ms = 10.0");
+        let e = err(&t);
+        assert!(
+            e.starts_with(&format!(
+                "test.toml:{}: g1_bridge.command_timeout_ms = 10: must be at least 3 PD periods",
+                line_of(&t, "command_timeout_ms = 10.0")
+            )),
+            "{e}"
+        );
+        let t = with("stop = [\"select\"]", "stop = [\"selekt\"]");
+        let e = err(&t);
+        assert!(
+            e.contains("g1_bridge.remote.stop = \"selekt\": is not a remote button"),
+            "{e}"
+        );
+        let t = with("stop = [\"select\"]", "stop = [\"a\"]");
+        assert!(err(&t).contains("must differ from g1_bridge.remote.start"));
+        let t = with("wrist_kd = [0.2, 0.2,", "wrist_kd = [0.2, 20.0,");
+        assert!(
+            err(&t).contains("g1_bridge.wrist_kd[1] = 20: is out of range"),
+            "{}",
+            err(&t)
+        );
+        let t = with("low_cmd_topic = \"rt/lowcmd\"", "low_cmd_topic = \"rt/lowstate\"");
+        assert!(err(&t).contains("must differ from g1_bridge.low_state_topic"));
+        let t = with("interface = \"eth0\"", "interface = \"a/b\"");
+        assert!(err(&t).contains("g1_bridge.interface"));
+        // Optional: the simulator's file has none.
+        let sim = DeploymentConfig::parse(G1_SIM_TOML, "g1-sim.toml").unwrap();
+        assert!(sim.g1_bridge.is_none());
     }
 
     #[test]

@@ -13,7 +13,9 @@
 //! - [`layout`]: a hash of the joint order and the observation/action layout;
 //! - [`mlp`]: the allocation-free forward pass of the frozen actor;
 //! - [`policy`]: the frozen-policy file format (writer and validating reader);
-//! - [`crc`]: the CRC-32 used by the policy file.
+//! - [`crc`]: the CRC-32 used by the policy file;
+//! - [`unitree`]: the G1's low-level DDS messages (XCDR1, Unitree's CRC, the
+//!   29-slot motor map).
 //!
 //! The crate is `#![no_std]` and never allocates. Optional features add
 //! `serde` derives (`serde`) and iceoryx2's `ZeroCopySend` derives (`iceoryx2`).
@@ -32,6 +34,7 @@ pub mod mlp;
 pub mod observation;
 pub mod policy;
 pub mod rotation;
+pub mod unitree;
 
 pub use action::{ACTION_DIM, ActionOrigin};
 pub use joints::{JOINTS, JointSpec, NUM_JOINTS};
