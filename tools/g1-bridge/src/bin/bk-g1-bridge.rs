@@ -1,0 +1,59 @@
+//! `bk-g1-bridge`: the runtime's iceoryx2 services ↔ the G1's DDS topics.
+use anyhow::{Context, Result};
+use bk_g1_bridge::process::{Overrides, bridge_config, run};
+use clap::Parser;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+/// Bridge between bk-runtime (iceoryx2) and the Unitree G1 (DDS: rt/lowstate in,
+/// rt/lowcmd out). Checks every LowState_'s CRC, maps the 29 motor slots to the
+/// policy's 23 joints, turns the remote's buttons into operator commands, sends
+/// the runtime's commands at the configured rate and damps by itself when the
+/// runtime goes silent. Prints a JSON report on SIGINT/SIGTERM.
+#[derive(Parser)]
+#[command(version, about)]
+struct Cli {
+    /// Deployment configuration (its [services] and [g1_bridge] sections).
+    #[arg(long, default_value = "firmware-config/configs/g1.toml")]
+    config: PathBuf,
+    /// Network interface towards the robot (overrides g1_bridge.interface;
+    /// "" for every interface).
+    #[arg(long)]
+    interface: Option<String>,
+    /// DDS domain (overrides g1_bridge.domain; 0 on the robot).
+    #[arg(long)]
+    domain: Option<u32>,
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .init();
+    let config = bk_firmware_config::DeploymentConfig::load(&cli.config)?;
+    let b = bridge_config(
+        &config,
+        &Overrides {
+            domain: cli.domain,
+            interface: cli.interface,
+        },
+    )?;
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, stop.clone()).context("signal handler")?;
+    }
+    tracing::info!(
+        "domain {}, interface {}, {} → {}, {} → {} at {} Hz",
+        b.domain,
+        b.interface.as_deref().unwrap_or("(all)"),
+        b.low_state_topic,
+        config.services.low_state,
+        config.services.joint_command,
+        b.low_cmd_topic,
+        b.send_hz
+    );
+    let report = run(&config, &b, &stop)?;
+    println!("{}", serde_json::to_string(&report)?);
+    Ok(())
+}

@@ -1,0 +1,146 @@
+//! The bridge process: one loop that polls the DDS reader and the runtime's
+//! services every [`POLL`] and sends a `LowCmd_` at the configured rate.
+//!
+//! `LowState_` → check, map → the runtime's low-state service (each frame as
+//! it arrives, so the added latency is at most one poll); the remote's button
+//! combinations → the operator service; the runtime's newest joint command →
+//! `LowCmd_` at `send_hz` from an absolute schedule ([`crate::translate`]
+//! decides what, including its own damping).
+
+use crate::dds::{ControllerSide, DdsError, Frame, participant};
+use crate::translate::{Bridge, Counters, Settings};
+use bk_firmware_config::{DeploymentConfig, G1BridgeConfig};
+use bk_runtime::clock::monotonic_ns;
+use bk_runtime::ipc::{IpcError, create_node, publisher, subscriber_with_buffer};
+use bk_shared::ipc::{JointCommand, LowState, OperatorAction, OperatorCommand};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// How often the loop looks for new input.
+pub const POLL: Duration = Duration::from_micros(250);
+
+/// Why the bridge stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    /// The configuration has no `[g1_bridge]` section.
+    #[error("the configuration has no [g1_bridge] section (see firmware-config/configs/g1.toml)")]
+    NoSection,
+    /// DDS.
+    #[error(transparent)]
+    Dds(#[from] DdsError),
+    /// iceoryx2.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+}
+
+/// What a run did, printed as JSON at exit.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Report {
+    /// The bridge's counters.
+    pub counters: Counters,
+    /// `LowCmd_` write errors.
+    pub write_errors: u64,
+    /// Matched remote endpoints at exit: (state writers, command readers).
+    pub matched: (usize, usize),
+    /// Seconds run.
+    pub seconds: f64,
+}
+
+/// Overrides of the configuration from the command line.
+#[derive(Clone, Debug, Default)]
+pub struct Overrides {
+    /// Another domain.
+    pub domain: Option<u32>,
+    /// Another interface (`""`: every interface).
+    pub interface: Option<String>,
+}
+
+/// The bridge section with the overrides applied.
+pub fn bridge_config(
+    cfg: &DeploymentConfig,
+    o: &Overrides,
+) -> Result<G1BridgeConfig, BridgeError> {
+    let mut b = cfg.g1_bridge.clone().ok_or(BridgeError::NoSection)?;
+    if let Some(d) = o.domain {
+        b.domain = d;
+    }
+    if let Some(i) = &o.interface {
+        b.interface = (!i.is_empty()).then(|| i.clone());
+    }
+    Ok(b)
+}
+
+/// Runs the bridge until `stop`.
+pub fn run(
+    cfg: &DeploymentConfig,
+    b: &G1BridgeConfig,
+    stop: &AtomicBool,
+) -> Result<Report, BridgeError> {
+    let dp = participant(b.domain, b.interface.as_deref())?;
+    let mut dds = ControllerSide::new(dp, &b.low_state_topic, &b.low_cmd_topic)?;
+    let node = create_node(&format!("bk_g1_bridge_{}", std::process::id()))?;
+    let states = publisher::<LowState>(&node, &cfg.services.low_state)?;
+    let operator = publisher::<OperatorCommand>(&node, &cfg.services.operator)?;
+    let commands = subscriber_with_buffer::<JointCommand>(&node, &cfg.services.joint_command, 16)?;
+    let console = subscriber_with_buffer::<OperatorCommand>(&node, &cfg.services.operator, 16)?;
+    let mut bridge = Bridge::new(Settings::from_config(b));
+    let period = 1_000_000_000 / b.send_hz as u64;
+    let start = monotonic_ns();
+    let mut next = start + period;
+    let mut frames: Vec<Frame> = Vec::with_capacity(64);
+    let mut operator_seq = 0u64;
+    let mut write_errors = 0u64;
+    let mut was = None;
+    while !stop.load(Ordering::Relaxed) {
+        frames.clear();
+        dds.take_states(&mut frames);
+        for f in &frames {
+            let now = monotonic_ns();
+            match bridge.on_low_state(&f.0, now) {
+                Ok(fw) => {
+                    let _ = states.send_copy(fw.state);
+                    if let Some(a) = fw.operator {
+                        let mut c = OperatorCommand::new(a);
+                        c.sequence = operator_seq;
+                        c.timestamp_ns = now;
+                        operator_seq += 1;
+                        let _ = operator.send_copy(c);
+                        tracing::info!("remote: {a:?}");
+                    }
+                }
+                Err(why) => tracing::debug!("LowState_ dropped: {why:?}"),
+            }
+        }
+        while let Ok(Some(c)) = commands.receive() {
+            bridge.on_joint_command(c.payload(), monotonic_ns());
+        }
+        while let Ok(Some(c)) = console.receive() {
+            if let Some(a) = OperatorAction::from_code(c.payload().action) {
+                bridge.on_operator(a);
+            }
+        }
+        let now = monotonic_ns();
+        if now >= next {
+            // Skip missed slots rather than bursting.
+            next += period * ((now - next) / period + 1);
+            let sending = bridge.sending(now);
+            if was != Some(sending) {
+                tracing::info!("sending: {sending:?}");
+                was = Some(sending);
+            }
+            if let Some(cmd) = bridge.tick(now)
+                && dds.send(Frame(cmd.to_cdr().to_vec())).is_err()
+            {
+                write_errors += 1;
+            }
+        }
+        let wait = next.saturating_sub(monotonic_ns()).min(POLL.as_nanos() as u64);
+        std::thread::sleep(Duration::from_nanos(wait));
+    }
+    Ok(Report {
+        counters: bridge.counters(),
+        write_errors,
+        matched: dds.matched(),
+        seconds: (monotonic_ns() - start) as f64 * 1e-9,
+    })
+}
