@@ -842,7 +842,7 @@ mod tests {
     fn shipped_files_load() {
         let g1 = DeploymentConfig::embedded_g1();
         assert_eq!(g1.rates.decimation(), 4);
-        assert_eq!(g1.control.mode, ControlMode::Torque);
+        assert_eq!(g1.control.mode, ControlMode::DriverPd);
         assert_eq!(g1.realtime.cpu, Some(3));
         let sim = DeploymentConfig::parse(G1_SIM_TOML, "g1-sim.toml").unwrap();
         assert_eq!(sim.realtime.sched_fifo_priority, 0);

@@ -106,6 +106,38 @@ pub fn plan(p: &Prepared) -> String {
         rt.lock_memory,
         rt.sched_fifo_priority,
         rt.cpu,
+    ) + &bridge_plan(&p.config)
+}
+
+/// The bridge's part of the plan, when the configuration has a `[g1_bridge]`.
+fn bridge_plan(cfg: &bk_firmware_config::DeploymentConfig) -> String {
+    let Some(b) = &cfg.g1_bridge else {
+        return "g1 bridge: none configured (simulator: bk-sim serves the services)\n".into();
+    };
+    let s = &cfg.services;
+    let r = &b.remote;
+    format!(
+        "g1 bridge (bk-g1-bridge): DDS domain {}, interface {}; {} (LowState_, CRC checked) -> {}; {} -> {} (LowCmd_, CRC, mode_machine echoed) at {} Hz; \
+         wrists held at 0 rad kp {:?} kd {:?}\n\
+         g1 bridge watchdog: no joint command for {} ms -> damping kd {} until commands resume and a reset; no LowState for {} ms -> sends nothing\n\
+         g1 remote -> {}: reset {:?}, start {:?}, stop {:?}\n\
+         start order: robot in debug mode (L2+R2), bk-g1-bridge, ball perception (or bk-ball), bk-runtime; remote reset = soft start, start = kick, stop = damping\n",
+        b.domain,
+        b.interface.as_deref().unwrap_or("(all)"),
+        b.low_state_topic,
+        s.low_state,
+        s.joint_command,
+        b.low_cmd_topic,
+        b.send_hz,
+        b.wrist_kp,
+        b.wrist_kd,
+        b.command_timeout_ms,
+        b.damping_kd,
+        b.state_timeout_ms,
+        s.operator,
+        r.reset,
+        r.start,
+        r.stop,
     )
 }
 

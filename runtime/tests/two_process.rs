@@ -57,6 +57,29 @@ fn path(p: &Path) -> &str {
 }
 
 #[test]
+fn the_robot_plan_includes_the_g1_bridge() {
+    let s = setup("dry_g1");
+    let config = s.dir.join("g1.toml");
+    std::fs::write(
+        &config,
+        bk_firmware_config::G1_TOML.replace("../../policies/banana_kick.bkp", "policy.bkp"),
+    )
+    .unwrap();
+    let out = bk_runtime(&["--config", path(&config), "--dry-run"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(out.status.success(), "{text}");
+    assert!(
+        text.contains("g1 bridge (bk-g1-bridge): DDS domain 0, interface eth0; rt/lowstate (LowState_, CRC checked) -> bk/g1/low_state; bk/g1/joint_command -> rt/lowcmd"),
+        "{text}"
+    );
+    assert!(text.contains("no joint command for 50 ms -> damping kd 8"), "{text}");
+    assert!(text.contains("reset [\"start\"], start [\"a\"], stop [\"select\"]"), "{text}");
+    assert!(text.contains("start order:"), "{text}");
+}
+
+#[test]
 fn dry_run_prints_the_plan_and_bad_policies_are_refused() {
     let s = setup("dry");
     let out = bk_runtime(&["--config", path(&s.config), "--dry-run"])

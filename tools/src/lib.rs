@@ -12,6 +12,8 @@
 //! - [`hil`]: `bk-replay --hil`, a recording fed into a running runtime;
 //! - [`sim2sim`] (`bk-sim2sim`): one kick through the runtime's controller in
 //!   lock-step with our rapier G1 or MuJoCo's, the figures side by side;
+//! - [`static_ball`] (`bk-ball`): a ball at rest where the kick expects it, for
+//!   runs without perception (bench, HIL, the G1 bridge's tests);
 //! - `bk-replay`: a recording through the runtime's own loop
 //!   ([`bk_runtime::replay`]), compared bit-exactly.
 #![deny(missing_docs)]
@@ -23,6 +25,7 @@ pub mod log;
 pub mod record;
 pub mod sim;
 pub mod sim2sim;
+pub mod static_ball;
 
 /// A flag raised by SIGINT or SIGTERM, for the binaries' clean stops.
 pub fn stop_on_signals() -> std::io::Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {

@@ -182,11 +182,17 @@ pub struct Tally {
     pub right_speed_sum: f64,
 }
 
+/// Policy steps of standing after the return to the stance: 2 s. With 0.5 s
+/// the prior learned to last until the episode ended and fell soon after on
+/// the runtime, which keeps the policy running on the held pose; 2 s makes the
+/// stand a balance the policy must hold, not a fall it may postpone.
+pub const STAND_STEPS: usize = 100;
+
 /// The kick task on the embedded reference with the table's PD gains (the
 /// runtime's) on the robot's actuators: a window from 0.5 s before the
 /// reference strike to 0.9 s after (the kicking foot back on the ground), a
-/// 0.4 s return to the default stance ([`KickTask::return_to`]), then 0.5 s
-/// standing in it.
+/// 0.4 s return to the default stance ([`KickTask::return_to`]), then
+/// [`STAND_STEPS`] standing in it.
 pub fn default_task() -> Arc<KickTask> {
     let mut task = KickTask::new(
         Model::builtin_g1(),
@@ -197,7 +203,7 @@ pub fn default_task() -> Arc<KickTask> {
         0.9,
     )
     .return_to(&bk_shared::joints::DEFAULT_POSE.map(f64::from), 20);
-    task.stand_steps = 25;
+    task.stand_steps = STAND_STEPS;
     Arc::new(task)
 }
 

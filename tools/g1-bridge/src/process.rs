@@ -40,7 +40,7 @@ pub struct Report {
     pub counters: Counters,
     /// `LowCmd_` write errors.
     pub write_errors: u64,
-    /// Matched remote endpoints at exit: (state writers, command readers).
+    /// Most remote endpoints matched at once: (state writers, command readers).
     pub matched: (usize, usize),
     /// Seconds run.
     pub seconds: f64,
@@ -91,6 +91,8 @@ pub fn run(
     let mut operator_seq = 0u64;
     let mut write_errors = 0u64;
     let mut was = None;
+    let mut matched = (0, 0);
+    let mut next_discovery = start;
     while !stop.load(Ordering::Relaxed) {
         frames.clear();
         dds.take_states(&mut frames);
@@ -134,13 +136,21 @@ pub fn run(
                 write_errors += 1;
             }
         }
+        if now >= next_discovery {
+            next_discovery = now + 500_000_000;
+            let m = dds.matched();
+            if m != matched {
+                tracing::info!("matched: {} LowState_ writers, {} LowCmd_ readers", m.0, m.1);
+            }
+            matched = (matched.0.max(m.0), matched.1.max(m.1));
+        }
         let wait = next.saturating_sub(monotonic_ns()).min(POLL.as_nanos() as u64);
         std::thread::sleep(Duration::from_nanos(wait));
     }
     Ok(Report {
         counters: bridge.counters(),
         write_errors,
-        matched: dds.matched(),
+        matched,
         seconds: (monotonic_ns() - start) as f64 * 1e-9,
     })
 }

@@ -58,6 +58,9 @@ pub enum Dropped {
     Malformed,
     /// The CRC does not match the frame.
     Crc,
+    /// A joint or IMU value is not finite (NaN or ∞): never forwarded; if such
+    /// frames go on, the runtime's low-state watchdog damps.
+    NonFinite,
 }
 
 /// What one `LowState_` frame gave.
@@ -72,10 +75,11 @@ pub struct Forward {
 /// What the bridge is sending.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Sending {
-    /// Nothing: no valid low state (robot absent or silent).
+    /// Nothing: no low state at all (robot absent or silent).
     Nothing,
-    /// Its own damping: no runtime yet, or the runtime went silent (then until
-    /// commands resume and an operator reset).
+    /// Its own damping: no runtime yet; the runtime went silent (then until
+    /// commands resume and an operator reset); or the robot's frames are all
+    /// invalid (bad CRC, non-finite).
     Damping,
     /// The runtime's commands.
     Commands,
@@ -92,7 +96,7 @@ pub struct Counters {
     pub crc_failures: u64,
     /// Dropped as malformed.
     pub malformed: u64,
-    /// Forwarded frames with a non-finite value (the runtime damps on them).
+    /// Dropped for a non-finite joint or IMU value.
     pub non_finite_states: u64,
     /// Joint commands received.
     pub commands_in: u64,
@@ -117,6 +121,8 @@ pub struct Bridge {
     settings: Settings,
     mode_machine: u8,
     last_state_ns: Option<u64>,
+    /// Any frame, valid or not: the robot is there.
+    last_frame_ns: Option<u64>,
     command: Option<(JointCommand, u64)>,
     /// The watchdog fired; cleared by an operator reset once commands flow.
     latched: bool,
@@ -132,6 +138,7 @@ impl Bridge {
             settings,
             mode_machine: 0,
             last_state_ns: None,
+            last_frame_ns: None,
             command: None,
             latched: false,
             keys: 0,
@@ -154,6 +161,7 @@ impl Bridge {
     /// to our joints, stamped `now_ns`.
     pub fn on_low_state(&mut self, cdr: &[u8], now_ns: u64) -> Result<Forward, Dropped> {
         self.counters.states_in += 1;
+        self.last_frame_ns = Some(now_ns);
         let Ok(frame) = unitree::LowState::from_cdr(cdr) else {
             self.counters.malformed += 1;
             return Err(Dropped::Malformed);
@@ -161,6 +169,21 @@ impl Bridge {
         if !frame.crc_ok() {
             self.counters.crc_failures += 1;
             return Err(Dropped::Crc);
+        }
+        let imu = &frame.imu_state;
+        let finite = MOTOR_OF_JOINT
+            .iter()
+            .flat_map(|&m| {
+                let ms = &frame.motor_state[m];
+                [ms.q, ms.dq, ms.tau_est]
+            })
+            .chain(imu.quaternion)
+            .chain(imu.gyroscope)
+            .chain(imu.accelerometer)
+            .all(f32::is_finite);
+        if !finite {
+            self.counters.non_finite_states += 1;
+            return Err(Dropped::NonFinite);
         }
         self.mode_machine = frame.mode_machine;
         self.last_state_ns = Some(now_ns);
@@ -174,20 +197,9 @@ impl Bridge {
             s.joint_vel[j] = ms.dq;
             s.joint_torque[j] = ms.tau_est;
         }
-        let imu = &frame.imu_state;
         s.imu_quat = imu.quaternion;
         s.imu_ang_vel = imu.gyroscope;
         s.imu_accel = imu.accelerometer;
-        let finite = s
-            .joint_pos
-            .iter()
-            .chain(&s.joint_vel)
-            .chain(&s.imu_quat)
-            .chain(&s.imu_ang_vel)
-            .all(|v| v.is_finite());
-        if !finite {
-            self.counters.non_finite_states += 1;
-        }
         self.counters.states_forwarded += 1;
         let remote = Remote::decode(&frame.wireless_remote);
         let before = Remote {
@@ -230,11 +242,15 @@ impl Bridge {
 
     /// What the bridge is sending at `now_ns`.
     pub fn sending(&mut self, now_ns: u64) -> Sending {
-        let fresh_state = self
-            .last_state_ns
-            .is_some_and(|t| now_ns.saturating_sub(t) <= self.settings.state_timeout_ns);
-        if !fresh_state {
+        let fresh = |t: Option<u64>| {
+            t.is_some_and(|t| now_ns.saturating_sub(t) <= self.settings.state_timeout_ns)
+        };
+        if !fresh(self.last_frame_ns) {
             return Sending::Nothing;
+        }
+        if !fresh(self.last_state_ns) {
+            // The robot is there but says nothing usable (bad CRCs, NaNs).
+            return Sending::Damping;
         }
         let fresh_command = self
             .command
@@ -321,7 +337,19 @@ impl Bridge {
         if c.version != JointCommand::VERSION {
             return None;
         }
-        let mut f = self.frame();
+        // The runtime damping or passive: the wrists too.
+        let mut f = match mode {
+            CommandMode::Damping => self.damping(),
+            CommandMode::Passive => {
+                let mut f = self.frame();
+                for &m in &WRIST_MOTORS {
+                    f.motor_cmd[m].kp = 0.0;
+                    f.motor_cmd[m].kd = 0.0;
+                }
+                f
+            }
+            CommandMode::DriverPd | CommandMode::Torque => self.frame(),
+        };
         for j in 0..NUM_JOINTS {
             let (q, dq, kp, kd, tau) = match mode {
                 CommandMode::DriverPd => (c.q[j], c.dq[j], c.kp[j], c.kd[j], c.tau_ff[j]),
@@ -411,12 +439,18 @@ mod tests {
         );
         let c = b.counters();
         assert_eq!((c.states_in, c.states_forwarded, c.crc_failures, c.malformed), (3, 1, 1, 1));
-        // A NaN is forwarded (the runtime's safety layer damps on it) and counted.
+        // A NaN is dropped and counted; a NaN in a wrist (not ours) is not.
         let mut nan = state(0);
         nan.motor_state[0].q = f32::NAN;
-        let f = b.on_low_state(&nan.with_crc().to_cdr(), 9 * MS).unwrap();
-        assert!(f.state.joint_pos[0].is_nan());
+        assert_eq!(
+            b.on_low_state(&nan.with_crc().to_cdr(), 9 * MS),
+            Err(Dropped::NonFinite)
+        );
         assert_eq!(b.counters().non_finite_states, 1);
+        let mut wrist = state(0);
+        wrist.motor_state[20].q = f32::NAN;
+        assert!(b.on_low_state(&wrist.with_crc().to_cdr(), 9 * MS).is_ok());
+        assert_eq!(b.counters().states_forwarded, 2);
     }
 
     #[test]
@@ -445,6 +479,13 @@ mod tests {
         b.on_joint_command(&t, 3 * MS);
         let cmd = b.tick(3 * MS).unwrap();
         assert_eq!((cmd.motor_cmd[3].kp, cmd.motor_cmd[3].tau), (0.0, 0.5));
+        // The runtime's damping damps the wrists too.
+        let mut d = command(9);
+        d.mode = CommandMode::Damping as u32;
+        d.kd = [8.0; NUM_JOINTS];
+        b.on_joint_command(&d, 3 * MS);
+        let cmd = b.tick(3 * MS).unwrap();
+        assert_eq!(cmd, b.damping().with_crc());
         // A NaN command is replaced by damping.
         let mut n = command(3);
         n.q[4] = f32::NAN;
@@ -492,6 +533,30 @@ mod tests {
             b.on_low_state(&state(0).to_cdr(), t + k * MS).unwrap();
         }
         assert_eq!(b.sending(t + 60 * MS), Sending::Damping);
+    }
+
+    #[test]
+    fn invalid_frames_only_get_damping() {
+        let mut b = bridge();
+        b.on_low_state(&state(0).to_cdr(), 0).unwrap();
+        b.on_joint_command(&command(1), 0);
+        let mut nan = state(0);
+        nan.motor_state[5].dq = f32::NAN;
+        let nan = nan.with_crc().to_cdr();
+        for k in 1..=30 {
+            b.on_joint_command(&command(1 + k), k * MS);
+            assert!(b.on_low_state(&nan, k * MS).is_err());
+            let want = if k <= 20 {
+                Sending::Commands
+            } else {
+                Sending::Damping
+            };
+            assert_eq!(b.sending(k * MS), want, "{k} ms");
+        }
+        assert_eq!(b.tick(30 * MS).unwrap(), b.damping().with_crc());
+        // Valid frames again: the runtime's commands (it damps and needs its own reset).
+        b.on_low_state(&state(0).to_cdr(), 31 * MS).unwrap();
+        assert_eq!(b.sending(31 * MS), Sending::Commands);
     }
 
     #[test]

@@ -24,12 +24,18 @@ struct Cli {
     /// DDS domain (overrides g1_bridge.domain; 0 on the robot).
     #[arg(long)]
     domain: Option<u32>,
+    /// Log filter (tracing `EnvFilter` syntax). rustdds' own messages are off by
+    /// default (it reports its socket teardown at exit as errors); add
+    /// `rustdds=info` to see them.
+    #[arg(long, default_value = "info,rustdds=off")]
+    log: String,
 }
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
+        .with_env_filter(tracing_subscriber::EnvFilter::new(&cli.log))
         .init();
     let config = bk_firmware_config::DeploymentConfig::load(&cli.config)?;
     let b = bridge_config(

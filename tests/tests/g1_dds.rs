@@ -1,0 +1,478 @@
+//! The G1 bridge against the DDS the robot runs: a peer written in C on
+//! Debian's CycloneDDS 0.10.2 (`tests/peers/g1/fake_g1.c`, types compiled by
+//! its `idlc` from `tests/peers/g1/unitree_hg.idl`) plays the robot —
+//! LowState_ at 500 Hz with a valid CRC — and checks every LowCmd_ it gets;
+//! `bk-g1-bridge` (rustdds) in between, and `bk-runtime` behind it over
+//! iceoryx2. Everything runs in a private network namespace (`unshare -n`,
+//! loopback up with multicast on): no other address is used.
+//!
+//! Needs root (namespaces), `idlc`, `gcc` and `libddsc` (CI installs
+//! `cyclonedds-dev` and `cyclonedds-tools`); skipped with the reason elsewhere.
+
+use bk_firmware_config::G1_TOML;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe.parent().and_then(Path::parent).unwrap();
+    let p = dir.join(name);
+    assert!(p.exists(), "{} not built: run `cargo test --workspace`", p.display());
+    p
+}
+
+/// Whether the real components are here; in CI they must be.
+fn available() -> bool {
+    // SAFETY: geteuid has no preconditions.
+    let root = unsafe { libc::geteuid() } == 0;
+    let tools = ["idlc", "gcc", "unshare", "nsenter", "ip"]
+        .iter()
+        .all(|t| Command::new("sh").args(["-c", &format!("command -v {t}")]).output().is_ok_and(|o| o.status.success()));
+    let lib = Path::new("/usr/include/dds/dds.h").exists();
+    let ok = root && tools && lib;
+    if !ok {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must install cyclonedds-dev and cyclonedds-tools and run as root (.ci/run)"
+        );
+        println!(
+            "SKIPPED: needs root, idlc, gcc, unshare, nsenter and libddsc (apt-get install cyclonedds-dev cyclonedds-tools)"
+        );
+    }
+    ok
+}
+
+/// Builds the C peer once per test binary.
+fn peer() -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fake_g1");
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("peers/g1");
+    let exe = dir.join("fake_g1");
+    let run = |cmd: &mut Command| {
+        let o = cmd.output().unwrap();
+        assert!(o.status.success(), "{cmd:?}: {}", String::from_utf8_lossy(&o.stderr));
+    };
+    run(Command::new("idlc").current_dir(&dir).arg(src.join("unitree_hg.idl")));
+    run(Command::new("gcc")
+        .current_dir(&dir)
+        .args(["-O2", "-Wall", "-Werror", "-o"])
+        .arg(&exe)
+        .arg(src.join("fake_g1.c"))
+        .args(["unitree_hg.c", "-I.", "-lddsc", "-lm"]));
+    exe
+}
+
+/// A private network namespace held open by a sleeping process.
+struct Netns {
+    holder: Child,
+}
+
+impl Netns {
+    fn new() -> Netns {
+        let holder = Command::new("unshare")
+            .args(["-n", "sh", "-c", "ip link set lo up && ip link set lo multicast on && exec sleep 600"])
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(200));
+        Netns { holder }
+    }
+
+    /// `program args` inside the namespace.
+    fn command(&self, program: &Path) -> Command {
+        let mut c = Command::new("nsenter");
+        c.arg(format!("--net=/proc/{}/ns/net", self.holder.id()))
+            .arg("--")
+            .arg(program);
+        c.env(
+            "CYCLONEDDS_URI",
+            "<CycloneDDS><Domain Id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\" multicast=\"true\"/></Interfaces></General></Domain></CycloneDDS>",
+        );
+        c
+    }
+}
+
+impl Drop for Netns {
+    fn drop(&mut self) {
+        let _ = self.holder.kill();
+        let _ = self.holder.wait();
+    }
+}
+
+fn signal(child: &Child, sig: &str) {
+    let _ = Command::new("kill").args([sig, &child.id().to_string()]).status();
+}
+
+fn finish(mut child: Child, what: &str, limit: Duration) -> String {
+    let t0 = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            let mut out = String::new();
+            if let Some(mut o) = child.stdout.take() {
+                std::io::Read::read_to_string(&mut o, &mut out).unwrap();
+            }
+            assert!(status.success(), "{what} failed: {status}\n{out}");
+            return out;
+        }
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            panic!("{what} did not stop within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The robot's configuration with this test's own services and domain.
+fn config(dir: &Path, tag: &str, domain: u32) -> PathBuf {
+    let prefix = format!("bk_dds_{tag}_{}", std::process::id());
+    let policy = Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/banana_kick.bkp");
+    let text = G1_TOML
+        .replace("bk/g1/", &format!("{prefix}/g1/"))
+        .replace("bk/runtime/", &format!("{prefix}/runtime/"))
+        .replace("../../policies/banana_kick.bkp", policy.to_str().unwrap())
+        .replace("domain = 0", &format!("domain = {domain}"))
+        .replace("interface = \"eth0\"", "interface = \"lo\"")
+        .replace("lock_memory = true", "lock_memory = false")
+        .replace("sched_fifo_priority = 80", "sched_fifo_priority = 0")
+        .replace("cpu = 3\n", "");
+    let p = dir.join(format!("{tag}.toml"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn report(path: &Path) -> Value {
+    let text = std::fs::read_to_string(path).unwrap();
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}: {text}", path.display()))
+}
+
+#[test]
+fn the_bridge_interoperates_with_cyclonedds_0_10_2() {
+    if !available() {
+        return;
+    }
+    let peer = peer();
+    let dir = std::env::temp_dir().join(format!("bk-dds-interop-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = config(&dir, "interop", 7);
+    let ns = Netns::new();
+    let peer_report = dir.join("peer.json");
+    // 4 s of robot; every 100th LowState_ with a corrupted CRC.
+    let robot = ns
+        .command(&peer)
+        .args(["--domain", "7", "--duration", "4", "--bad-crc-every", "100", "--report"])
+        .arg(&peer_report)
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let bridge = ns
+        .command(&bin("bk-g1-bridge"))
+        .arg("--config")
+        .arg(&cfg)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    finish(robot, "fake_g1", Duration::from_secs(30));
+    signal(&bridge, "-INT");
+    let out = finish(bridge, "bk-g1-bridge", Duration::from_secs(20));
+    let b: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"));
+    let p = report(&peer_report);
+    println!("peer: {p}\nbridge: {b}");
+    // Both directions matched and flowing.
+    assert_eq!(p["matched_readers"], 1, "Cyclone's LowState_ writer matched the bridge's reader");
+    assert_eq!(p["matched_writers"], 1, "Cyclone's LowCmd_ reader matched the bridge's writer");
+    let sent = p["lowstate_sent"].as_u64().unwrap();
+    assert!(sent > 1500, "500 Hz for 4 s: {sent}");
+    let c = &b["counters"];
+    let states_in = c["states_in"].as_u64().unwrap();
+    assert!(states_in as f64 > 0.9 * sent as f64, "the bridge received {states_in} of {sent}");
+    // Every corrupted frame seen is dropped; every good one forwarded.
+    let bad = p["bad_crc_sent"].as_u64().unwrap();
+    assert!(bad >= 15);
+    let crc_failures = c["crc_failures"].as_u64().unwrap();
+    assert!(crc_failures <= bad && crc_failures as f64 >= 0.9 * bad as f64, "{crc_failures} of {bad}");
+    assert_eq!(c["malformed"], 0);
+    assert_eq!(c["states_forwarded"].as_u64().unwrap() + crc_failures, states_in);
+    // The commands: no runtime, so the bridge's own damping, at ~500 Hz, every
+    // frame's CRC, mode_machine and motor modes right.
+    let got = p["lowcmd_received"].as_u64().unwrap();
+    assert!(got > 1200, "{got} LowCmd_ in ~3.5 s");
+    assert_eq!(p["crc_failures"], 0);
+    assert_eq!(p["mode_machine_mismatches"], 0);
+    assert_eq!(p["mode_pr_mismatches"], 0);
+    assert_eq!(p["motor_mode_errors"], 0);
+    assert_eq!(p["non_finite"], 0);
+    assert_eq!(p["damping_frames"].as_u64().unwrap(), got, "no runtime: damping only");
+}
+
+/// The 29 motor slots' limits for the peer's hard stops: our joints' from the
+/// joint table, the wrists ±1 rad.
+fn limits(dir: &Path) -> PathBuf {
+    let mut lines = vec!["-1 1".to_string(); bk_shared::unitree::G1_MOTORS];
+    for (j, &m) in bk_shared::unitree::MOTOR_OF_JOINT.iter().enumerate() {
+        let spec = &bk_shared::JOINTS[j];
+        lines[m] = format!("{} {}", spec.lower, spec.upper);
+    }
+    let p = dir.join("limits.txt");
+    std::fs::write(&p, lines.join("\n")).unwrap();
+    p
+}
+
+/// CLOCK_MONOTONIC in seconds (the peer reports its start on this clock).
+fn monotonic_s() -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: a valid out-pointer.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut t) };
+    t.tv_sec as f64 + 1e-9 * t.tv_nsec as f64
+}
+
+/// The peer's LowCmd_ kind changes, as (monotonic s, kind).
+fn events(p: &Value) -> Vec<(f64, String)> {
+    let t0 = p["t0_monotonic_s"].as_f64().unwrap();
+    p["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| {
+            (
+                t0 + e["t"].as_f64().unwrap(),
+                e["kind"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect()
+}
+
+fn spawn(mut c: Command, what: &str) -> Child {
+    c.stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{what}: {e}"))
+}
+
+/// What a child wrote on stderr, without terminal colours.
+fn stderr_of(mut child: Child) -> String {
+    let _ = child.wait();
+    let mut err = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        std::io::Read::read_to_string(&mut e, &mut err).unwrap();
+    }
+    let mut out = String::with_capacity(err.len());
+    let mut chars = err.chars();
+    while let Some(c) = chars.next() {
+        if c == '\u{1b}' {
+            for d in chars.by_ref() {
+                if d == 'm' {
+                    break;
+                }
+            }
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// Peer + bridge + ball + runtime as processes, with the faults of the issue in
+/// one timeline: the remote starts the kick, a NaN state, the remote resets,
+/// the runtime is killed (the bridge damps by itself) and restarted (the
+/// bridge keeps damping until a reset), the bridge is killed (the runtime
+/// damps on stale state) and restarted; every LowCmd_ the robot got is checked.
+#[test]
+fn runtime_and_bridge_faults_end_to_end_against_cyclonedds() {
+    if !available() {
+        return;
+    }
+    let peer = peer();
+    let dir = std::env::temp_dir().join(format!("bk-dds-e2e-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = config(&dir, "e2e", 8);
+    let ns = Netns::new();
+    let peer_report = dir.join("peer.json");
+    const A: u32 = 8;
+    const START: u32 = 2;
+    let mut c = ns.command(&peer);
+    c.args(["--domain", "8", "--duration", "16", "--bad-crc-every", "200"])
+        .args(["--press", &format!("{A}@3.5"), "--nan", "5.0:5.3"])
+        .args(["--press", &format!("{START}@6.0")])
+        .args(["--press", &format!("{START}@11.0")])
+        .args(["--press", &format!("{START}@14.0")])
+        .arg("--limits")
+        .arg(limits(&dir))
+        .arg("--report")
+        .arg(&peer_report);
+    let t0 = monotonic_s();
+    let robot = spawn(c, "fake_g1");
+    let bridge_cmd = || {
+        let mut c = ns.command(&bin("bk-g1-bridge"));
+        c.arg("--config").arg(&cfg);
+        c
+    };
+    let runtime_cmd = || {
+        let mut c = Command::new(bin("bk-runtime"));
+        c.arg("--config").arg(&cfg);
+        c
+    };
+    let mut ball = Command::new(bin("bk-ball"));
+    ball.arg("--config").arg(&cfg);
+    let ball = spawn(ball, "bk-ball");
+    let bridge1 = spawn(bridge_cmd(), "bk-g1-bridge");
+    let at = |s: f64| {
+        let wait = t0 + s - monotonic_s();
+        if wait > 0.0 {
+            std::thread::sleep(Duration::from_secs_f64(wait));
+        }
+        monotonic_s()
+    };
+    at(0.3);
+    let runtime1 = spawn(runtime_cmd(), "bk-runtime");
+    let kill_runtime = at(8.5);
+    signal(&runtime1, "-KILL");
+    let rt1 = stderr_of(runtime1);
+    at(9.5);
+    let runtime2 = spawn(runtime_cmd(), "bk-runtime (restarted)");
+    let kill_bridge = at(12.5);
+    signal(&bridge1, "-KILL");
+    let _ = stderr_of(bridge1);
+    at(13.0);
+    let bridge2 = spawn(bridge_cmd(), "bk-g1-bridge (restarted)");
+    finish(robot, "fake_g1", Duration::from_secs(30));
+    signal(&bridge2, "-INT");
+    let b2 = finish(bridge2, "bk-g1-bridge (restarted)", Duration::from_secs(20));
+    signal(&runtime2, "-INT");
+    let rt2 = stderr_of(runtime2);
+    signal(&ball, "-INT");
+    let _ = stderr_of(ball);
+    let p = report(&peer_report);
+    let ev = events(&p);
+    // The peer's schedule (NaN, presses) runs on its own start.
+    let t_peer = p["t0_monotonic_s"].as_f64().unwrap();
+    println!("peer started {:.1} ms after the test's clock", (t_peer - t0) * 1e3);
+    println!("peer: {p}\nbridge (restarted): {b2}\nevents: {ev:?}");
+    println!("runtime 1:\n{rt1}\nruntime 2:\n{rt2}");
+
+    // Every frame the robot got was valid, and within the motors' limits.
+    assert_eq!(p["crc_failures"], 0);
+    assert_eq!(p["mode_machine_mismatches"], 0);
+    assert_eq!(p["motor_mode_errors"], 0);
+    assert_eq!(p["non_finite"], 0);
+    let max_effort = bk_shared::JOINTS
+        .iter()
+        .map(|j| j.effort_limit)
+        .fold(0.0f32, f32::max) as f64;
+    assert!(p["max_abs_tau"].as_f64().unwrap() <= max_effort);
+    // The runtime ran: its commands reached the robot, soft start and hold,
+    // and the remote's A started the policy.
+    assert!(rt1.contains("Hold"), "{rt1}");
+    assert!(rt1.contains("Running"), "the remote's A started the kick:\n{rt1}");
+    assert!(p["command_frames"].as_u64().unwrap() > 1000);
+    // NaN states from 5.0 s: dropped by the bridge, which damps once no valid
+    // state has come for its 20 ms; the running runtime's low state goes stale
+    // and it damps too.
+    let nan = t_peer + 5.0;
+    let on_nan = ev
+        .iter()
+        .find(|(t, k)| *t > nan && k == "damping")
+        .map(|(t, _)| t - nan)
+        .expect("damping after the NaN states");
+    println!("NaN states → damping after {:.1} ms", on_nan * 1e3);
+    assert!(on_nan < 0.1, "{on_nan} s");
+    assert!(rt1.contains("mode=Some(Damping) faults=\"0x1\"") || rt1.contains("faults=\"0x21\""), "{rt1}");
+    // Killed runtime: the bridge damps by itself after its 50 ms timeout.
+    let damped = ev
+        .iter()
+        .find(|(t, k)| *t > kill_runtime && k == "damping")
+        .map(|(t, _)| t - kill_runtime)
+        .expect("the bridge damped the robot after the runtime died");
+    println!("runtime killed → bridge damping after {:.1} ms", damped * 1e3);
+    assert!(damped > 0.03 && damped < 0.25, "{damped} s");
+    // The restarted runtime's commands do not pass until the operator resets
+    // (remote start at 11 s); then they do.
+    let reset = t_peer + 11.0;
+    assert!(
+        !ev.iter()
+            .any(|(t, k)| *t > kill_runtime + 0.01 && *t < reset && k == "commands"),
+        "commands passed before the reset: {ev:?}"
+    );
+    let resumed = ev
+        .iter()
+        .find(|(t, k)| *t >= reset && k == "commands")
+        .map(|(t, _)| t - reset)
+        .expect("commands resumed after the reset");
+    println!("reset → commands after {:.1} ms", resumed * 1e3);
+    assert!(resumed < 0.5, "{resumed} s");
+    // Killed bridge: the runtime faults on stale low state and damps.
+    assert!(
+        rt2.contains("mode=Some(Damping) faults=\"0x1\"")
+            || rt2.contains("mode=Some(Damping) faults=\"0x21\""),
+        "the runtime saw its low state go stale:\n{rt2}"
+    );
+    // The restarted bridge and a reset bring the robot back under control.
+    let back = ev
+        .iter()
+        .find(|(t, k)| *t > t_peer + 14.0 && k == "commands")
+        .expect("commands after the bridge restarted and a reset");
+    assert!(back.0 - (t_peer + 14.0) < 0.5);
+    let b: Value = serde_json::from_str(b2.trim()).unwrap();
+    assert!(b["counters"]["crc_failures"].as_u64().unwrap() > 0, "corrupt frames seen");
+    assert_eq!(b["counters"]["non_finite_states"], 0, "the NaNs were before its time");
+    assert_eq!(b["counters"]["malformed"], 0);
+    let _ = kill_bridge;
+}
+
+/// Peer + bridge + ball + recorder + runtime: the run on the robot's
+/// interfaces is recorded, and the recording replays bit-exactly.
+#[test]
+fn a_run_through_the_bridge_records_and_replays_bit_exactly() {
+    if !available() {
+        return;
+    }
+    let peer = peer();
+    let dir = std::env::temp_dir().join(format!("bk-dds-replay-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = config(&dir, "replay", 9);
+    let ns = Netns::new();
+    let mut c = ns.command(&peer);
+    c.args(["--domain", "9", "--duration", "12", "--press", "8@3.0", "--report"])
+        .arg(dir.join("peer.json"));
+    let robot = spawn(c, "fake_g1");
+    let mcap = dir.join("run.mcap");
+    let mut rec = Command::new(bin("bk-record"));
+    rec.arg("--config").arg(&cfg).arg("--output").arg(&mcap);
+    let recorder = spawn(rec, "bk-record");
+    let mut ball = Command::new(bin("bk-ball"));
+    ball.arg("--config").arg(&cfg);
+    let ball = spawn(ball, "bk-ball");
+    let mut br = ns.command(&bin("bk-g1-bridge"));
+    br.arg("--config").arg(&cfg);
+    let bridge = spawn(br, "bk-g1-bridge");
+    std::thread::sleep(Duration::from_millis(500));
+    let mut rt = Command::new(bin("bk-runtime"));
+    rt.arg("--config")
+        .arg(&cfg)
+        .args(["--max-ticks", "1000", "--log", "warn"]);
+    let runtime = spawn(rt, "bk-runtime");
+    let out = finish(runtime, "bk-runtime", Duration::from_secs(60));
+    assert!(out.contains("stopped after 1000 ticks"), "{out}");
+    std::thread::sleep(Duration::from_millis(200));
+    signal(&recorder, "-INT");
+    finish(recorder, "bk-record", Duration::from_secs(20));
+    signal(&bridge, "-INT");
+    finish(bridge, "bk-g1-bridge", Duration::from_secs(20));
+    signal(&ball, "-INT");
+    let _ = stderr_of(ball);
+    finish(robot, "fake_g1", Duration::from_secs(30));
+    let replay = Command::new(bin("bk-replay"))
+        .arg(&mcap)
+        .arg("--config")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&replay.stdout);
+    println!("{text}");
+    assert!(replay.status.success(), "{text}{}", String::from_utf8_lossy(&replay.stderr));
+    assert!(text.contains("1000 identical (bit-exact)"), "{text}");
+}
