@@ -365,19 +365,37 @@ impl MotorState {
     }
 }
 
+/// The CRC-32/MPEG-2 table (polynomial `0x04C11DB7`, not reflected).
+const MPEG2: [u32; 256] = {
+    let mut t = [0u32; 256];
+    let mut i = 0;
+    while i < 256 {
+        let mut c = (i as u32) << 24;
+        let mut k = 0;
+        while k < 8 {
+            c = if c & 0x8000_0000 != 0 {
+                (c << 1) ^ 0x04C1_1DB7
+            } else {
+                c << 1
+            };
+            k += 1;
+        }
+        t[i] = c;
+        i += 1;
+    }
+    t
+};
+
 /// CRC-32/MPEG-2 over `image` read as little-endian words, all but the last:
-/// unitree_sdk2's `Crc32Core(ptr, sizeof >> 2 − 1)`.
+/// unitree_sdk2's `Crc32Core(ptr, sizeof >> 2 − 1)`, which feeds each word
+/// most-significant bit first — the table-driven form over each word's
+/// big-endian bytes (the bitwise loop is kept in the tests as the reference).
 pub fn crc32_core(image: &[u8]) -> u32 {
     let words = image.len() / 4;
     let mut crc = 0xFFFF_FFFFu32;
     for w in image.chunks_exact(4).take(words.saturating_sub(1)) {
-        let data = u32::from_le_bytes([w[0], w[1], w[2], w[3]]);
-        for bit in (0..32).rev() {
-            let top = (crc >> 31) ^ ((data >> bit) & 1);
-            crc <<= 1;
-            if top != 0 {
-                crc ^= 0x04C1_1DB7;
-            }
+        for &b in [w[3], w[2], w[1], w[0]].iter() {
+            crc = (crc << 8) ^ MPEG2[(((crc >> 24) ^ b as u32) & 0xFF) as usize];
         }
     }
     crc
@@ -709,6 +727,42 @@ mod tests {
         assert_eq!(LowCmd::default().compute_crc(), 0xFE17_2F9F);
         assert_eq!(LowState::default().compute_crc(), 0xD64B_B04A);
         assert_eq!(vector_cmd().compute_crc(), 0x2D82_BC79);
+    }
+
+    /// unitree_sdk2's loop, bit by bit, as the note transcribes it.
+    fn crc32_core_bitwise(image: &[u8]) -> u32 {
+        let mut crc = 0xFFFF_FFFFu32;
+        for w in image.chunks_exact(4).take(image.len() / 4 - 1) {
+            let data = u32::from_le_bytes([w[0], w[1], w[2], w[3]]);
+            let mut xbit = 1u32 << 31;
+            for _ in 0..32 {
+                if crc & 0x8000_0000 != 0 {
+                    crc <<= 1;
+                    crc ^= 0x04C1_1DB7;
+                } else {
+                    crc <<= 1;
+                }
+                if data & xbit != 0 {
+                    crc ^= 0x04C1_1DB7;
+                }
+                xbit >>= 1;
+            }
+        }
+        crc
+    }
+
+    #[test]
+    fn the_table_equals_unitrees_bitwise_loop() {
+        let mut x = 0x1234_5678u32;
+        for len in [8usize, 12, 64, 1004, 2092] {
+            let mut img = std::vec![0u8; len];
+            for b in img.iter_mut() {
+                x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                *b = (x >> 24) as u8;
+            }
+            assert_eq!(crc32_core(&img), crc32_core_bitwise(&img), "{len} bytes");
+        }
+        assert_eq!(crc32_core_bitwise(&LowCmd::default().c_image()), 0xFE17_2F9F);
     }
 
     #[test]

@@ -175,9 +175,14 @@ fn main() {
     let mut frames = Vec::new();
     let mut c = JointCommand::new();
     c.mode = CommandMode::DriverPd as u32;
+    let mut jitter = 0x9E37_79B9u32;
     for k in 0..(n_dds / 10).max(100) as u64 {
-        // Keep the state fresh, then a new command carrying its number in q.
+        // Keep the state fresh, then, at a random moment of the bridge's 2 ms
+        // send period (the runtime's ticks are not aligned with it), a new
+        // command carrying its number in q.
         robot.send(state_frame(0)).expect("write");
+        jitter = jitter.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        std::thread::sleep(Duration::from_micros((jitter >> 16) as u64 % 2000));
         c.sequence = k + 1;
         c.q[0] = (k + 1) as f32;
         let t = monotonic_ns();
@@ -198,7 +203,7 @@ fn main() {
             std::thread::sleep(Duration::from_micros(20));
         }
     }
-    percentiles("JointCommand in -> LowCmd_ out (500 Hz slots)", cmd_lat);
+    percentiles("JointCommand in -> LowCmd_ out (next 500 Hz slot)", cmd_lat);
     stop.store(true, Ordering::Relaxed);
     let report = bridge.join().expect("bridge thread");
     println!("bridge: {}", serde_json::to_string(&report).unwrap_or_default());

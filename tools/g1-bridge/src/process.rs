@@ -17,7 +17,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 /// How often the loop looks for new input.
-pub const POLL: Duration = Duration::from_micros(250);
+pub const POLL: Duration = Duration::from_micros(100);
 
 /// Why the bridge stopped.
 #[derive(Debug, thiserror::Error)]
