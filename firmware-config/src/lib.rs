@@ -729,15 +729,15 @@ impl DeploymentConfig {
             1000.0,
             "ms",
         )?;
-        c.range(
-            &[g, K("damping_kd")],
-            b.damping_kd,
-            0.0,
-            50.0,
-            "N·m·s/rad",
-        )?;
+        c.range(&[g, K("damping_kd")], b.damping_kd, 0.0, 50.0, "N·m·s/rad")?;
         for i in 0..6 {
-            c.range(&[g, K("wrist_kp"), I(i)], b.wrist_kp[i], 0.0, 100.0, "N·m/rad")?;
+            c.range(
+                &[g, K("wrist_kp"), I(i)],
+                b.wrist_kp[i],
+                0.0,
+                100.0,
+                "N·m/rad",
+            )?;
             c.range(
                 &[g, K("wrist_kd"), I(i)],
                 b.wrist_kd[i],
@@ -751,11 +751,7 @@ impl DeploymentConfig {
         for (key, combo) in combos {
             let at = [g, K("remote"), K(key)];
             if combo.is_empty() {
-                return Err(c.invalid(
-                    &at,
-                    "[]".into(),
-                    "must name at least one button".into(),
-                ));
+                return Err(c.invalid(&at, "[]".into(), "must name at least one button".into()));
             }
             for name in combo {
                 if bk_shared::unitree::Button::from_name(name).is_none() {
@@ -785,7 +781,11 @@ impl DeploymentConfig {
             return Err(c.invalid(
                 &[g, K("command_timeout_ms")],
                 b.command_timeout_ms.to_string(),
-                format!("must be at least 3 PD periods ({} ms at rates.pd_hz = {})", 3.0 * pd_ms, self.rates.pd_hz),
+                format!(
+                    "must be at least 3 PD periods ({} ms at rates.pd_hz = {})",
+                    3.0 * pd_ms,
+                    self.rates.pd_hz
+                ),
             ));
         }
         Ok(())
@@ -866,7 +866,10 @@ mod tests {
     #[test]
     fn the_bridge_section_is_checked() {
         let g1 = DeploymentConfig::embedded_g1();
-        let b = g1.g1_bridge.as_ref().expect("g1.toml configures the bridge");
+        let b = g1
+            .g1_bridge
+            .as_ref()
+            .expect("g1.toml configures the bridge");
         assert_eq!(b.domain, 0);
         assert_eq!(b.low_cmd_topic, "rt/lowcmd");
         assert_eq!(RemoteMapping::mask(&b.remote.start), 1 << 8, "A");
@@ -894,7 +897,10 @@ mod tests {
             "{}",
             err(&t)
         );
-        let t = with("low_cmd_topic = \"rt/lowcmd\"", "low_cmd_topic = \"rt/lowstate\"");
+        let t = with(
+            "low_cmd_topic = \"rt/lowcmd\"",
+            "low_cmd_topic = \"rt/lowstate\"",
+        );
         assert!(err(&t).contains("must differ from g1_bridge.low_state_topic"));
         let t = with("interface = \"eth0\"", "interface = \"a/b\"");
         assert!(err(&t).contains("g1_bridge.interface"));

@@ -74,8 +74,14 @@ fn the_robot_plan_includes_the_g1_bridge() {
         text.contains("g1 bridge (bk-g1-bridge): DDS domain 0, interface eth0; rt/lowstate (LowState_, CRC checked) -> bk/g1/low_state; bk/g1/joint_command -> rt/lowcmd"),
         "{text}"
     );
-    assert!(text.contains("no joint command for 50 ms -> damping kd 8"), "{text}");
-    assert!(text.contains("reset [\"start\"], start [\"a\"], stop [\"select\"]"), "{text}");
+    assert!(
+        text.contains("no joint command for 50 ms -> damping kd 8"),
+        "{text}"
+    );
+    assert!(
+        text.contains("reset [\"start\"], start [\"a\"], stop [\"select\"]"),
+        "{text}"
+    );
     assert!(text.contains("start order:"), "{text}");
 }
 

@@ -762,7 +762,10 @@ mod tests {
             }
             assert_eq!(crc32_core(&img), crc32_core_bitwise(&img), "{len} bytes");
         }
-        assert_eq!(crc32_core_bitwise(&LowCmd::default().c_image()), 0xFE17_2F9F);
+        assert_eq!(
+            crc32_core_bitwise(&LowCmd::default().c_image()),
+            0xFE17_2F9F
+        );
     }
 
     #[test]
@@ -807,7 +810,11 @@ mod tests {
         assert_eq!(b[..4], CDR_LE);
         assert_eq!(p[1], 5, "mode_machine at 1");
         assert_eq!(p[2], 1, "motor 0 mode at 2");
-        assert_eq!(f32::from_le_bytes(p[16..20].try_into().unwrap()), 40.0, "kp 0 at 16");
+        assert_eq!(
+            f32::from_le_bytes(p[16..20].try_into().unwrap()),
+            40.0,
+            "kp 0 at 16"
+        );
         assert_eq!(p[28], 7, "motor 1 mode at 28");
         let q1 = f32::from_le_bytes(p[32..36].try_into().unwrap());
         assert_eq!(q1, 0.1f32, "motor 1 q at 32");

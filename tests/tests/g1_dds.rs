@@ -19,7 +19,11 @@ fn bin(name: &str) -> PathBuf {
     let exe = std::env::current_exe().unwrap();
     let dir = exe.parent().and_then(Path::parent).unwrap();
     let p = dir.join(name);
-    assert!(p.exists(), "{} not built: run `cargo test --workspace`", p.display());
+    assert!(
+        p.exists(),
+        "{} not built: run `cargo test --workspace`",
+        p.display()
+    );
     p
 }
 
@@ -27,9 +31,12 @@ fn bin(name: &str) -> PathBuf {
 fn available() -> bool {
     // SAFETY: geteuid has no preconditions.
     let root = unsafe { libc::geteuid() } == 0;
-    let tools = ["idlc", "gcc", "unshare", "nsenter", "ip"]
-        .iter()
-        .all(|t| Command::new("sh").args(["-c", &format!("command -v {t}")]).output().is_ok_and(|o| o.status.success()));
+    let tools = ["idlc", "gcc", "unshare", "nsenter", "ip"].iter().all(|t| {
+        Command::new("sh")
+            .args(["-c", &format!("command -v {t}")])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    });
     let lib = Path::new("/usr/include/dds/dds.h").exists();
     let ok = root && tools && lib;
     if !ok {
@@ -52,9 +59,15 @@ fn peer() -> PathBuf {
     let exe = dir.join("fake_g1");
     let run = |cmd: &mut Command| {
         let o = cmd.output().unwrap();
-        assert!(o.status.success(), "{cmd:?}: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            o.status.success(),
+            "{cmd:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
     };
-    run(Command::new("idlc").current_dir(&dir).arg(src.join("unitree_hg.idl")));
+    run(Command::new("idlc")
+        .current_dir(&dir)
+        .arg(src.join("unitree_hg.idl")));
     run(Command::new("gcc")
         .current_dir(&dir)
         .args(["-O2", "-Wall", "-Werror", "-o"])
@@ -72,7 +85,12 @@ struct Netns {
 impl Netns {
     fn new() -> Netns {
         let holder = Command::new("unshare")
-            .args(["-n", "sh", "-c", "ip link set lo up && ip link set lo multicast on && exec sleep 600"])
+            .args([
+                "-n",
+                "sh",
+                "-c",
+                "ip link set lo up && ip link set lo multicast on && exec sleep 600",
+            ])
             .spawn()
             .unwrap();
         std::thread::sleep(Duration::from_millis(200));
@@ -101,7 +119,9 @@ impl Drop for Netns {
 }
 
 fn signal(child: &Child, sig: &str) {
-    let _ = Command::new("kill").args([sig, &child.id().to_string()]).status();
+    let _ = Command::new("kill")
+        .args([sig, &child.id().to_string()])
+        .status();
 }
 
 fn finish(mut child: Child, what: &str, limit: Duration) -> String {
@@ -160,7 +180,15 @@ fn the_bridge_interoperates_with_cyclonedds_0_10_2() {
     // 4 s of robot; every 100th LowState_ with a corrupted CRC.
     let robot = ns
         .command(&peer)
-        .args(["--domain", "7", "--duration", "4", "--bad-crc-every", "100", "--report"])
+        .args([
+            "--domain",
+            "7",
+            "--duration",
+            "4",
+            "--bad-crc-every",
+            "100",
+            "--report",
+        ])
         .arg(&peer_report)
         .stdout(Stdio::null())
         .spawn()
@@ -180,20 +208,35 @@ fn the_bridge_interoperates_with_cyclonedds_0_10_2() {
     let p = report(&peer_report);
     println!("peer: {p}\nbridge: {b}");
     // Both directions matched and flowing.
-    assert_eq!(p["matched_readers"], 1, "Cyclone's LowState_ writer matched the bridge's reader");
-    assert_eq!(p["matched_writers"], 1, "Cyclone's LowCmd_ reader matched the bridge's writer");
+    assert_eq!(
+        p["matched_readers"], 1,
+        "Cyclone's LowState_ writer matched the bridge's reader"
+    );
+    assert_eq!(
+        p["matched_writers"], 1,
+        "Cyclone's LowCmd_ reader matched the bridge's writer"
+    );
     let sent = p["lowstate_sent"].as_u64().unwrap();
     assert!(sent > 1500, "500 Hz for 4 s: {sent}");
     let c = &b["counters"];
     let states_in = c["states_in"].as_u64().unwrap();
-    assert!(states_in as f64 > 0.9 * sent as f64, "the bridge received {states_in} of {sent}");
+    assert!(
+        states_in as f64 > 0.9 * sent as f64,
+        "the bridge received {states_in} of {sent}"
+    );
     // Every corrupted frame seen is dropped; every good one forwarded.
     let bad = p["bad_crc_sent"].as_u64().unwrap();
     assert!(bad >= 15);
     let crc_failures = c["crc_failures"].as_u64().unwrap();
-    assert!(crc_failures <= bad && crc_failures as f64 >= 0.9 * bad as f64, "{crc_failures} of {bad}");
+    assert!(
+        crc_failures <= bad && crc_failures as f64 >= 0.9 * bad as f64,
+        "{crc_failures} of {bad}"
+    );
     assert_eq!(c["malformed"], 0);
-    assert_eq!(c["states_forwarded"].as_u64().unwrap() + crc_failures, states_in);
+    assert_eq!(
+        c["states_forwarded"].as_u64().unwrap() + crc_failures,
+        states_in
+    );
     // The commands: no runtime, so the bridge's own damping, at ~500 Hz, every
     // frame's CRC, mode_machine and motor modes right.
     let got = p["lowcmd_received"].as_u64().unwrap();
@@ -203,7 +246,11 @@ fn the_bridge_interoperates_with_cyclonedds_0_10_2() {
     assert_eq!(p["mode_pr_mismatches"], 0);
     assert_eq!(p["motor_mode_errors"], 0);
     assert_eq!(p["non_finite"], 0);
-    assert_eq!(p["damping_frames"].as_u64().unwrap(), got, "no runtime: damping only");
+    assert_eq!(
+        p["damping_frames"].as_u64().unwrap(),
+        got,
+        "no runtime: damping only"
+    );
 }
 
 /// The 29 motor slots' limits for the peer's hard stops: our joints' from the
@@ -295,15 +342,22 @@ fn runtime_and_bridge_faults_end_to_end_against_cyclonedds() {
     const A: u32 = 8;
     const START: u32 = 2;
     let mut c = ns.command(&peer);
-    c.args(["--domain", "8", "--duration", "16", "--bad-crc-every", "200"])
-        .args(["--press", &format!("{A}@3.5"), "--nan", "5.0:5.3"])
-        .args(["--press", &format!("{START}@6.0")])
-        .args(["--press", &format!("{START}@11.0")])
-        .args(["--press", &format!("{START}@14.0")])
-        .arg("--limits")
-        .arg(limits(&dir))
-        .arg("--report")
-        .arg(&peer_report);
+    c.args([
+        "--domain",
+        "8",
+        "--duration",
+        "16",
+        "--bad-crc-every",
+        "200",
+    ])
+    .args(["--press", &format!("{A}@3.5"), "--nan", "5.0:5.3"])
+    .args(["--press", &format!("{START}@6.0")])
+    .args(["--press", &format!("{START}@11.0")])
+    .args(["--press", &format!("{START}@14.0")])
+    .arg("--limits")
+    .arg(limits(&dir))
+    .arg("--report")
+    .arg(&peer_report);
     let t0 = monotonic_s();
     let robot = spawn(c, "fake_g1");
     let bridge_cmd = || {
@@ -350,7 +404,10 @@ fn runtime_and_bridge_faults_end_to_end_against_cyclonedds() {
     let ev = events(&p);
     // The peer's schedule (NaN, presses) runs on its own start.
     let t_peer = p["t0_monotonic_s"].as_f64().unwrap();
-    println!("peer started {:.1} ms after the test's clock", (t_peer - t0) * 1e3);
+    println!(
+        "peer started {:.1} ms after the test's clock",
+        (t_peer - t0) * 1e3
+    );
     println!("peer: {p}\nbridge (restarted): {b2}\nevents: {ev:?}");
     println!("runtime 1:\n{rt1}\nruntime 2:\n{rt2}");
 
@@ -367,7 +424,10 @@ fn runtime_and_bridge_faults_end_to_end_against_cyclonedds() {
     // The runtime ran: its commands reached the robot, soft start and hold,
     // and the remote's A started the policy.
     assert!(rt1.contains("Hold"), "{rt1}");
-    assert!(rt1.contains("Running"), "the remote's A started the kick:\n{rt1}");
+    assert!(
+        rt1.contains("Running"),
+        "the remote's A started the kick:\n{rt1}"
+    );
     assert!(p["command_frames"].as_u64().unwrap() > 1000);
     // NaN states from 5.0 s: dropped by the bridge, which damps once no valid
     // state has come for its 20 ms; the running runtime's low state goes stale
@@ -380,14 +440,20 @@ fn runtime_and_bridge_faults_end_to_end_against_cyclonedds() {
         .expect("damping after the NaN states");
     println!("NaN states → damping after {:.1} ms", on_nan * 1e3);
     assert!(on_nan < 0.1, "{on_nan} s");
-    assert!(rt1.contains("mode=Some(Damping) faults=\"0x1\"") || rt1.contains("faults=\"0x21\""), "{rt1}");
+    assert!(
+        rt1.contains("mode=Some(Damping) faults=\"0x1\"") || rt1.contains("faults=\"0x21\""),
+        "{rt1}"
+    );
     // Killed runtime: the bridge damps by itself after its 50 ms timeout.
     let damped = ev
         .iter()
         .find(|(t, k)| *t > kill_runtime && k == "damping")
         .map(|(t, _)| t - kill_runtime)
         .expect("the bridge damped the robot after the runtime died");
-    println!("runtime killed → bridge damping after {:.1} ms", damped * 1e3);
+    println!(
+        "runtime killed → bridge damping after {:.1} ms",
+        damped * 1e3
+    );
     assert!(damped > 0.03 && damped < 0.25, "{damped} s");
     // The restarted runtime's commands do not pass until the operator resets
     // (remote start at 11 s); then they do.
@@ -417,8 +483,14 @@ fn runtime_and_bridge_faults_end_to_end_against_cyclonedds() {
         .expect("commands after the bridge restarted and a reset");
     assert!(back.0 - (t_peer + 14.0) < 0.5);
     let b: Value = serde_json::from_str(b2.trim()).unwrap();
-    assert!(b["counters"]["crc_failures"].as_u64().unwrap() > 0, "corrupt frames seen");
-    assert_eq!(b["counters"]["non_finite_states"], 0, "the NaNs were before its time");
+    assert!(
+        b["counters"]["crc_failures"].as_u64().unwrap() > 0,
+        "corrupt frames seen"
+    );
+    assert_eq!(
+        b["counters"]["non_finite_states"], 0,
+        "the NaNs were before its time"
+    );
     assert_eq!(b["counters"]["malformed"], 0);
     let _ = kill_bridge;
 }
@@ -436,8 +508,16 @@ fn a_run_through_the_bridge_records_and_replays_bit_exactly() {
     let cfg = config(&dir, "replay", 9);
     let ns = Netns::new();
     let mut c = ns.command(&peer);
-    c.args(["--domain", "9", "--duration", "12", "--press", "8@3.0", "--report"])
-        .arg(dir.join("peer.json"));
+    c.args([
+        "--domain",
+        "9",
+        "--duration",
+        "12",
+        "--press",
+        "8@3.0",
+        "--report",
+    ])
+    .arg(dir.join("peer.json"));
     let robot = spawn(c, "fake_g1");
     let mcap = dir.join("run.mcap");
     let mut rec = Command::new(bin("bk-record"));
@@ -473,6 +553,10 @@ fn a_run_through_the_bridge_records_and_replays_bit_exactly() {
         .unwrap();
     let text = String::from_utf8_lossy(&replay.stdout);
     println!("{text}");
-    assert!(replay.status.success(), "{text}{}", String::from_utf8_lossy(&replay.stderr));
+    assert!(
+        replay.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&replay.stderr)
+    );
     assert!(text.contains("1000 identical (bit-exact)"), "{text}");
 }

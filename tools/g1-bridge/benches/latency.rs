@@ -94,7 +94,8 @@ fn main() {
     let ctl_dp = participant(domain, Some("lo")).expect("participant");
     let mut ctl = ControllerSide::new(ctl_dp, "bench/lowstate", "bench/lowcmd").expect("ctl");
     assert!(
-        wait_until(Duration::from_secs(10), || robot.matched().0 > 0 && ctl.matched().0 > 0),
+        wait_until(Duration::from_secs(10), || robot.matched().0 > 0
+            && ctl.matched().0 > 0),
         "raw DDS endpoints did not match"
     );
     std::thread::sleep(Duration::from_millis(300));
@@ -141,7 +142,8 @@ fn main() {
         std::thread::spawn(move || run(&cfg, &bc, &stop).expect("bridge runs"))
     };
     let node = create_node(&format!("{prefix}_bench")).expect("node");
-    let states = subscriber_with_buffer::<LowState>(&node, &cfg.services.low_state, 16).expect("sub");
+    let states =
+        subscriber_with_buffer::<LowState>(&node, &cfg.services.low_state, 16).expect("sub");
     let commands = publisher::<JointCommand>(&node, &cfg.services.joint_command).expect("pub");
     assert!(
         wait_until(Duration::from_secs(10), || {
@@ -190,9 +192,9 @@ fn main() {
         loop {
             frames.clear();
             robot.take_commands(&mut frames);
-            let hit = frames.iter().any(|f| {
-                LowCmd::from_cdr(&f.0).is_ok_and(|m| m.motor_cmd[0].q == (k + 1) as f32)
-            });
+            let hit = frames
+                .iter()
+                .any(|f| LowCmd::from_cdr(&f.0).is_ok_and(|m| m.motor_cmd[0].q == (k + 1) as f32));
             if hit {
                 cmd_lat.push(monotonic_ns() - t);
                 break;
@@ -206,5 +208,8 @@ fn main() {
     percentiles("JointCommand in -> LowCmd_ out (next 500 Hz slot)", cmd_lat);
     stop.store(true, Ordering::Relaxed);
     let report = bridge.join().expect("bridge thread");
-    println!("bridge: {}", serde_json::to_string(&report).unwrap_or_default());
+    println!(
+        "bridge: {}",
+        serde_json::to_string(&report).unwrap_or_default()
+    );
 }

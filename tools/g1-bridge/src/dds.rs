@@ -14,7 +14,7 @@ use bytes::Bytes;
 use rustdds::no_key::{DataReader, DataWriter};
 use rustdds::policy::{History, Reliability};
 use rustdds::{
-    DomainParticipant, RTPSEntity, DomainParticipantBuilder, QosPolicies, QosPolicyBuilder,
+    DomainParticipant, DomainParticipantBuilder, QosPolicies, QosPolicyBuilder, RTPSEntity,
     RepresentationIdentifier, TopicKind,
 };
 use std::net::IpAddr;
@@ -134,7 +134,9 @@ pub fn interface_addresses(name: &str) -> Result<Vec<IpAddr>, DdsError> {
                 && std::ffi::CStr::from_ptr(ifa.ifa_name).to_bytes() == name.as_bytes()
             {
                 let sin = &*(ifa.ifa_addr as *const libc::sockaddr_in);
-                out.push(IpAddr::from(u32::from_be(sin.sin_addr.s_addr).to_be_bytes()));
+                out.push(IpAddr::from(
+                    u32::from_be(sin.sin_addr.s_addr).to_be_bytes(),
+                ));
             }
             p = ifa.ifa_next;
         }
@@ -184,11 +186,7 @@ fn writer_qos() -> QosPolicies {
 }
 
 /// A keyless topic of one of the two types.
-fn topic(
-    dp: &DomainParticipant,
-    name: &str,
-    type_name: &str,
-) -> Result<rustdds::Topic, DdsError> {
+fn topic(dp: &DomainParticipant, name: &str, type_name: &str) -> Result<rustdds::Topic, DdsError> {
     dp.create_topic(
         name.to_string(),
         type_name.to_string(),

@@ -56,10 +56,7 @@ pub struct Overrides {
 }
 
 /// The bridge section with the overrides applied.
-pub fn bridge_config(
-    cfg: &DeploymentConfig,
-    o: &Overrides,
-) -> Result<G1BridgeConfig, BridgeError> {
+pub fn bridge_config(cfg: &DeploymentConfig, o: &Overrides) -> Result<G1BridgeConfig, BridgeError> {
     let mut b = cfg.g1_bridge.clone().ok_or(BridgeError::NoSection)?;
     if let Some(d) = o.domain {
         b.domain = d;
@@ -140,11 +137,17 @@ pub fn run(
             next_discovery = now + 500_000_000;
             let m = dds.matched();
             if m != matched {
-                tracing::info!("matched: {} LowState_ writers, {} LowCmd_ readers", m.0, m.1);
+                tracing::info!(
+                    "matched: {} LowState_ writers, {} LowCmd_ readers",
+                    m.0,
+                    m.1
+                );
             }
             matched = (matched.0.max(m.0), matched.1.max(m.1));
         }
-        let wait = next.saturating_sub(monotonic_ns()).min(POLL.as_nanos() as u64);
+        let wait = next
+            .saturating_sub(monotonic_ns())
+            .min(POLL.as_nanos() as u64);
         std::thread::sleep(Duration::from_nanos(wait));
     }
     Ok(Report {

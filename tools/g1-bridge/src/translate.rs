@@ -8,7 +8,6 @@
 
 use bk_firmware_config::{G1BridgeConfig, RemoteMapping};
 use bk_shared::ipc::{CommandMode, JointCommand, LowState, Message, OperatorAction};
-use bk_shared::joints::NUM_JOINTS;
 use bk_shared::unitree::{
     self, G1_MOTORS, LowCmd, MODE_PR_SERIAL, MOTOR_ENABLE, MOTOR_OF_JOINT, MotorCmd, Remote,
     WRIST_MOTORS,
@@ -350,7 +349,7 @@ impl Bridge {
             }
             CommandMode::DriverPd | CommandMode::Torque => self.frame(),
         };
-        for j in 0..NUM_JOINTS {
+        for (j, &slot) in MOTOR_OF_JOINT.iter().enumerate() {
             let (q, dq, kp, kd, tau) = match mode {
                 CommandMode::DriverPd => (c.q[j], c.dq[j], c.kp[j], c.kd[j], c.tau_ff[j]),
                 CommandMode::Torque => (0.0, 0.0, 0.0, 0.0, c.tau_ff[j]),
@@ -360,7 +359,7 @@ impl Bridge {
             if ![q, dq, kp, kd, tau].iter().all(|v| v.is_finite()) || kp < 0.0 || kd < 0.0 {
                 return None;
             }
-            f.motor_cmd[MOTOR_OF_JOINT[j]] = MotorCmd {
+            f.motor_cmd[slot] = MotorCmd {
                 mode: MOTOR_ENABLE,
                 q,
                 dq,
@@ -377,6 +376,7 @@ impl Bridge {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use bk_shared::joints::NUM_JOINTS;
     use bk_shared::unitree::{Button, LOW_STATE_CDR_LEN};
 
     const MS: u64 = 1_000_000;
@@ -424,7 +424,11 @@ mod tests {
         let mut b = bridge();
         let f = b.on_low_state(&state(0).to_cdr(), 7 * MS).unwrap();
         assert_eq!(f.state.joint_pos[18], 18.0 * 0.01, "slot 18 → joint 18");
-        assert_eq!(f.state.joint_pos[19], 22.0 * 0.01, "slot 22 → right shoulder pitch");
+        assert_eq!(
+            f.state.joint_pos[19],
+            22.0 * 0.01,
+            "slot 22 → right shoulder pitch"
+        );
         assert_eq!(f.state.joint_vel[22], -25.0);
         assert_eq!(f.state.joint_torque[0], 100.0);
         assert_eq!(f.state.imu_ang_vel, [0.1, 0.2, 0.3]);
@@ -438,7 +442,10 @@ mod tests {
             Err(Dropped::Malformed)
         );
         let c = b.counters();
-        assert_eq!((c.states_in, c.states_forwarded, c.crc_failures, c.malformed), (3, 1, 1, 1));
+        assert_eq!(
+            (c.states_in, c.states_forwarded, c.crc_failures, c.malformed),
+            (3, 1, 1, 1)
+        );
         // A NaN is dropped and counted; a NaN in a wrist (not ours) is not.
         let mut nan = state(0);
         nan.motor_state[0].q = f32::NAN;
@@ -504,28 +511,48 @@ mod tests {
         // No runtime yet: damping (no latch).
         assert_eq!(b.sending(t), Sending::Damping);
         b.on_joint_command(&command(1), t);
-        assert_eq!(b.sending(t), Sending::Commands, "the first runtime needs no reset");
+        assert_eq!(
+            b.sending(t),
+            Sending::Commands,
+            "the first runtime needs no reset"
+        );
         // The runtime dies: 50 ms later still commands, then damping.
         for k in 1..=60 {
             t = k * MS;
             b.on_low_state(&state(0).to_cdr(), t).unwrap();
             let s = b.sending(t);
-            assert_eq!(s, if k <= 50 { Sending::Commands } else { Sending::Damping }, "{k} ms");
+            assert_eq!(
+                s,
+                if k <= 50 {
+                    Sending::Commands
+                } else {
+                    Sending::Damping
+                },
+                "{k} ms"
+            );
         }
         assert_eq!(b.counters().command_timeouts, 1);
         // A new runtime: commands flow, but the bridge keeps damping until a reset.
         b.on_joint_command(&command(0), t);
         assert_eq!(b.tick(t).unwrap(), b.damping().with_crc());
         // The operator presses the reset button (start) on the remote.
-        let f = b.on_low_state(&state(Button::Start.mask()).to_cdr(), t).unwrap();
+        let f = b
+            .on_low_state(&state(Button::Start.mask()).to_cdr(), t)
+            .unwrap();
         assert_eq!(f.operator, Some(OperatorAction::Reset));
         assert_eq!(b.sending(t), Sending::Commands);
         // Held, not pressed again: no second command.
-        let f = b.on_low_state(&state(Button::Start.mask()).to_cdr(), t).unwrap();
+        let f = b
+            .on_low_state(&state(Button::Start.mask()).to_cdr(), t)
+            .unwrap();
         assert_eq!(f.operator, None);
-        let f = b.on_low_state(&state(Button::Select.mask()).to_cdr(), t).unwrap();
+        let f = b
+            .on_low_state(&state(Button::Select.mask()).to_cdr(), t)
+            .unwrap();
         assert_eq!(f.operator, Some(OperatorAction::Stop));
-        let f = b.on_low_state(&state(Button::A.mask()).to_cdr(), t).unwrap();
+        let f = b
+            .on_low_state(&state(Button::A.mask()).to_cdr(), t)
+            .unwrap();
         assert_eq!(f.operator, Some(OperatorAction::Start));
         // A repeated sequence number is not fresh.
         for k in 1..=60 {

@@ -23,7 +23,9 @@ struct Cli {
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
-    tracing_subscriber::fmt().with_writer(std::io::stderr).init();
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .init();
     let config = bk_firmware_config::DeploymentConfig::load(&cli.config)?;
     anyhow::ensure!(
         cli.rate.is_finite() && (1.0..=1000.0).contains(&cli.rate),
@@ -35,7 +37,10 @@ fn main() -> Result<()> {
         None => nominal_position(),
     };
     let stop = bk_tools::stop_on_signals().context("signal handler")?;
-    tracing::info!("ball at {at:?} (base frame) on {}", config.services.ball_state);
+    tracing::info!(
+        "ball at {at:?} (base frame) on {}",
+        config.services.ball_state
+    );
     let n = run(&config.services, at, cli.rate, &stop)?;
     println!("bk-ball: {n} ball states");
     Ok(())
