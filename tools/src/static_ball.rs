@@ -10,11 +10,13 @@ use bk_shared::ipc::BallState;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-/// The nominal ball of the kick task (where the embedded reference strikes),
-/// relative to the pelvis of the robot standing in its default pose.
+/// Where the kick expects the ball, in the base frame of the robot standing
+/// in its default pose: what the simulated G1's perception reports before a
+/// kick (`bk-sim`'s ball, placed where the embedded reference strikes).
 pub fn nominal_position() -> [f32; 3] {
-    let n = bk_trainer::imitation::default_task().ball_nominal;
-    [n.x as f32, n.y as f32, n.z as f32]
+    crate::sim::SimG1::new(&crate::sim::SimSetup::default())
+        .ball_state(0, 0)
+        .position
 }
 
 /// The state published: valid, at `position`, not moving.
