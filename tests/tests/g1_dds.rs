@@ -560,3 +560,63 @@ fn a_run_through_the_bridge_records_and_replays_bit_exactly() {
     );
     assert!(text.contains("1000 identical (bit-exact)"), "{text}");
 }
+
+/// Sim-to-sim through the robot's own interfaces: our rapier G1 behind the
+/// DDS topics (`bk-g1-sim --engine rapier`), `bk-g1-bridge` and `bk-runtime`
+/// with the shipped kick, gantry start; the kick happens as in `bk-demo`.
+#[test]
+fn the_shipped_kick_runs_through_the_bridge_against_a_simulated_g1() {
+    if !available() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("bk-dds-s2s-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = config(&dir, "s2s", 10);
+    let ns = Netns::new();
+    let mut g = ns.command(&bin("bk-g1-sim"));
+    g.arg("--config")
+        .arg(&cfg)
+        .args(["--engine", "rapier", "--domain", "10", "--interface", "lo"])
+        .args(["--start-at", "3.0", "--seconds", "6.0", "--json"]);
+    let robot = spawn(g, "bk-g1-sim");
+    let bridge = spawn(
+        {
+            let mut c = ns.command(&bin("bk-g1-bridge"));
+            c.arg("--config").arg(&cfg);
+            c
+        },
+        "bk-g1-bridge",
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    let runtime = spawn(
+        {
+            let mut c = Command::new(bin("bk-runtime"));
+            c.arg("--config").arg(&cfg);
+            c
+        },
+        "bk-runtime",
+    );
+    let out = finish(robot, "bk-g1-sim", Duration::from_secs(60));
+    signal(&bridge, "-INT");
+    finish(bridge, "bk-g1-bridge", Duration::from_secs(20));
+    signal(&runtime, "-INT");
+    let rt = stderr_of(runtime);
+    let v: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"));
+    println!("{v}\n{rt}");
+    let (r, c) = (&v["report"], &v["counters"]);
+    assert_eq!(c["crc_failures"], 0);
+    assert_eq!(c["mode_machine_mismatches"], 0);
+    assert!(c["commands_received"].as_u64().unwrap() > 1500);
+    assert!(rt.contains("mode=Some(Running)"), "{rt}");
+    assert!(r["running_ticks"].as_u64().unwrap() > 50);
+    assert_eq!(r["first_foot"], "right");
+    assert!(r["foot_speed"].as_f64().unwrap() > 4.0, "{r}");
+    let ball: f64 = r["ball_velocity"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap().powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(ball > 4.0, "ball {ball} m/s");
+}

@@ -12,6 +12,8 @@
 //! - [`hil`]: `bk-replay --hil`, a recording fed into a running runtime;
 //! - [`sim2sim`] (`bk-sim2sim`): one kick through the runtime's controller in
 //!   lock-step with our rapier G1 or MuJoCo's, the figures side by side;
+//! - [`dds_g1`] (`bk-g1-sim`): MuJoCo's (or our) G1 behind the real robot's
+//!   DDS topics, for `bk-g1-bridge` + `bk-runtime` sim-to-sim;
 //! - [`static_ball`] (`bk-ball`): a ball at rest where the kick expects it, for
 //!   runs without perception (bench, HIL, the G1 bridge's tests);
 //! - `bk-replay`: a recording through the runtime's own loop
@@ -19,6 +21,7 @@
 #![deny(missing_docs)]
 
 pub mod channels;
+pub mod dds_g1;
 pub mod demo;
 pub mod hil;
 pub mod log;

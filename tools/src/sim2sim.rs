@@ -428,7 +428,8 @@ fn low_state(s: &PlantState, tick: u64, now_ns: u64) -> LowState {
     l
 }
 
-fn ball_state(s: &PlantState, tick: u64, now_ns: u64) -> BallState {
+/// The ball as perception reports it: in the base frame.
+pub fn ball_state(s: &PlantState, tick: u64, now_ns: u64) -> BallState {
     let mut b = BallState::new();
     b.sequence = tick;
     b.timestamp_ns = now_ns;
@@ -451,6 +452,139 @@ fn ball_state(s: &PlantState, tick: u64, now_ns: u64) -> BallState {
     b
 }
 
+/// A kick's figures, accumulated tick by tick from the runtime's mode, its
+/// command and the plant's state: one way for the in-process run ([`run`])
+/// and for a plant behind the robot's DDS interface ([`crate::dds_g1`]).
+pub struct KickObserver {
+    report: Sim2SimReport,
+    released: Option<u64>,
+    sq: f64,
+    n: u64,
+    contact_tick: Option<u64>,
+    task: std::sync::Arc<bk_trainer::sim::KickTask>,
+}
+
+impl KickObserver {
+    /// Nothing observed yet, for a run of `ticks` ticks on `engine`.
+    pub fn new(engine: String, ticks: u64) -> KickObserver {
+        KickObserver {
+            report: Sim2SimReport {
+                engine,
+                ticks,
+                running_ticks: 0,
+                faults: 0,
+                fault_after_s: None,
+                min_pelvis_height: f64::INFINITY,
+                final_pelvis: (0.0, 0.0),
+                standing: false,
+                first_foot: "none".into(),
+                foot_speed: 0.0,
+                ball_velocity: [0.0; 3],
+                ball_spin: [0.0; 3],
+                bow_m: 0.0,
+                heading_change_deg: 0.0,
+                peak_joint_speed: vec![0.0; NUM_JOINTS],
+                tracking_rms: 0.0,
+                tracking_max: 0.0,
+            },
+            released: None,
+            sq: 0.0,
+            n: 0,
+            contact_tick: None,
+            task: bk_trainer::imitation::default_task(),
+        }
+    }
+
+    /// Where training puts the ball relative to the pelvis (x, y), m.
+    pub fn ball_from_pelvis(&self) -> [f64; 2] {
+        [self.task.ball_nominal.x, self.task.ball_nominal.y]
+    }
+
+    /// The gantry let go at `tick`.
+    pub fn release(&mut self, tick: u64) {
+        self.released = Some(tick);
+    }
+
+    /// Whether the gantry has let go.
+    pub fn released(&self) -> bool {
+        self.released.is_some()
+    }
+
+    /// The runtime's mode and faults and the command it sent at `tick`, with
+    /// the plant's state before the step.
+    pub fn command(
+        &mut self,
+        tick: u64,
+        mode: u32,
+        flags: u32,
+        cmd: &JointCommand,
+        s: &PlantState,
+    ) {
+        let r = &mut self.report;
+        if mode == RuntimeMode::Running as u32 {
+            r.running_ticks += 1;
+            for t in 0..NUM_JOINTS {
+                let e = (cmd.q[t] as f64 - s.q[t]).abs();
+                self.sq += e * e;
+                self.n += 1;
+                r.tracking_max = r.tracking_max.max(e);
+            }
+        }
+        if let Some(rel) = self.released {
+            if flags != 0 && r.faults == 0 {
+                r.fault_after_s = Some(tick.saturating_sub(rel) as f64 * 0.005);
+            }
+            r.faults |= flags;
+        }
+    }
+
+    /// The plant's state after the step of `tick`.
+    pub fn stepped(&mut self, tick: u64, s: &PlantState) {
+        let r = &mut self.report;
+        if self.released.is_some() {
+            r.min_pelvis_height = r.min_pelvis_height.min(s.base_position[2]);
+            for t in 0..NUM_JOINTS {
+                r.peak_joint_speed[t] = r.peak_joint_speed[t].max(s.dq[t].abs());
+            }
+        }
+        if let Some(fc) = &s.first_contact
+            && self.contact_tick.is_none()
+        {
+            self.contact_tick = Some(tick);
+            r.first_foot = fc.foot.clone();
+            r.foot_speed = Vector3::from(fc.foot_velocity).norm();
+        }
+        // The ball's launch: 20 ms after the first contact (past MuJoCo's
+        // soft contact; our impact model resolves in one step).
+        if self.contact_tick.is_some_and(|k| tick == k + 4) {
+            r.ball_velocity = s.ball_velocity;
+            r.ball_spin = s.ball_spin;
+            let f = flight_of(
+                &BallSetup::default(),
+                &self.task.kick_direction,
+                s.ball_position[2],
+                &Vector3::from(s.ball_velocity),
+                &Vector3::from(s.ball_spin),
+                20.0,
+            );
+            r.bow_m = f.bow_m;
+            r.heading_change_deg = f.heading_change_deg;
+        }
+    }
+
+    /// The figures, with the plant's last state.
+    pub fn finish(mut self, s: &PlantState, ticks: u64) -> Sim2SimReport {
+        let tilt = bk_trainer::mujoco::tilt(&s.base_quat);
+        self.report.ticks = ticks;
+        self.report.final_pelvis = (s.base_position[2], tilt);
+        self.report.standing = s.base_position[2] > 0.6 && tilt < 0.5;
+        if self.n > 0 {
+            self.report.tracking_rms = (self.sq / self.n as f64).sqrt();
+        }
+        self.report
+    }
+}
+
 /// Runs `policy` through the runtime's controller (the simulated deployment's
 /// configuration, `g1-sim.toml`) against `plant` for `ticks` ticks.
 pub fn run(
@@ -462,30 +596,7 @@ pub fn run(
         DeploymentConfig::parse(G1_SIM_TOML, "g1-sim.toml").expect("the embedded config is valid");
     let policy = FrozenPolicy::load(policy)?;
     let mut c = Controller::new(ControllerConfig::from_deployment(&cfg), policy);
-    let task = bk_trainer::imitation::default_task();
-    let ball_from_pelvis = [task.ball_nominal.x, task.ball_nominal.y];
-    let mut released: Option<u64> = None;
-    let mut report = Sim2SimReport {
-        engine: plant.name(),
-        ticks,
-        running_ticks: 0,
-        faults: 0,
-        fault_after_s: None,
-        min_pelvis_height: f64::INFINITY,
-        final_pelvis: (0.0, 0.0),
-        standing: false,
-        first_foot: "none".into(),
-        foot_speed: 0.0,
-        ball_velocity: [0.0; 3],
-        ball_spin: [0.0; 3],
-        bow_m: 0.0,
-        heading_change_deg: 0.0,
-        peak_joint_speed: vec![0.0; NUM_JOINTS],
-        tracking_rms: 0.0,
-        tracking_max: 0.0,
-    };
-    let (mut sq, mut n) = (0.0f64, 0u64);
-    let mut contact_tick: Option<u64> = None;
+    let mut obs = KickObserver::new(plant.name(), ticks);
     let dt_ns = 5_000_000u64;
     for tick in 1..=ticks {
         let s = plant.state();
@@ -498,66 +609,15 @@ pub fn run(
         });
         let cmd = *cmd;
         let (mode, flags) = (st.mode, st.fault_flags);
-        if released.is_none() && mode == RuntimeMode::Running as u32 {
-            plant.release(ball_from_pelvis)?;
-            released = Some(tick);
+        if !obs.released() && mode == RuntimeMode::Running as u32 {
+            plant.release(obs.ball_from_pelvis())?;
+            obs.release(tick);
         }
-        if mode == RuntimeMode::Running as u32 {
-            report.running_ticks += 1;
-            let s = plant.state();
-            for t in 0..NUM_JOINTS {
-                let e = (cmd.q[t] as f64 - s.q[t]).abs();
-                sq += e * e;
-                n += 1;
-                report.tracking_max = report.tracking_max.max(e);
-            }
-        }
-        if let Some(r) = released {
-            if flags != 0 && report.faults == 0 {
-                report.fault_after_s = Some((tick - r) as f64 * 0.005);
-            }
-            report.faults |= flags;
-        }
+        obs.command(tick, mode, flags, &cmd, &plant.state());
         plant.step(&cmd)?;
-        let s = plant.state();
-        if released.is_some() {
-            report.min_pelvis_height = report.min_pelvis_height.min(s.base_position[2]);
-            for t in 0..NUM_JOINTS {
-                report.peak_joint_speed[t] = report.peak_joint_speed[t].max(s.dq[t].abs());
-            }
-        }
-        if let Some(fc) = &s.first_contact
-            && contact_tick.is_none()
-        {
-            contact_tick = Some(tick);
-            report.first_foot = fc.foot.clone();
-            report.foot_speed = Vector3::from(fc.foot_velocity).norm();
-        }
-        // The ball's launch: 20 ms after the first contact (past MuJoCo's
-        // soft contact; our impact model resolves in one step).
-        if contact_tick.is_some_and(|k| tick == k + 4) {
-            report.ball_velocity = s.ball_velocity;
-            report.ball_spin = s.ball_spin;
-            let f = flight_of(
-                &BallSetup::default(),
-                &task.kick_direction,
-                s.ball_position[2],
-                &Vector3::from(s.ball_velocity),
-                &Vector3::from(s.ball_spin),
-                20.0,
-            );
-            report.bow_m = f.bow_m;
-            report.heading_change_deg = f.heading_change_deg;
-        }
+        obs.stepped(tick, &plant.state());
     }
-    let s = plant.state();
-    let tilt = bk_trainer::mujoco::tilt(&s.base_quat);
-    report.final_pelvis = (s.base_position[2], tilt);
-    report.standing = s.base_position[2] > 0.6 && tilt < 0.5;
-    if n > 0 {
-        report.tracking_rms = (sq / n as f64).sqrt();
-    }
-    Ok(report)
+    Ok(obs.finish(&plant.state(), ticks))
 }
 
 impl std::fmt::Display for Sim2SimReport {

@@ -1,0 +1,80 @@
+//! `bk-g1-sim`: a simulated G1 behind the real robot's DDS topics.
+use anyhow::{Context, Result};
+use bk_tools::dds_g1::{DdsG1Options, run};
+use bk_tools::sim2sim::{Mujoco, Plant, Rapier};
+use clap::Parser;
+use std::path::PathBuf;
+
+/// Headless simulated G1 speaking the robot's DDS interface (rt/lowstate with
+/// Unitree's CRC, rt/lowcmd checked) and publishing ball perception on the
+/// runtime's iceoryx2 service, for `bk-g1-bridge` + `bk-runtime` sim-to-sim.
+/// Gantry start: at --start-at the remote presses A and the robot is let go.
+/// Prints the kick's figures (JSON with --json).
+#[derive(Parser)]
+#[command(version, about)]
+struct Cli {
+    /// Deployment configuration (its [services] and [g1_bridge] topics).
+    #[arg(long, default_value = "firmware-config/configs/g1.toml")]
+    config: PathBuf,
+    /// `mujoco` (ASAP's MJCF; python3 with `mujoco`) or `rapier` (ours).
+    #[arg(long, default_value = "mujoco", value_parser = ["mujoco", "rapier"])]
+    engine: String,
+    /// ASAP's G1 MJCF (its meshes/ beside it).
+    #[arg(
+        long,
+        default_value = "../shared/robots/g1/mjcf/g1_29dof_anneal_23dof.xml"
+    )]
+    mjcf: PathBuf,
+    /// DDS domain (Unitree's simulators use 1; the robot 0).
+    #[arg(long, default_value_t = 1)]
+    domain: u32,
+    /// Network interface (default: all).
+    #[arg(long)]
+    interface: Option<String>,
+    /// Seconds until the remote's A and the gantry's release.
+    #[arg(long, default_value_t = 3.0)]
+    start_at: f64,
+    /// Seconds in all.
+    #[arg(long, default_value_t = 9.0)]
+    seconds: f64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    /// Log filter (tracing `EnvFilter` syntax); rustdds' own messages are off by default.
+    #[arg(long, default_value = "info,rustdds=off")]
+    log: String,
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(tracing_subscriber::EnvFilter::new(&cli.log))
+        .init();
+    let config = bk_firmware_config::DeploymentConfig::load(&cli.config)?;
+    anyhow::ensure!(
+        cli.start_at > 0.0 && cli.seconds > cli.start_at,
+        "need 0 < --start-at < --seconds"
+    );
+    let mut plant: Box<dyn Plant> = match cli.engine.as_str() {
+        "rapier" => Box::new(Rapier::new()),
+        _ => Box::new(Mujoco::new(&cli.mjcf)?),
+    };
+    let stop = bk_tools::stop_on_signals().context("signal handler")?;
+    let o = DdsG1Options {
+        domain: cli.domain,
+        interface: cli.interface,
+        start_at_s: cli.start_at,
+        seconds: cli.seconds,
+    };
+    let (report, counters) = run(&config, plant.as_mut(), &o, &stop)?;
+    if cli.json {
+        println!(
+            "{}",
+            serde_json::json!({ "report": report, "counters": counters })
+        );
+    } else {
+        println!("{report}\n  DDS: {}", serde_json::to_string(&counters)?);
+    }
+    Ok(())
+}
