@@ -417,6 +417,71 @@ fn header(type_name: &'static str, bytes: &[u8], expected: usize) -> Result<bool
     }
 }
 
+/// What the two frame types share: one visitor that writes both images.
+trait Wire: Copy + Default {
+    /// The DDS type name (for errors).
+    const TYPE_NAME: &'static str;
+    /// Visits every field in declaration order.
+    fn visit(&mut self, l: &mut Layout<'_>);
+}
+
+impl Wire for LowCmd {
+    const TYPE_NAME: &'static str = LOW_CMD_TYPE;
+    fn visit(&mut self, l: &mut Layout<'_>) {
+        LowCmd::visit(self, l)
+    }
+}
+
+impl Wire for LowState {
+    const TYPE_NAME: &'static str = LOW_STATE_TYPE;
+    fn visit(&mut self, l: &mut Layout<'_>) {
+        LowState::visit(self, l)
+    }
+}
+
+/// `frame`'s `image` written into `out`.
+fn write_image<T: Wire>(frame: &T, image: Image, out: &mut [u8]) {
+    let mut copy = *frame;
+    copy.visit(&mut Layout {
+        buf: out,
+        pos: 0,
+        image,
+        big_endian: false,
+        write: true,
+    });
+}
+
+/// The C struct image (zero padding); `N` is `sizeof` in C.
+fn c_image<T: Wire, const N: usize>(frame: &T) -> [u8; N] {
+    let mut out = [0u8; N];
+    write_image(frame, Image::C, &mut out);
+    out
+}
+
+/// XCDR1 bytes with the `CDR_LE` header; `N` includes it.
+fn to_cdr<T: Wire, const N: usize>(frame: &T) -> [u8; N] {
+    let mut out = [0u8; N];
+    out[..4].copy_from_slice(&CDR_LE);
+    write_image(frame, Image::Cdr, &mut out[4..]);
+    out
+}
+
+/// From plain-CDR bytes of exactly `N` (header included), either byte order.
+fn from_cdr<T: Wire, const N: usize>(bytes: &[u8]) -> Result<T, WireError> {
+    let big_endian = header(T::TYPE_NAME, bytes, N)?;
+    let mut buf = [0u8; N];
+    buf.copy_from_slice(bytes);
+    let mut v = T::default();
+    v.visit(&mut Layout {
+        buf: &mut buf[4..],
+        pos: 0,
+        image: Image::Cdr,
+        big_endian,
+        write: false,
+    });
+    Ok(v)
+}
+
 impl LowCmd {
     fn visit(&mut self, l: &mut Layout<'_>) {
         l.u8(&mut self.mode_pr);
@@ -430,31 +495,17 @@ impl LowCmd {
         l.u32(&mut self.crc);
     }
 
-    fn image(&self, image: Image, out: &mut [u8]) {
-        let mut copy = *self;
-        let mut l = Layout {
-            buf: out,
-            pos: 0,
-            image,
-            big_endian: false,
-            write: true,
-        };
-        copy.visit(&mut l);
-    }
-
     /// The C struct image unitree_sdk2 checksums (zero padding).
     pub fn c_image(&self) -> [u8; LOW_CMD_C_LEN] {
-        let mut out = [0u8; LOW_CMD_C_LEN];
-        self.image(Image::C, &mut out);
-        out
+        c_image(self)
     }
 
-    /// The CRC unitree_sdk2 computes for this command (the `crc` field ignored).
+    /// The CRC unitree_sdk2 computes for this frame (the `crc` field ignored).
     pub fn compute_crc(&self) -> u32 {
         crc32_core(&self.c_image())
     }
 
-    /// This command with its CRC filled in.
+    /// This frame with its CRC filled in.
     pub fn with_crc(mut self) -> LowCmd {
         self.crc = self.compute_crc();
         self
@@ -467,26 +518,12 @@ impl LowCmd {
 
     /// XCDR1 (`CDR_LE`) bytes, header included.
     pub fn to_cdr(&self) -> [u8; LOW_CMD_CDR_LEN] {
-        let mut out = [0u8; LOW_CMD_CDR_LEN];
-        out[..4].copy_from_slice(&CDR_LE);
-        self.image(Image::Cdr, &mut out[4..]);
-        out
+        to_cdr(self)
     }
 
     /// From plain-CDR bytes, header included (little or big endian).
     pub fn from_cdr(bytes: &[u8]) -> Result<LowCmd, WireError> {
-        let big_endian = header(LOW_CMD_TYPE, bytes, LOW_CMD_CDR_LEN)?;
-        let mut buf = [0u8; LOW_CMD_CDR_LEN - 4];
-        buf.copy_from_slice(&bytes[4..]);
-        let mut v = LowCmd::default();
-        v.visit(&mut Layout {
-            buf: &mut buf,
-            pos: 0,
-            image: Image::Cdr,
-            big_endian,
-            write: false,
-        });
-        Ok(v)
+        from_cdr::<LowCmd, LOW_CMD_CDR_LEN>(bytes)
     }
 }
 
@@ -511,31 +548,17 @@ impl LowState {
         l.u32(&mut self.crc);
     }
 
-    fn image(&self, image: Image, out: &mut [u8]) {
-        let mut copy = *self;
-        let mut l = Layout {
-            buf: out,
-            pos: 0,
-            image,
-            big_endian: false,
-            write: true,
-        };
-        copy.visit(&mut l);
-    }
-
     /// The C struct image unitree_sdk2 checksums (zero padding).
     pub fn c_image(&self) -> [u8; LOW_STATE_C_LEN] {
-        let mut out = [0u8; LOW_STATE_C_LEN];
-        self.image(Image::C, &mut out);
-        out
+        c_image(self)
     }
 
-    /// The CRC unitree_sdk2 computes for this state (the `crc` field ignored).
+    /// The CRC unitree_sdk2 computes for this frame (the `crc` field ignored).
     pub fn compute_crc(&self) -> u32 {
         crc32_core(&self.c_image())
     }
 
-    /// This state with its CRC filled in.
+    /// This frame with its CRC filled in.
     pub fn with_crc(mut self) -> LowState {
         self.crc = self.compute_crc();
         self
@@ -548,26 +571,12 @@ impl LowState {
 
     /// XCDR1 (`CDR_LE`) bytes, header included.
     pub fn to_cdr(&self) -> [u8; LOW_STATE_CDR_LEN] {
-        let mut out = [0u8; LOW_STATE_CDR_LEN];
-        out[..4].copy_from_slice(&CDR_LE);
-        self.image(Image::Cdr, &mut out[4..]);
-        out
+        to_cdr(self)
     }
 
     /// From plain-CDR bytes, header included (little or big endian).
     pub fn from_cdr(bytes: &[u8]) -> Result<LowState, WireError> {
-        let big_endian = header(LOW_STATE_TYPE, bytes, LOW_STATE_CDR_LEN)?;
-        let mut buf = [0u8; LOW_STATE_CDR_LEN - 4];
-        buf.copy_from_slice(&bytes[4..]);
-        let mut v = LowState::default();
-        v.visit(&mut Layout {
-            buf: &mut buf,
-            pos: 0,
-            image: Image::Cdr,
-            big_endian,
-            write: false,
-        });
-        Ok(v)
+        from_cdr::<LowState, LOW_STATE_CDR_LEN>(bytes)
     }
 }
 

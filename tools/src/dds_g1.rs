@@ -76,7 +76,6 @@ fn low_state(s: &PlantState, tick: u64, keys: u16) -> LowState {
     };
     for (j, &m) in MOTOR_OF_JOINT.iter().enumerate() {
         let ms = &mut l.motor_state[m];
-        ms.mode = 1;
         ms.q = s.q[j] as f32;
         ms.dq = s.dq[j] as f32;
         ms.tau_est = s.tau.get(j).copied().unwrap_or(0.0) as f32;

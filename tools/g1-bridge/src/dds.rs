@@ -196,6 +196,35 @@ fn topic(dp: &DomainParticipant, name: &str, type_name: &str) -> Result<rustdds:
     .map_err(|e| create("topic", e))
 }
 
+/// A reader of `read` and a writer of `write`, each (topic, type name, what
+/// to call it in errors), with the readers' and writers' QoS.
+type Endpoints = (
+    DataReader<Frame, FrameAdapter>,
+    DataWriter<Frame, FrameAdapter>,
+);
+
+fn endpoints(
+    dp: &DomainParticipant,
+    read: (&str, &str, &'static str),
+    write: (&str, &str, &'static str),
+) -> Result<Endpoints, DdsError> {
+    let rt = topic(dp, read.0, read.1)?;
+    let wt = topic(dp, write.0, write.1)?;
+    let sub = dp
+        .create_subscriber(&reader_qos())
+        .map_err(|e| create("subscriber", e))?;
+    let publ = dp
+        .create_publisher(&writer_qos())
+        .map_err(|e| create("publisher", e))?;
+    let reader = sub
+        .create_datareader_no_key::<Frame, FrameAdapter>(&rt, Some(reader_qos()))
+        .map_err(|e| create(read.2, e))?;
+    let writer = publ
+        .create_datawriter_no_key::<Frame, FrameAdapter>(&wt, Some(writer_qos()))
+        .map_err(|e| create(write.2, e))?;
+    Ok((reader, writer))
+}
+
 /// The controller's endpoints (the bridge): read the state, write commands.
 pub struct ControllerSide {
     /// The participant (kept alive; discovery counts).
@@ -227,20 +256,11 @@ impl ControllerSide {
         state_topic: &str,
         command_topic: &str,
     ) -> Result<ControllerSide, DdsError> {
-        let st = topic(&dp, state_topic, LOW_STATE_TYPE)?;
-        let ct = topic(&dp, command_topic, LOW_CMD_TYPE)?;
-        let sub = dp
-            .create_subscriber(&reader_qos())
-            .map_err(|e| create("subscriber", e))?;
-        let publ = dp
-            .create_publisher(&writer_qos())
-            .map_err(|e| create("publisher", e))?;
-        let state = sub
-            .create_datareader_no_key::<Frame, FrameAdapter>(&st, Some(reader_qos()))
-            .map_err(|e| create("LowState_ reader", e))?;
-        let command = publ
-            .create_datawriter_no_key::<Frame, FrameAdapter>(&ct, Some(writer_qos()))
-            .map_err(|e| create("LowCmd_ writer", e))?;
+        let (state, command) = endpoints(
+            &dp,
+            (state_topic, LOW_STATE_TYPE, "LowState_ reader"),
+            (command_topic, LOW_CMD_TYPE, "LowCmd_ writer"),
+        )?;
         Ok(ControllerSide {
             participant: dp,
             state,
@@ -280,20 +300,11 @@ impl RobotSide {
         state_topic: &str,
         command_topic: &str,
     ) -> Result<RobotSide, DdsError> {
-        let st = topic(&dp, state_topic, LOW_STATE_TYPE)?;
-        let ct = topic(&dp, command_topic, LOW_CMD_TYPE)?;
-        let sub = dp
-            .create_subscriber(&reader_qos())
-            .map_err(|e| create("subscriber", e))?;
-        let publ = dp
-            .create_publisher(&writer_qos())
-            .map_err(|e| create("publisher", e))?;
-        let command = sub
-            .create_datareader_no_key::<Frame, FrameAdapter>(&ct, Some(reader_qos()))
-            .map_err(|e| create("LowCmd_ reader", e))?;
-        let state = publ
-            .create_datawriter_no_key::<Frame, FrameAdapter>(&st, Some(writer_qos()))
-            .map_err(|e| create("LowState_ writer", e))?;
+        let (command, state) = endpoints(
+            &dp,
+            (command_topic, LOW_CMD_TYPE, "LowCmd_ reader"),
+            (state_topic, LOW_STATE_TYPE, "LowState_ writer"),
+        )?;
         Ok(RobotSide {
             participant: dp,
             state,
