@@ -26,3 +26,23 @@ pub fn shared_data_dir() -> Option<PathBuf> {
 pub fn shared_file(relative: &str) -> Option<PathBuf> {
     shared_data_dir().map(|d| d.join(relative))
 }
+
+/// A workspace binary next to the calling test's executable
+/// (`target/<profile>/NAME`). `cargo test --workspace` builds every binary of a
+/// package that has an integration test of its own (Cargo builds a package's
+/// binaries only for its own integration tests), so each binary these tests
+/// start belongs to a package with one. Panics, naming the path, when missing.
+pub fn workspace_bin(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe
+        .parent()
+        .and_then(std::path::Path::parent)
+        .expect("test executable lies in target/<profile>/deps");
+    let p = dir.join(name);
+    assert!(
+        p.exists(),
+        "{} not built: run `cargo test --workspace` (or `cargo build --workspace --bins`) first",
+        p.display()
+    );
+    p
+}

@@ -15,17 +15,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn bin(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().and_then(Path::parent).unwrap();
-    let p = dir.join(name);
-    assert!(
-        p.exists(),
-        "{} not built: run `cargo test --workspace`",
-        p.display()
-    );
-    p
-}
+use bk_tests::workspace_bin as bin;
 
 /// Whether the real components are here; in CI they must be.
 fn available() -> bool {

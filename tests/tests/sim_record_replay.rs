@@ -7,23 +7,11 @@
 use bk_firmware_config::G1_SIM_TOML;
 use bk_shared::ipc::{Message, truth_flags};
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// A workspace binary next to this test's executable (`cargo test --workspace`
-/// builds them all).
-fn bin(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().and_then(Path::parent).unwrap();
-    let p = dir.join(name);
-    assert!(
-        p.exists(),
-        "{} not built: run `cargo test --workspace` (or `cargo build --workspace`) first",
-        p.display()
-    );
-    p
-}
+use bk_tests::workspace_bin as bin;
 
 fn interrupt(child: &Child) {
     let _ = Command::new("kill")
