@@ -26,20 +26,19 @@ import mujoco
 import numpy as np
 
 
-def torque_limit(d, dq, tau):
-    """The drive's largest torque at joint speed dq in the direction of tau."""
-    if tau * dq < 0.0:
-        return min(d["count"] * d["y2"], d["effort"])
-    peak = d["count"] * d["y1"]
-    x2 = min(d["x2"], d["velocity_limit"])
-    s = abs(dq)
-    if s <= d["x1"]:
-        avail = peak
-    elif x2 > d["x1"]:
-        avail = max(peak * (x2 - s) / (x2 - d["x1"]), 0.0)
-    else:
-        avail = 0.0
-    return min(avail, d["effort"])
+def torque_limits(env, dq, tau):
+    """Each drive's largest torque at joint speed dq in the direction of tau
+    (vectorised over the drives; `env` holds the envelope arrays)."""
+    opposite = np.minimum(env["count"] * env["y2"], env["effort"])
+    peak = env["count"] * env["y1"]
+    x1 = env["x1"]
+    x2 = np.minimum(env["x2"], env["velocity_limit"])
+    s = np.abs(dq)
+    falling = x2 > x1
+    span = np.where(falling, x2 - x1, 1.0)
+    ramp = np.where(falling, np.maximum(peak * (x2 - s) / span, 0.0), 0.0)
+    avail = np.minimum(np.where(s <= x1, peak, ramp), env["effort"])
+    return np.where(tau * dq < 0.0, opposite, avail)
 
 
 def g1_xml(mjcf, c):
@@ -73,6 +72,11 @@ def only_soles_collide(m, mu, ball_geom=-1):
     return soles
 
 
+def command_arrays(c):
+    """A tick's command (lists from JSON) as float64 arrays."""
+    return {k: np.asarray(c[k], dtype=np.float64) for k in ("q", "dq", "kp", "kd", "tau_ff")}
+
+
 class Drives:
     """The 23 drives on a model: joint addresses, actuators, motor terms."""
 
@@ -86,7 +90,12 @@ class Drives:
         self.vadr = [m.jnt_dofadr[j] for j in jid]
         act_of = {m.actuator_trnid[a][0]: a for a in range(m.nu)}
         self.acts = [act_of[j] for j in jid]
-        self.tau = [0.0] * len(drives)
+        self.qadr = np.array(self.qadr)
+        self.vadr = np.array(self.vadr)
+        self.acts = np.array(self.acts)
+        self.env = {k: np.array([float(j[k]) for j in drives])
+                    for k in ("count", "y1", "y2", "x1", "x2", "velocity_limit", "effort")}
+        self.tau = np.zeros(len(drives))
         if motor_terms:
             for k, j in enumerate(drives):
                 m.dof_armature[self.vadr[k]] = j["armature"]
@@ -94,16 +103,15 @@ class Drives:
                 m.dof_frictionloss[self.vadr[k]] = j["frictionloss"]
 
     def apply(self, d, c):
-        """The drivers' explicit PD from the command c, clipped, into d.ctrl."""
-        for k, j in enumerate(self.drives):
-            q = d.qpos[self.qadr[k]]
-            dq = d.qvel[self.vadr[k]]
-            tau = c["kp"][k] * (c["q"][k] - q) + c["kd"][k] * (c["dq"][k] - dq) + c["tau_ff"][k]
-            if not np.isfinite(tau):
-                tau = 0.0
-            lim = torque_limit(j, dq, tau)
-            self.tau[k] = float(np.clip(tau, -lim, lim))
-            d.ctrl[self.acts[k]] = self.tau[k]
+        """The drivers' explicit PD from the command c, clipped, into d.ctrl
+        (numpy over the 23 drives: this runs every MuJoCo step)."""
+        q = d.qpos[self.qadr]
+        dq = d.qvel[self.vadr]
+        tau = c["kp"] * (c["q"] - q) + c["kd"] * (c["dq"] - dq) + c["tau_ff"]
+        tau = np.where(np.isfinite(tau), tau, 0.0)
+        lim = torque_limits(self.env, dq, tau)
+        self.tau = np.clip(tau, -lim, lim)
+        d.ctrl[self.acts] = self.tau
 
     def q(self, d):
         return [float(d.qpos[a]) for a in self.qadr]
@@ -137,12 +145,12 @@ def play(mjcf, sc):
     mujoco.mj_forward(m, d)
     sub = int(round(sc["tick_dt"] / sc["physics_dt"]))
     out = {"engine": "mujoco " + mujoco.__version__, "q": [], "tau": [], "base_position": [], "base_quat": []}
-    for c in sc["commands"]:
+    for c in map(command_arrays, sc["commands"]):
         for _ in range(sub):
             drv.apply(d, c)
             mujoco.mj_step(m, d)
         out["q"].append(drv.q(d))
-        out["tau"].append(list(drv.tau))
+        out["tau"].append(drv.tau.tolist())
         if sc["pinned"]:
             out["base_position"].append(list(map(float, pos)))
             out["base_quat"].append(list(map(float, quat)))
@@ -199,24 +207,29 @@ class G1:
 
     def step(self, c):
         self.cmd = c
+        c = command_arrays(c)
         m, d = self.m, self.d
         for _ in range(self.sub):
             self.drv.apply(d, c)
             mujoco.mj_step(m, d)
             self.t += m.opt.timestep
-            if self.first is None:
-                for i in range(d.ncon):
-                    con = d.contact[i]
-                    pair = {con.geom1, con.geom2}
-                    if self.ball_geom in pair:
-                        other = (pair - {self.ball_geom}).pop() if len(pair) == 2 else None
-                        if other in self.soles:
-                            foot = self.soles[other]
-                            fb = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, foot + "_ankle_roll_link")
-                            v = np.zeros(6)
-                            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, fb, v, 0)
-                            self.first = {"foot": foot, "t": self.t, "foot_velocity": list(map(float, v[3:6]))}
+            if self.first is None and d.ncon > 0:
+                self.first_contact()
         return self.state()
+
+    def first_contact(self):
+        """Records the first sole to touch the ball: which, when, how fast."""
+        m, d = self.m, self.d
+        g1, g2 = d.contact.geom1, d.contact.geom2
+        for a, b in zip(g1.tolist(), g2.tolist()):
+            other = b if a == self.ball_geom else a if b == self.ball_geom else None
+            if other in self.soles:
+                foot = self.soles[other]
+                fb = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, foot + "_ankle_roll_link")
+                v = np.zeros(6)
+                mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, fb, v, 0)
+                self.first = {"foot": foot, "t": self.t, "foot_velocity": list(map(float, v[3:6]))}
+                return
 
     def release(self, c):
         m, d = self.m, self.d
@@ -245,7 +258,7 @@ class G1:
             "t": self.t,
             "q": [float(d.qpos[a]) for a in self.qadr],
             "dq": [float(d.qvel[a]) for a in self.vadr],
-            "tau": list(self.drv.tau),
+            "tau": self.drv.tau.tolist(),
             "base_position": [float(x) for x in d.qpos[0:3]],
             "base_quat": [float(x) for x in quat],
             "base_velocity": [float(x) for x in v],

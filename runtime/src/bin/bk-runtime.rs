@@ -7,7 +7,7 @@ use std::sync::atomic::AtomicBool;
 
 /// Banana Kick runtime: 200 Hz PD / 50 Hz frozen policy over iceoryx2, with a safety layer.
 #[derive(Parser)]
-#[command(version, about)]
+#[command(version)]
 struct Cli {
     /// Deployment configuration (TOML, see firmware-config/configs/).
     #[arg(long, default_value = "firmware-config/configs/g1.toml")]

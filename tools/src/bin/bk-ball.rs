@@ -8,7 +8,7 @@ use std::path::PathBuf;
 /// the configuration's ball-state service: a stand-in for perception on a
 /// bench, in hardware-in-the-loop runs and in the bridge's end-to-end tests.
 #[derive(Parser)]
-#[command(version, about)]
+#[command(version)]
 struct Cli {
     /// Deployment configuration whose `[services]` to use.
     #[arg(long, default_value = "firmware-config/configs/g1.toml")]

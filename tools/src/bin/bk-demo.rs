@@ -8,7 +8,7 @@ use std::path::PathBuf;
 /// stops them, then prints the kick (ball speed, spin, bow, heading change),
 /// writes the MCAP and a top-view PNG, and replays the recording bit-exactly.
 #[derive(Parser)]
-#[command(version, about)]
+#[command(version)]
 struct Cli {
     /// Output folder.
     #[arg(long, default_value = "demo-out")]

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 /// Gantry start: at --start-at the remote presses A and the robot is let go.
 /// Prints the kick's figures (JSON with --json).
 #[derive(Parser)]
-#[command(version, about)]
+#[command(version)]
 struct Cli {
     /// Deployment configuration (its [services] and [g1_bridge] topics).
     #[arg(long, default_value = "firmware-config/configs/g1.toml")]

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 /// Records every service (low state, ball, commands, status, operator, tick
 /// records, simulator truth) into MCAP: JSON for Foxglove, raw bytes for bk-replay.
 #[derive(Parser)]
-#[command(version, about)]
+#[command(version)]
 struct Cli {
     /// Deployment configuration whose `[services]` to record.
     #[arg(long, default_value = "firmware-config/configs/g1-sim.toml")]

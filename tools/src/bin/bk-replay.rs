@@ -9,7 +9,7 @@ use std::path::PathBuf;
 /// runtime's control loop with the run's configuration and policy, and compares
 /// every command with the recorded one: bit-exact unless --tolerance is given.
 #[derive(Parser)]
-#[command(version, about)]
+#[command(version)]
 struct Cli {
     /// The recording's files, in order.
     #[arg(required = true)]

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 /// Simulated G1 (rapier) behind the runtime's services: publishes low state, ball
 /// state and ground truth at 200 Hz, applies joint commands as the motor driver.
 #[derive(Parser)]
-#[command(version, about)]
+#[command(version)]
 struct Cli {
     /// Deployment configuration whose `[services]` to serve.
     #[arg(long, default_value = "firmware-config/configs/g1-sim.toml")]

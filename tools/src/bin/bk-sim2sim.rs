@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 /// Sim-to-sim: the same policy and runtime against rapier and MuJoCo.
 #[derive(Parser)]
-#[command(version, about)]
+#[command(version)]
 struct Args {
     /// The policy file.
     #[arg(long, default_value = "policies/banana_kick.bkp")]

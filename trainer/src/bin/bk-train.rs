@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 /// Banana Kick trainer: the G1 model and layouts, the simulated kick, ball flight, contact calibration and the paper's evaluation protocol.
 #[derive(Parser)]
-#[command(version, about)]
+#[command(version)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -12,7 +12,7 @@ use std::sync::atomic::AtomicBool;
 /// the runtime's commands at the configured rate and damps by itself when the
 /// runtime goes silent. Prints a JSON report on SIGINT/SIGTERM.
 #[derive(Parser)]
-#[command(version, about)]
+#[command(version)]
 struct Cli {
     /// Deployment configuration (its [services] and [g1_bridge] sections).
     #[arg(long, default_value = "firmware-config/configs/g1.toml")]
