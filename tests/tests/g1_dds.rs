@@ -17,6 +17,14 @@ use std::time::{Duration, Instant};
 
 use bk_tests::workspace_bin as bin;
 
+/// One of these tests at a time: each runs real-time processes (a robot at
+/// 500 Hz, the bridge, the runtime at 200 Hz) that two of them side by side on
+/// two cores would make late.
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// Whether the real components are here; in CI they must be.
 fn available() -> bool {
     // SAFETY: geteuid has no preconditions.
@@ -161,6 +169,7 @@ fn the_bridge_interoperates_with_cyclonedds_0_10_2() {
     if !available() {
         return;
     }
+    let _serial = one_at_a_time();
     let peer = peer();
     let dir = std::env::temp_dir().join(format!("bk-dds-interop-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -323,6 +332,7 @@ fn runtime_and_bridge_faults_end_to_end_against_cyclonedds() {
     if !available() {
         return;
     }
+    let _serial = one_at_a_time();
     let peer = peer();
     let dir = std::env::temp_dir().join(format!("bk-dds-e2e-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -492,6 +502,7 @@ fn a_run_through_the_bridge_records_and_replays_bit_exactly() {
     if !available() {
         return;
     }
+    let _serial = one_at_a_time();
     let peer = peer();
     let dir = std::env::temp_dir().join(format!("bk-dds-replay-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -551,23 +562,33 @@ fn a_run_through_the_bridge_records_and_replays_bit_exactly() {
     assert!(text.contains("1000 identical (bit-exact)"), "{text}");
 }
 
-/// Sim-to-sim through the robot's own interfaces: our rapier G1 behind the
-/// DDS topics (`bk-g1-sim --engine rapier`), `bk-g1-bridge` and `bk-runtime`
-/// with the shipped kick, gantry start; the kick happens as in `bk-demo`.
-#[test]
-fn the_shipped_kick_runs_through_the_bridge_against_a_simulated_g1() {
-    if !available() {
-        return;
-    }
-    let dir = std::env::temp_dir().join(format!("bk-dds-s2s-{}", std::process::id()));
+/// Sim-to-sim through the robot's own interfaces: a simulated G1 behind the
+/// DDS topics (`bk-g1-sim --engine ENGINE`), `bk-g1-bridge` and `bk-runtime`
+/// with the shipped kick, gantry start. Returns the simulator's JSON (the
+/// kick's report and the DDS counters) after checking the chain itself: no
+/// CRC failure, `mode_machine` echoed, commands flowing, and (`must_run`) the
+/// runtime running the policy.
+fn dds_sim_to_sim(engine: &str, tag: &str, domain: u32, must_run: bool) -> Value {
+    let dir = std::env::temp_dir().join(format!("bk-dds-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let cfg = config(&dir, "s2s", 10);
+    let cfg = config(&dir, tag, domain);
     let ns = Netns::new();
     let mut g = ns.command(&bin("bk-g1-sim"));
     g.arg("--config")
         .arg(&cfg)
-        .args(["--engine", "rapier", "--domain", "10", "--interface", "lo"])
-        .args(["--start-at", "3.0", "--seconds", "6.0", "--json"]);
+        .args(["--engine", engine, "--domain", &domain.to_string()])
+        .args([
+            "--interface",
+            "lo",
+            "--start-at",
+            "3.0",
+            "--seconds",
+            "6.0",
+            "--json",
+        ]);
+    if let Some(mjcf) = bk_tests::shared_file("robots/g1/mjcf/g1_29dof_anneal_23dof.xml") {
+        g.arg("--mjcf").arg(mjcf);
+    }
     let robot = spawn(g, "bk-g1-sim");
     let bridge = spawn(
         {
@@ -586,30 +607,87 @@ fn the_shipped_kick_runs_through_the_bridge_against_a_simulated_g1() {
         },
         "bk-runtime",
     );
-    let out = finish(robot, "bk-g1-sim", Duration::from_secs(60));
+    let out = finish(robot, "bk-g1-sim", Duration::from_secs(90));
     signal(&bridge, "-INT");
     finish(bridge, "bk-g1-bridge", Duration::from_secs(20));
     signal(&runtime, "-INT");
     let rt = stderr_of(runtime);
     let v: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"));
-    println!("{v}\n{rt}");
+    println!("{engine}: {v}\n{rt}");
     let (r, c) = (&v["report"], &v["counters"]);
     assert_eq!(c["crc_failures"], 0);
     assert_eq!(c["mode_machine_mismatches"], 0);
-    assert!(c["commands_received"].as_u64().unwrap() > 1500);
-    assert!(rt.contains("mode=Some(Running)"), "{rt}");
-    assert!(r["running_ticks"].as_u64().unwrap() > 50);
+    assert!(c["commands_received"].as_u64().unwrap() > 1500, "{c}");
+    if must_run {
+        assert!(rt.contains("mode=Some(Running)"), "{rt}");
+        assert!(r["running_ticks"].as_u64().unwrap() > 50, "{r}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    v
+}
+
+fn speed(v: &Value) -> f64 {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap().powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Our rapier G1 behind the DDS topics: the kick happens as in `bk-demo`.
+#[test]
+fn the_shipped_kick_runs_through_the_bridge_against_a_simulated_g1() {
+    if !available() {
+        return;
+    }
+    let _serial = one_at_a_time();
+    let v = dds_sim_to_sim("rapier", "s2s", 10, true);
+    let r = &v["report"];
     // The right foot reaches the ball. (Alone on this VM: foot 9.2 m/s, ball
     // 10.2 m/s; with the whole suite beside it the real-time chain runs late,
     // the runtime faults earlier and the kick is weaker: 3.4 and 3.9 m/s seen.)
     assert_eq!(r["first_foot"], "right");
     assert!(r["foot_speed"].as_f64().unwrap() > 2.0, "{r}");
-    let ball: f64 = r["ball_velocity"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap().powi(2))
-        .sum::<f64>()
-        .sqrt();
+    let ball = speed(&r["ball_velocity"]);
     assert!(ball > 2.0, "ball {ball} m/s");
+}
+
+/// MuJoCo (ASAP's MJCF, the drivers' PD at 1 kHz) behind the DDS topics, in
+/// real time: every 5 ms tick sends its LowState_ with the CRC and applies
+/// the LowCmd_ the bridge sends for the runtime. Whether the runtime gets to
+/// run the kick depends on the plant keeping its tick (the Python plant needs
+/// 2–3 ms of the 5 here, more when the host is slow): the late ticks and the
+/// runtime's mode are printed, not asserted (wall-clock on a shared machine;
+/// the README gives measured figures), and how the kick fares in MuJoCo is
+/// the README's table: issue 14's criterion, not this test's.
+#[test]
+fn the_shipped_kick_runs_through_the_bridge_against_mujoco() {
+    if !available() || bk_tests::shared_data_dir().is_none() || !mujoco_available() {
+        return;
+    }
+    let _serial = one_at_a_time();
+    let v = dds_sim_to_sim("mujoco", "s2s-mj", 11, false);
+    let c = &v["counters"];
+    assert!(c["states_sent"].as_u64().unwrap() >= 1190, "{c}");
+    assert_eq!(v["report"]["engine"], "MuJoCo 4.0.1 over DDS");
+    println!(
+        "MuJoCo plant: {} late ticks of {}",
+        c["late_ticks"], c["states_sent"]
+    );
+}
+
+fn mujoco_available() -> bool {
+    let ok = Command::new("python3")
+        .args(["-c", "import mujoco"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must have python3 with mujoco (.ci/run installs it)"
+        );
+        println!("SKIPPED: python3 with mujoco not found");
+    }
+    ok
 }

@@ -21,6 +21,10 @@ fn sane(r: &Sim2SimReport, ticks: u64) {
     assert!(r.min_pelvis_height.is_finite() && r.tracking_rms.is_finite());
     // The kick reached the ball in both engines, with one foot or the other.
     assert!(r.first_foot == "right" || r.first_foot == "left", "{r:?}");
+    // The hoisted gantry hands the policy the pose it was trained to start
+    // from (on the ground the feet bent the ankles by 0.2 rad): only the
+    // legs' sag under gravity against the drivers' gains is left.
+    assert!(r.hold_gap < 0.1, "hold gap {} rad", r.hold_gap);
 }
 
 #[test]

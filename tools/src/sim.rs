@@ -35,6 +35,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// Physics step, s (200 Hz, as training).
 pub const DT: f64 = 0.005;
 
+/// How far the gantry lifts the pelvis above where the default pose stands, m:
+/// the feet hang free through the soft start and the hold (as a hoisted robot's
+/// do), so the joints reach the pose the runtime holds instead of bending
+/// against the ground; on release the robot is set down on both feet.
+pub const GANTRY_HOIST_M: f32 = 0.10;
+
 /// How the simulated robot is set up.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimSetup {
@@ -101,6 +107,17 @@ impl SimG1 {
             ..WorldConfig::default()
         };
         let mut world = G1World::new(&model, &cfg, &G1World::default_pose());
+        if setup.gantry && !setup.pin_pelvis {
+            let mut base = world.base_pose();
+            base.translation.z += GANTRY_HOIST_M;
+            world = G1World::with_base(
+                &model,
+                &cfg,
+                &G1World::default_pose(),
+                &bk_trainer::sim::world::isometry(&base),
+                None,
+            );
+        }
         world.set_targets(&DEFAULT_POSE);
         let mut pending_ball = None;
         if setup.place_ball {
@@ -497,8 +514,17 @@ mod tests {
         // (a fixed impulse joint: held to within millimetres)
         let sag = (sim.world.base_pose().translation.z - z0).abs();
         assert!(sag < 0.003, "pinned: moved {sag} m");
+        // hoisted: both feet hang free (ankle-roll links well above the
+        // ~4 cm they stand at), so the joints hold the commanded pose
+        for link in [5, 11] {
+            let z = sim.world.link_pose(link).translation.z;
+            assert!(z > 0.1, "link {link} at {z} m on the gantry");
+        }
         sim.release();
         let base = sim.world.base_pose().translation;
+        // set down: lowered by the hoist (the same joint angles)
+        let drop = z0 - base.z;
+        assert!((drop - GANTRY_HOIST_M).abs() < 0.03, "lowered {drop} m");
         let t = sim.truth(0);
         assert!((t.ball_position[0] - (base.x + 0.25)).abs() < 1e-4);
         assert!((t.ball_position[1] - (base.y - 0.2)).abs() < 1e-4);

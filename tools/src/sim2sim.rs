@@ -21,7 +21,7 @@ use bk_trainer::model::Model;
 use bk_trainer::sim::{BallSetup, Foot, WorldConfig, env::flight_of};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
-use std::io::{BufRead, BufReader, Write};
+use std::io::{BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 
@@ -260,8 +260,9 @@ impl Mujoco {
             ground_friction: cfg.ground_friction,
             physics_dt: 0.001,
             tick_dt: crate::sim::DT,
-            // The MJCF's reference pose: where its gantry weld holds the pelvis.
-            base_position: [0.0, 0.0, 0.793],
+            // Where the gantry weld holds the pelvis: the MJCF's standing
+            // height lifted as bk-sim's gantry lifts it (feet hanging free).
+            base_position: [0.0, 0.0, 0.793 + crate::sim::GANTRY_HOIST_M as f64],
             base_quat: [1.0, 0.0, 0.0, 0.0],
             q0: bk_shared::joints::DEFAULT_POSE
                 .iter()
@@ -290,20 +291,60 @@ impl Mujoco {
         Ok(m)
     }
 
+    /// Sends a JSON request line and reads the state it answers.
     fn request(&mut self, req: &serde_json::Value) -> Result<(), Sim2SimError> {
         let e = |e: std::io::Error| Sim2SimError::Mujoco(e.to_string());
         writeln!(self.stdin, "{req}").map_err(e)?;
+        self.read_state()
+    }
+
+    /// Reads the binary state the script answers (its `G1.state`).
+    fn read_state(&mut self) -> Result<(), Sim2SimError> {
+        let e = |e: std::io::Error| {
+            Sim2SimError::Mujoco(if e.kind() == std::io::ErrorKind::UnexpectedEof {
+                "the MuJoCo process ended (its error is above)".into()
+            } else {
+                e.to_string()
+            })
+        };
         self.stdin.flush().map_err(e)?;
-        let mut line = String::new();
-        let n = self.stdout.read_line(&mut line).map_err(e)?;
-        if n == 0 {
-            return Err(Sim2SimError::Mujoco(
-                "the MuJoCo process ended (its error is above)".into(),
-            ));
-        }
-        self.state = serde_json::from_str(&line)
-            .map_err(|e| Sim2SimError::Mujoco(format!("its answer: {e}")))?;
+        let mut raw = [0u8; STATE_LEN * 8];
+        std::io::Read::read_exact(&mut self.stdout, &mut raw).map_err(e)?;
+        let v: [f64; STATE_LEN] = std::array::from_fn(|k| {
+            f64::from_le_bytes(raw[8 * k..8 * k + 8].try_into().expect("8 bytes"))
+        });
+        self.state = PlantState::from_mujoco(&v);
         Ok(())
+    }
+}
+
+/// The MuJoCo script's state record, f64s (its `G1.state` gives the layout).
+const STATE_LEN: usize = 100;
+
+impl PlantState {
+    fn from_mujoco(v: &[f64; STATE_LEN]) -> PlantState {
+        let n = NUM_JOINTS;
+        let v3 = |k: usize| [v[k], v[k + 1], v[k + 2]];
+        let b = 1 + 3 * n;
+        let c = b + 25;
+        PlantState {
+            t: v[0],
+            q: v[1..1 + n].to_vec(),
+            dq: v[1 + n..1 + 2 * n].to_vec(),
+            tau: v[1 + 2 * n..b].to_vec(),
+            base_position: v3(b),
+            base_quat: [v[b + 3], v[b + 4], v[b + 5], v[b + 6]],
+            base_velocity: v3(b + 7),
+            gyro: v3(b + 10),
+            accel: v3(b + 13),
+            ball_position: v3(b + 16),
+            ball_velocity: v3(b + 19),
+            ball_spin: v3(b + 22),
+            first_contact: (v[c] != 0.0).then(|| FirstContact {
+                foot: if v[c] == 1.0 { "left" } else { "right" }.into(),
+                foot_velocity: v3(c + 2),
+            }),
+        }
     }
 }
 
@@ -340,9 +381,18 @@ impl Plant for Mujoco {
             .enumerate()
             .map(|(t, v)| JOINTS[t].clamp_position(*v))
             .collect();
-        self.request(&serde_json::json!({ "step": {
-            "q": tq, "dq": dq.to_vec(), "kp": kp.to_vec(), "kd": kd.to_vec(), "tau_ff": tau.to_vec(),
-        }}))
+        // `step`, then q, dq, kp, kd, τ_ff as little-endian f64 (the script's `live`).
+        let mut msg = Vec::with_capacity(5 + 5 * NUM_JOINTS * 8);
+        msg.extend_from_slice(b"step\n");
+        for field in [&tq[..], &dq[..], &kp[..], &kd[..], &tau[..]] {
+            for x in field {
+                msg.extend_from_slice(&(*x as f64).to_le_bytes());
+            }
+        }
+        self.stdin
+            .write_all(&msg)
+            .map_err(|e| Sim2SimError::Mujoco(e.to_string()))?;
+        self.read_state()
     }
 
     fn release(&mut self, ball_from_pelvis: [f64; 2]) -> Result<(), Sim2SimError> {
@@ -410,10 +460,15 @@ pub struct Sim2SimReport {
     pub tracking_rms: f64,
     /// The largest |command − measured| while running, rad.
     pub tracking_max: f64,
+    /// The largest |command − measured| on the last tick of the soft start or
+    /// hold, rad: how
+    /// far the pose handed to the policy at the release is from the reference
+    /// pose it was trained to start from.
+    pub hold_gap: f64,
 }
 
 /// The state as the robot's sensors report it.
-fn low_state(s: &PlantState, tick: u64, now_ns: u64) -> LowState {
+pub fn low_state(s: &PlantState, tick: u64, now_ns: u64) -> LowState {
     let mut l = LowState::new();
     l.sequence = tick;
     l.timestamp_ns = now_ns;
@@ -486,6 +541,7 @@ impl KickObserver {
                 peak_joint_speed: vec![0.0; NUM_JOINTS],
                 tracking_rms: 0.0,
                 tracking_max: 0.0,
+                hold_gap: 0.0,
             },
             released: None,
             sq: 0.0,
@@ -521,6 +577,11 @@ impl KickObserver {
         s: &PlantState,
     ) {
         let r = &mut self.report;
+        if mode == RuntimeMode::Hold as u32 || mode == RuntimeMode::SoftStart as u32 {
+            r.hold_gap = (0..NUM_JOINTS)
+                .map(|t| (cmd.q[t] as f64 - s.q[t]).abs())
+                .fold(0.0, f64::max);
+        }
         if mode == RuntimeMode::Running as u32 {
             r.running_ticks += 1;
             for t in 0..NUM_JOINTS {
@@ -594,8 +655,19 @@ pub fn run(
 ) -> Result<Sim2SimReport, Sim2SimError> {
     let cfg =
         DeploymentConfig::parse(G1_SIM_TOML, "g1-sim.toml").expect("the embedded config is valid");
+    run_with(plant, policy, ticks, &cfg)
+}
+
+/// As [`run`] with the controller set up from `cfg` (its `[control]` and
+/// `[safety]` sections: rates, soft start, target slew limit, limits).
+pub fn run_with(
+    plant: &mut dyn Plant,
+    policy: &Path,
+    ticks: u64,
+    cfg: &DeploymentConfig,
+) -> Result<Sim2SimReport, Sim2SimError> {
     let policy = FrozenPolicy::load(policy)?;
-    let mut c = Controller::new(ControllerConfig::from_deployment(&cfg), policy);
+    let mut c = Controller::new(ControllerConfig::from_deployment(cfg), policy);
     let mut obs = KickObserver::new(plant.name(), ticks);
     let dt_ns = 5_000_000u64;
     for tick in 1..=ticks {
@@ -666,8 +738,8 @@ impl std::fmt::Display for Sim2SimReport {
         )?;
         writeln!(
             f,
-            "  tracking (command - measured): RMS {:.3} rad, max {:.3} rad",
-            self.tracking_rms, self.tracking_max
+            "  tracking (command - measured): RMS {:.3} rad, max {:.3} rad; at the end of the hold {:.3} rad",
+            self.tracking_rms, self.tracking_max, self.hold_gap
         )?;
         let worst = (0..NUM_JOINTS)
             .max_by(|&a, &b| {

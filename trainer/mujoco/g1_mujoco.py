@@ -10,12 +10,11 @@ Usage:
   g1_mujoco.py scenario MJCF SCENARIOS.json OUT.json
       plays a JSON list of scenarios, writes the list of trajectories;
   g1_mujoco.py live
-      a G1 (and a regulation ball, a free sphere) driven one tick at a time,
-      one JSON object per line each way: {"init": {...}}, {"step": {"q", "dq",
-      "kp", "kd", "tau_ff"}}, {"release": {"base_position", "base_quat", "q",
-      "ball"}}, {"quit": {}}; every request but quit is answered with the
-      state after it. Until `release` the pelvis is welded at the model's
-      reference pose (a gantry).
+      a G1 (and a regulation ball, a free sphere) driven one tick at a time:
+      JSON lines {"init": {...}}, {"release": {"base_position", "base_quat",
+      "q", "ball"}}, {"quit": {}}, and binary steps (see `live`); every
+      request but quit is answered with the state after it, binary. Until
+      `release` the pelvis is welded where `init` puts it (a gantry).
 """
 import json
 import os
@@ -191,6 +190,10 @@ class G1:
         d = self.d
         d.qpos[0:3] = c["base_position"]
         d.qpos[3:7] = c["base_quat"]
+        # The gantry weld (no relative pose given) holds the pelvis where qpos0
+        # puts it: the initial base pose.
+        m.qpos0[0:3] = c["base_position"]
+        m.qpos0[3:7] = c["base_quat"]
         for k in range(len(self.drives)):
             d.qpos[self.qadr[k]] = c["q0"][k]
         mujoco.mj_forward(m, d)
@@ -201,8 +204,7 @@ class G1:
         self.t = 0.0
 
     def set_weld(self):
-        # The weld holds the pelvis at the model's reference pose (qpos0: the
-        # MJCF's pelvis at 0.793 m, upright), where `init` puts it.
+        # The weld holds the pelvis at qpos0's base pose, where `init` puts it.
         self.d.eq_active[0] = 1
 
     def step(self, c):
@@ -245,6 +247,12 @@ class G1:
         return self.state()
 
     def state(self):
+        """The state after the last request as STATE_LEN little-endian f64:
+        t, q[23], dq[23], tau[23], base position[3], base quaternion (w, x,
+        y, z)[4], base velocity[3], gyro[3] (pelvis frame), accelerometer[3]
+        (specific force, pelvis frame), ball position[3], velocity[3],
+        spin[3], first contact: foot (0 none, 1 left, 2 right), its time and
+        the foot's velocity[3]."""
         m, d = self.m, self.d
         quat = d.qpos[3:7]
         rot = np.zeros(9)
@@ -254,40 +262,53 @@ class G1:
         acc = (v - self.prev_v) / (m.opt.timestep * self.sub)
         self.prev_v = v
         spec = rot.T @ (acc + np.array([0, 0, 9.81]))
-        return {
-            "t": self.t,
-            "q": [float(d.qpos[a]) for a in self.qadr],
-            "dq": [float(d.qvel[a]) for a in self.vadr],
-            "tau": self.drv.tau.tolist(),
-            "base_position": [float(x) for x in d.qpos[0:3]],
-            "base_quat": [float(x) for x in quat],
-            "base_velocity": [float(x) for x in v],
-            "gyro": [float(x) for x in d.qvel[3:6]],
-            "accel": [float(x) for x in spec],
-            "ball_position": [float(x) for x in d.qpos[self.bq:self.bq + 3]],
-            "ball_velocity": [float(x) for x in d.qvel[self.bv:self.bv + 3]],
-            "ball_spin": [float(x) for x in d.qvel[self.bv + 3:self.bv + 6]],
-            "first_contact": self.first,
-        }
+        first = self.first
+        contact = ([0.0, 0.0, 0.0, 0.0, 0.0] if first is None else
+                   [1.0 if first["foot"] == "left" else 2.0, first["t"]] + first["foot_velocity"])
+        out = np.concatenate((
+            [self.t], d.qpos[self.qadr], d.qvel[self.vadr], self.drv.tau,
+            d.qpos[0:3], quat, v, d.qvel[3:6], spec,
+            d.qpos[self.bq:self.bq + 3], d.qvel[self.bv:self.bv + 3], d.qvel[self.bv + 3:self.bv + 6],
+            contact)).astype("<f8")
+        assert out.size == STATE_LEN
+        return out.tobytes()
+
+
+STATE_LEN = 100
+STEP_LEN = 5 * 23
 
 
 def live():
+    """Requests on stdin: a JSON line ({"init": …}, {"release": …}, {"quit":
+    {}}), or the line `step` followed by STEP_LEN little-endian f64 (q, dq,
+    kp, kd, tau_ff, 23 each). Each request but quit is answered on stdout
+    with the state (`G1.state`), binary: no text to format or parse in the
+    5 ms tick."""
     g1 = None
-    for line in sys.stdin:
-        req = json.loads(line)
-        if "quit" in req:
+    inp, out = sys.stdin.buffer, sys.stdout.buffer
+    while True:
+        line = inp.readline()
+        if not line:
             break
-        if "init" in req:
-            g1 = G1(req["init"])
-            out = g1.state()
-        elif "step" in req:
-            out = g1.step(req["step"])
-        elif "release" in req:
-            out = g1.release(req["release"])
+        if line == b"step\n":
+            raw = inp.read(STEP_LEN * 8)
+            if len(raw) != STEP_LEN * 8:
+                raise SystemExit("step: %d of %d bytes" % (len(raw), STEP_LEN * 8))
+            a = np.frombuffer(raw, dtype="<f8").reshape(5, 23)
+            reply = g1.step({"q": a[0], "dq": a[1], "kp": a[2], "kd": a[3], "tau_ff": a[4]})
         else:
-            raise SystemExit("unknown request %s" % list(req))
-        sys.stdout.write(json.dumps(out) + "\n")
-        sys.stdout.flush()
+            req = json.loads(line)
+            if "quit" in req:
+                break
+            if "init" in req:
+                g1 = G1(req["init"])
+                reply = g1.state()
+            elif "release" in req:
+                reply = g1.release(req["release"])
+            else:
+                raise SystemExit("unknown request %s" % list(req))
+        out.write(reply)
+        out.flush()
 
 
 def main():

@@ -488,6 +488,8 @@ fn prior_export_and_play_end_to_end() {
         "8",
         "--randomisation",
         "off",
+        "--entropy-coef",
+        "0.002",
     ]);
     assert!(
         out.status.success(),
@@ -496,12 +498,22 @@ fn prior_export_and_play_end_to_end() {
     );
     let cfg = std::fs::read_to_string(tuned.join("config.json")).unwrap();
     assert!(
-        cfg.contains("\"num_envs\": 8") && cfg.contains("\"ground_friction\": null"),
+        cfg.contains("\"num_envs\": 8")
+            && cfg.contains("\"ground_friction\": null")
+            && cfg.contains("\"entropy_coef\": 0.002"),
         "{cfg}"
     );
     assert!(cfg.contains("checkpoint.bkppo"), "{cfg}");
     let out = bk_train(&["prior", "--out", tuned.to_str().unwrap(), "--envs", "0"]);
     assert!(!out.status.success());
+    let out = bk_train(&[
+        "prior",
+        "--out",
+        tuned.to_str().unwrap(),
+        "--entropy-coef=-1",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--entropy-coef"));
     let policy = dir.join("prior.bkp");
     let out = bk_train(&[
         "export",

@@ -3,7 +3,8 @@
 //! as in `bk-demo`; prints both engines' figures side by side (JSON with --json).
 
 use anyhow::Result;
-use bk_tools::sim2sim::{Mujoco, Plant, Rapier, run};
+use bk_firmware_config::{DeploymentConfig, G1_SIM_TOML};
+use bk_tools::sim2sim::{Mujoco, Plant, Rapier, run_with};
 use clap::Parser;
 use std::path::PathBuf;
 
@@ -23,6 +24,10 @@ struct Args {
     /// Control ticks (200 Hz): soft start 1 s, then the kick and the stand.
     #[arg(long, default_value_t = 1000)]
     ticks: u64,
+    /// Deployment configuration whose controller settings the runtime uses
+    /// (default: the embedded simulated deployment, `g1-sim.toml`).
+    #[arg(long)]
+    config: Option<PathBuf>,
     /// Only this engine: `rapier` or `mujoco`.
     #[arg(long, value_parser = ["rapier", "mujoco"])]
     only: Option<String>,
@@ -33,14 +38,18 @@ struct Args {
 
 fn main() -> Result<()> {
     let a = Args::parse();
+    let cfg = match &a.config {
+        Some(path) => DeploymentConfig::load(path)?,
+        None => DeploymentConfig::parse(G1_SIM_TOML, "g1-sim.toml")?,
+    };
     let mut reports = Vec::new();
     if a.only.as_deref() != Some("mujoco") {
         let mut p: Box<dyn Plant> = Box::new(Rapier::new());
-        reports.push(run(p.as_mut(), &a.policy, a.ticks)?);
+        reports.push(run_with(p.as_mut(), &a.policy, a.ticks, &cfg)?);
     }
     if a.only.as_deref() != Some("rapier") {
         let mut p: Box<dyn Plant> = Box::new(Mujoco::new(&a.mjcf)?);
-        reports.push(run(p.as_mut(), &a.policy, a.ticks)?);
+        reports.push(run_with(p.as_mut(), &a.policy, a.ticks, &cfg)?);
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&reports)?);

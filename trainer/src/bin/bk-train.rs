@@ -165,6 +165,11 @@ enum Command {
         /// Parallel environments (the preset's by default: 64 for `cpu`).
         #[arg(long)]
         envs: Option<usize>,
+        /// Entropy bonus coefficient (the preset's by default: 0.01); lower
+        /// lets the action noise shrink when fine-tuning. Give it again with
+        /// --resume (the run's settings must match).
+        #[arg(long)]
+        entropy_coef: Option<f32>,
     },
     /// Adapt the prior with RISE or one of its baselines (one seed) in a run folder:
     /// every candidate's checkpoint and bank responses, state.json, log.csv, final.bkp;
@@ -614,6 +619,7 @@ fn prior_cmd(
     init: Option<PathBuf>,
     randomisation_flag: &str,
     envs: Option<usize>,
+    entropy_coef: Option<f32>,
 ) -> Result<()> {
     use bk_trainer::ppo::PpoConfig;
     use bk_trainer::prior::{PriorConfig, train};
@@ -628,10 +634,16 @@ fn prior_cmd(
     );
     anyhow::ensure!(envs != Some(0), "--envs must be at least 1");
     let num_envs = envs.unwrap_or(ppo.num_envs);
+    let entropy_coef = entropy_coef.unwrap_or(ppo.entropy_coef);
+    anyhow::ensure!(
+        entropy_coef.is_finite() && entropy_coef >= 0.0,
+        "--entropy-coef {entropy_coef}: expected a finite value ≥ 0"
+    );
     let cfg = PriorConfig {
         ppo: PpoConfig {
             seed,
             num_envs,
+            entropy_coef,
             ..ppo
         },
         iterations,
@@ -994,6 +1006,7 @@ fn main() -> Result<()> {
             init,
             randomisation: r,
             envs,
+            entropy_coef,
         } => prior_cmd(
             &out,
             &preset,
@@ -1004,6 +1017,7 @@ fn main() -> Result<()> {
             init,
             &r,
             envs,
+            entropy_coef,
         )?,
         Command::Export { checkpoint, output } => export_cmd(&checkpoint, &output)?,
         Command::Compare {
