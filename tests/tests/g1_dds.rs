@@ -49,12 +49,22 @@ fn available() -> bool {
     ok
 }
 
-/// Builds the C peer once per test binary.
+/// Builds the C peer that plays the robot.
 fn peer() -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fake_g1");
+    build_peer("fake_g1", "unitree_hg")
+}
+
+/// Builds the C peer that plays the MotionSwitcher service.
+fn switcher_peer() -> PathBuf {
+    build_peer("motion_switcher", "unitree_api")
+}
+
+/// Compiles `peers/g1/NAME.c` with the types idlc makes of `peers/g1/IDL.idl`.
+fn build_peer(name: &str, idl: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     std::fs::create_dir_all(&dir).unwrap();
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("peers/g1");
-    let exe = dir.join("fake_g1");
+    let exe = dir.join(name);
     let run = |cmd: &mut Command| {
         let o = cmd.output().unwrap();
         assert!(
@@ -65,13 +75,13 @@ fn peer() -> PathBuf {
     };
     run(Command::new("idlc")
         .current_dir(&dir)
-        .arg(src.join("unitree_hg.idl")));
+        .arg(src.join(format!("{idl}.idl"))));
     run(Command::new("gcc")
         .current_dir(&dir)
         .args(["-O2", "-Wall", "-Werror", "-o"])
         .arg(&exe)
-        .arg(src.join("fake_g1.c"))
-        .args(["unitree_hg.c", "-I.", "-lddsc", "-lm"]));
+        .arg(src.join(format!("{name}.c")))
+        .args([&format!("{idl}.c"), "-I.", "-lddsc", "-lm"]));
     exe
 }
 
@@ -690,4 +700,74 @@ fn mujoco_available() -> bool {
         println!("SKIPPED: python3 with mujoco not found");
     }
     ok
+}
+
+/// `bk-g1-bridge --release-motion-control` against a MotionSwitcher played by
+/// a C peer on CycloneDDS 0.10.2 (`tests/peers/g1/motion_switcher.c`, types
+/// from `unitree_api.idl`): CheckMode, ReleaseMode, CheckMode until no mode
+/// is active, then it bridges; with no service it refuses to start.
+#[test]
+fn the_bridge_releases_motion_control_over_dds() {
+    if !available() {
+        return;
+    }
+    let _serial = one_at_a_time();
+    let switcher = switcher_peer();
+    let dir = std::env::temp_dir().join(format!("bk-dds-msw-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = config(&dir, "msw", 12);
+    let ns = Netns::new();
+    let rep = dir.join("switcher.json");
+    let service = spawn(
+        {
+            let mut c = ns.command(&switcher);
+            c.args([
+                "--domain",
+                "12",
+                "--duration",
+                "9",
+                "--mode",
+                "ai",
+                "--report",
+            ])
+            .arg(&rep);
+            c
+        },
+        "motion_switcher",
+    );
+    let bridge = spawn(
+        {
+            let mut c = ns.command(&bin("bk-g1-bridge"));
+            c.arg("--config").arg(&cfg).arg("--release-motion-control");
+            c
+        },
+        "bk-g1-bridge",
+    );
+    std::thread::sleep(Duration::from_secs(6));
+    signal(&bridge, "-INT");
+    let err = stderr_of(bridge);
+    assert!(
+        err.contains("motion control released (was \"ai\")"),
+        "{err}"
+    );
+    finish(service, "motion_switcher", Duration::from_secs(20));
+    let r = report(&rep);
+    println!("{r}");
+    assert_eq!(r["release_mode"], 1, "{r}");
+    assert!(r["check_mode"].as_u64().unwrap() >= 2, "{r}");
+    assert_eq!(r["final_mode"], "", "{r}");
+    assert_eq!(r["other"], 0, "{r}");
+    // No service on the domain: the bridge refuses to start.
+    let out = ns
+        .command(&bin("bk-g1-bridge"))
+        .arg("--config")
+        .arg(&cfg)
+        .args(["--domain", "13", "--release-motion-control"])
+        .env("RUST_BACKTRACE", "0")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(err.contains("no answer to API 1001"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
 }

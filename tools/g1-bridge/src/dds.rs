@@ -198,12 +198,12 @@ fn topic(dp: &DomainParticipant, name: &str, type_name: &str) -> Result<rustdds:
 
 /// A reader of `read` and a writer of `write`, each (topic, type name, what
 /// to call it in errors), with the readers' and writers' QoS.
-type Endpoints = (
+pub(crate) type Endpoints = (
     DataReader<Frame, FrameAdapter>,
     DataWriter<Frame, FrameAdapter>,
 );
 
-fn endpoints(
+pub(crate) fn endpoints(
     dp: &DomainParticipant,
     read: (&str, &str, &'static str),
     write: (&str, &str, &'static str),

@@ -12,9 +12,11 @@
 //!
 //! - [`translate`]: what to forward and what to send, without I/O (tested);
 //! - [`dds`]: the rustdds endpoints, frames carried as raw CDR;
+//! - [`motion_switcher`]: releasing the robot's own motion control over DDS;
 //! - [`process`]: the loop.
 #![deny(missing_docs)]
 
 pub mod dds;
+pub mod motion_switcher;
 pub mod process;
 pub mod translate;

@@ -29,6 +29,12 @@ struct Cli {
     /// `rustdds=info` to see them.
     #[arg(long, default_value = "info,rustdds=off")]
     log: String,
+    /// Before bridging, release the robot's own motion controller over DDS
+    /// (Unitree's MotionSwitcher: CheckMode, ReleaseMode until no mode is
+    /// active) instead of the remote's L2+R2. Exits with an error, sending
+    /// nothing, if the service does not answer or the mode stays active.
+    #[arg(long)]
+    release_motion_control: bool,
 }
 
 fn main() -> Result<()> {
@@ -45,6 +51,19 @@ fn main() -> Result<()> {
             interface: cli.interface,
         },
     )?;
+    if cli.release_motion_control {
+        use bk_g1_bridge::motion_switcher::MotionSwitcher;
+        let dp = bk_g1_bridge::dds::participant(b.domain, b.interface.as_deref())?;
+        let mut ms = MotionSwitcher::new(&dp, std::time::Duration::from_secs(5))?;
+        let was = ms
+            .release(std::time::Duration::from_secs(1), 5)
+            .context("releasing the robot's motion control")?;
+        if was.is_empty() {
+            tracing::info!("motion control: no mode was active");
+        } else {
+            tracing::info!("motion control released (was {was:?})");
+        }
+    }
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, stop.clone()).context("signal handler")?;
