@@ -32,8 +32,10 @@ pub const MAX_PUBLISHERS: usize = 4;
 pub const MAX_SUBSCRIBERS: usize = 8;
 /// Samples a subscriber buffers; older ones are overwritten (latest-value use).
 pub const SUBSCRIBER_BUFFER: usize = 4;
-/// The most samples any subscriber may buffer (a recorder, which must not lose any).
-pub const MAX_SUBSCRIBER_BUFFER: usize = 256;
+/// The most samples any subscriber may buffer (a recorder, which must not lose
+/// any): 5 s at 200 Hz, so a recorder starved of CPU, or behind a lock-step run
+/// going faster than real time, catches up instead of dropping samples.
+pub const MAX_SUBSCRIBER_BUFFER: usize = 1024;
 /// Ticks the ring between the control and publisher threads holds.
 pub const OUTBOX_CAPACITY: usize = 1024;
 

@@ -42,6 +42,8 @@ struct Run {
     dir: PathBuf,
     config: PathBuf,
     mcap: PathBuf,
+    /// Physics steps bk-sim reported (each published one low state).
+    sim_steps: u64,
 }
 
 /// Records a run of `ticks` control ticks of sim + runtime (+ recorder), in real
@@ -108,10 +110,17 @@ fn run_stack(tag: &str, lockstep: bool, ticks: u64) -> Run {
     interrupt(&recorder);
     let rec_out = wait(recorder, "bk-record", Duration::from_secs(20));
     println!("[{tag}] runtime took {took:?}\n{runtime_out}{sim_out}{rec_out}");
+    let sim_steps = sim_out
+        .split("bk-sim: ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no step count in {sim_out:?}"));
     Run {
         dir,
         config,
         mcap: mcap_path,
+        sim_steps,
     }
 }
 
@@ -141,7 +150,15 @@ fn sim_runtime_and_recorder_then_a_bit_exact_replay() {
     assert_eq!(recording.records.len(), 1000, "every tick recorded");
     assert_eq!(recording.commands.len(), 1000);
     assert_eq!(recording.counts["/bk/joint_command"], 1000);
-    assert!(recording.counts["/bk/low_state/raw"] > 900);
+    // Every state the simulator published is on file (one per step and the
+    // first); how many steps it managed in the runtime's 5 s depends on the
+    // machine, so that is not asserted.
+    assert!(
+        recording.counts["/bk/low_state/raw"] > run.sim_steps,
+        "{} low states recorded, {} steps",
+        recording.counts["/bk/low_state/raw"],
+        run.sim_steps
+    );
     // The indexed reader agrees on one channel's count.
     let cmd_channel = summary
         .channels

@@ -106,9 +106,11 @@ pub struct DemoReport {
 }
 
 impl DemoReport {
-    /// Standing on its own at the end: the pelvis above 0.6 m, tilted under 0.5 rad.
+    /// Standing on its own at the end: the policy still running (once the
+    /// runtime leaves `Running` the simulator's gantry catches the robot) and
+    /// the pelvis above 0.6 m, tilted under 0.5 rad.
     pub fn standing(&self) -> bool {
-        self.final_pelvis.0 > 0.6 && self.final_pelvis.1 < 0.5
+        self.final_mode == "Running" && self.final_pelvis.0 > 0.6 && self.final_pelvis.1 < 0.5
     }
 }
 
@@ -137,6 +139,8 @@ impl std::fmt::Display for DemoReport {
             self.final_pelvis.1,
             if self.standing() {
                 "standing on its own"
+            } else if self.final_mode != "Running" {
+                "caught by the gantry when the runtime stopped running"
             } else {
                 "down"
             },
@@ -454,8 +458,16 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("bk-demo-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let png = dir.join("top.png");
-        let r = figures(&rec, dir.join("x.mcap"), png.clone());
+        let mut r = figures(&rec, dir.join("x.mcap"), png.clone());
         assert_eq!(r.first_foot, "right");
+        // Upright at the end counts as standing only while the policy runs:
+        // after the runtime stops, the gantry holds the robot up.
+        r.final_pelvis = (0.77, 0.08);
+        r.final_mode = "Running".into();
+        assert!(r.standing());
+        r.final_mode = "Damping".into();
+        assert!(!r.standing());
+        assert!(r.to_string().contains("caught by the gantry"), "{r}");
         assert!((r.ball_spin - 8.0).abs() < 1e-9);
         assert!(r.bow_m > 0.1, "{r:?}");
         assert!(r.heading_change_deg < -10.0, "{r:?}");

@@ -49,8 +49,8 @@ pub enum RecordError {
     Ipc(#[from] IpcError),
 }
 
-/// Samples the recorder's subscribers buffer (at 200 Hz, 1.28 s of slack).
-pub const RECORDER_BUFFER: usize = 256;
+/// Samples the recorder's subscribers buffer (at 200 Hz, 5.1 s of slack).
+pub const RECORDER_BUFFER: usize = bk_runtime::ipc::MAX_SUBSCRIBER_BUFFER;
 /// Points of the ball's path drawn in the 3-D view.
 const BALL_PATH: usize = 400;
 /// Ball radius drawn, m.
