@@ -46,3 +46,21 @@ pub fn workspace_bin(name: &str) -> PathBuf {
     );
     p
 }
+
+/// Whether `python3` with the `mujoco` package is here (the MuJoCo
+/// cross-checks need it). In CI it must be (`.ci/run` installs it); elsewhere
+/// `false`, with the reason printed, and those tests skip.
+pub fn mujoco_available() -> bool {
+    let ok = std::process::Command::new("python3")
+        .args(["-c", "import mujoco"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must install the mujoco Python package (.ci/run)"
+        );
+        println!("SKIPPED: python3 with the mujoco package not found (pip install mujoco==4.0.1)");
+    }
+    ok
+}

@@ -673,7 +673,7 @@ fn the_shipped_kick_runs_through_the_bridge_against_a_simulated_g1() {
 /// the README's table: issue 14's criterion, not this test's.
 #[test]
 fn the_shipped_kick_runs_through_the_bridge_against_mujoco() {
-    if !available() || bk_tests::shared_data_dir().is_none() || !mujoco_available() {
+    if !available() || bk_tests::shared_data_dir().is_none() || !bk_tests::mujoco_available() {
         return;
     }
     let _serial = one_at_a_time();
@@ -685,21 +685,6 @@ fn the_shipped_kick_runs_through_the_bridge_against_mujoco() {
         "MuJoCo plant: {} late ticks of {}",
         c["late_ticks"], c["states_sent"]
     );
-}
-
-fn mujoco_available() -> bool {
-    let ok = Command::new("python3")
-        .args(["-c", "import mujoco"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must have python3 with mujoco (.ci/run installs it)"
-        );
-        println!("SKIPPED: python3 with mujoco not found");
-    }
-    ok
 }
 
 /// `bk-g1-bridge --release-motion-control` against a MotionSwitcher played by

@@ -7,27 +7,12 @@
 use bk_shared::joints::{JOINTS, NUM_JOINTS};
 use bk_trainer::mujoco::{cross_check, tilt};
 
-fn mujoco_available() -> bool {
-    let ok = std::process::Command::new("python3")
-        .args(["-c", "import mujoco"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must install the mujoco Python package (.ci/run)"
-        );
-        println!("SKIPPED: python3 with the mujoco package not found (pip install mujoco==4.0.1)");
-    }
-    ok
-}
-
 #[test]
 fn the_actuators_match_mujoco_within_the_stated_tolerances() {
     let Some(mjcf) = bk_tests::shared_file("robots/g1/mjcf/g1_29dof_anneal_23dof.xml") else {
         return;
     };
-    if !mujoco_available() {
+    if !bk_tests::mujoco_available() {
         return;
     }
     let checks = cross_check(&mjcf).expect("both engines play every scenario");

@@ -41,13 +41,7 @@ fn the_shipped_kick_runs_through_the_runtime_against_mujoco() {
     let Some(mjcf) = bk_tests::shared_file("robots/g1/mjcf/g1_29dof_anneal_23dof.xml") else {
         return;
     };
-    let ok = std::process::Command::new("python3")
-        .args(["-c", "import mujoco"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(std::env::var_os("CI").is_none(), "CI installs mujoco");
-        println!("SKIPPED: python3 with the mujoco package not found");
+    if !bk_tests::mujoco_available() {
         return;
     }
     let mut m = Mujoco::new(&mjcf).unwrap();
