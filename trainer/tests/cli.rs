@@ -490,6 +490,10 @@ fn prior_export_and_play_end_to_end() {
         "off",
         "--entropy-coef",
         "0.002",
+        "--steps-per-env",
+        "12",
+        "--minibatches",
+        "2",
     ]);
     assert!(
         out.status.success(),
@@ -500,7 +504,9 @@ fn prior_export_and_play_end_to_end() {
     assert!(
         cfg.contains("\"num_envs\": 8")
             && cfg.contains("\"ground_friction\": null")
-            && cfg.contains("\"entropy_coef\": 0.002"),
+            && cfg.contains("\"entropy_coef\": 0.002")
+            && cfg.contains("\"steps_per_env\": 12")
+            && cfg.contains("\"minibatches\": 2"),
         "{cfg}"
     );
     assert!(cfg.contains("checkpoint.bkppo"), "{cfg}");
@@ -514,6 +520,14 @@ fn prior_export_and_play_end_to_end() {
     ]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--entropy-coef"));
+    let out = bk_train(&[
+        "prior",
+        "--out",
+        tuned.to_str().unwrap(),
+        "--minibatches",
+        "0",
+    ]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--minibatches 0"));
     let policy = dir.join("prior.bkp");
     let out = bk_train(&[
         "export",

@@ -170,6 +170,14 @@ enum Command {
         /// --resume (the run's settings must match).
         #[arg(long)]
         entropy_coef: Option<f32>,
+        /// Steps each environment collects per iteration (the preset's by
+        /// default: 24); with --envs, the batch size.
+        #[arg(long)]
+        steps_per_env: Option<usize>,
+        /// Minibatches per epoch (the preset's by default: 4); fewer gives
+        /// larger, less noisy minibatches.
+        #[arg(long)]
+        minibatches: Option<usize>,
     },
     /// Adapt the prior with RISE or one of its baselines (one seed) in a run folder:
     /// every candidate's checkpoint and bank responses, state.json, log.csv, final.bkp;
@@ -620,6 +628,8 @@ fn prior_cmd(
     randomisation_flag: &str,
     envs: Option<usize>,
     entropy_coef: Option<f32>,
+    steps_per_env: Option<usize>,
+    minibatches: Option<usize>,
 ) -> Result<()> {
     use bk_trainer::ppo::PpoConfig;
     use bk_trainer::prior::{PriorConfig, train};
@@ -639,11 +649,21 @@ fn prior_cmd(
         entropy_coef.is_finite() && entropy_coef >= 0.0,
         "--entropy-coef {entropy_coef}: expected a finite value ≥ 0"
     );
+    let steps_per_env = steps_per_env.unwrap_or(ppo.steps_per_env);
+    let minibatches = minibatches.unwrap_or(ppo.minibatches);
+    anyhow::ensure!(steps_per_env > 0, "--steps-per-env must be at least 1");
+    anyhow::ensure!(
+        minibatches > 0 && minibatches <= num_envs * steps_per_env,
+        "--minibatches {minibatches}: expected 1 ..= {} (environments × steps)",
+        num_envs * steps_per_env
+    );
     let cfg = PriorConfig {
         ppo: PpoConfig {
             seed,
             num_envs,
             entropy_coef,
+            steps_per_env,
+            minibatches,
             ..ppo
         },
         iterations,
@@ -1007,6 +1027,8 @@ fn main() -> Result<()> {
             randomisation: r,
             envs,
             entropy_coef,
+            steps_per_env,
+            minibatches,
         } => prior_cmd(
             &out,
             &preset,
@@ -1018,6 +1040,8 @@ fn main() -> Result<()> {
             &r,
             envs,
             entropy_coef,
+            steps_per_env,
+            minibatches,
         )?,
         Command::Export { checkpoint, output } => export_cmd(&checkpoint, &output)?,
         Command::Compare {
