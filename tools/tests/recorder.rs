@@ -3,7 +3,7 @@
 //! rotated recording reads back in order.
 
 use bk_firmware_config::ServiceNames;
-use bk_runtime::ipc::{create_node, publisher};
+use bk_runtime::ipc::{create_node, publisher, subscriber_count};
 use bk_shared::ipc::{JointCommand, LowState, TickRecord};
 use bk_tools::record::{Rotation, record, rotated_path};
 use std::sync::Arc;
@@ -31,8 +31,20 @@ fn every_message_is_recorded_and_rotation_splits_files() {
         )
         .unwrap()
     });
-    std::thread::sleep(Duration::from_millis(200));
     let node = create_node("bk_rec_test_pub").unwrap();
+    // The recorder's subscribers first (iceoryx2 keeps no history): on a slow
+    // machine a fixed sleep was not always enough.
+    let waited = std::time::Instant::now();
+    while subscriber_count::<LowState>(&node, &services.low_state).unwrap() == 0
+        || subscriber_count::<TickRecord>(&node, &services.tick_record).unwrap() == 0
+        || subscriber_count::<JointCommand>(&node, &services.joint_command).unwrap() == 0
+    {
+        assert!(
+            waited.elapsed() < Duration::from_secs(30),
+            "the recorder never subscribed"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
     let low = publisher::<LowState>(&node, &services.low_state).unwrap();
     let rec = publisher::<TickRecord>(&node, &services.tick_record).unwrap();
     let cmd = publisher::<JointCommand>(&node, &services.joint_command).unwrap();
