@@ -118,18 +118,6 @@ pub fn subscriber_with_buffer<T: Message + std::fmt::Debug + ZeroCopySend>(
         .map_err(|e| ipc_err("create subscriber", name, e))
 }
 
-/// How many subscribers `name` has now (a publisher that must not lose its
-/// first samples waits for its readers with this: iceoryx2 keeps no history).
-pub fn subscriber_count<T: Message + std::fmt::Debug + ZeroCopySend>(
-    node: &Node<ipc::Service>,
-    name: &str,
-) -> Result<usize, IpcError> {
-    use iceoryx2::service::port_factory::PortFactory as _;
-    Ok(open_service::<T>(node, name)?
-        .dynamic_config()
-        .number_of_subscribers())
-}
-
 /// A publisher on `name`.
 pub fn publisher<T: Message + std::fmt::Debug + ZeroCopySend>(
     node: &Node<ipc::Service>,

@@ -6,7 +6,6 @@
 
 use bk_firmware_config::G1_SIM_TOML;
 use bk_shared::ipc::{Message, truth_flags};
-use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -72,11 +71,8 @@ fn run_stack(tag: &str, lockstep: bool, ticks: u64) -> Run {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let mut line = String::new();
-    BufReader::new(recorder.stderr.take().unwrap())
-        .read_line(&mut line)
+    bk_tools::record::await_recording(recorder.stderr.take().unwrap(), Duration::from_secs(30))
         .unwrap();
-    assert!(line.contains("recording to"), "{line}");
     let mut sim_args = vec!["--config", cfg, "--pin-pelvis"];
     let ticks_arg = ticks.to_string();
     let mut rt_args = vec!["--config", cfg, "--max-ticks", &ticks_arg, "--log", "warn"];

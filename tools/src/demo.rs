@@ -20,7 +20,6 @@ use bk_shared::joints::NUM_JOINTS;
 use bk_shared::observation::OBS_DIM;
 use bk_trainer::flight::bow_and_heading;
 use bk_trainer::motion::Motion;
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -271,10 +270,12 @@ pub fn run(o: &DemoOptions) -> Result<DemoReport, DemoError> {
         &bin("bk-record"),
         &["--config", &cfg, "--output", &mcap.display().to_string()],
     )?;
-    // Wait until the recorder has subscribed.
-    let mut line = String::new();
-    if let Some(err) = recorder.stderr.take() {
-        let _ = BufReader::new(err).read_line(&mut line);
+    // Wait until the recorder has subscribed, so the first tick is on file.
+    if let Some(err) = recorder.stderr.take()
+        && let Err(e) = crate::record::await_recording(err, Duration::from_secs(30))
+    {
+        let _ = recorder.kill();
+        return Err(DemoError::Process(e));
     }
     let mut sim_args = vec!["--config".to_string(), cfg.clone()];
     sim_args.push(

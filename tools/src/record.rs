@@ -284,13 +284,23 @@ impl<T: Message + std::fmt::Debug + ZeroCopySend> Drain for Subscriber<ipc::Serv
     }
 }
 
+/// What [`record`] reports while it runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Event {
+    /// Every subscriber exists: from now on nothing published is missed
+    /// (iceoryx2 keeps no history, so a producer started earlier loses samples).
+    Subscribed,
+    /// One message of this kind was written.
+    Message(Kind),
+}
+
 /// Subscribes to every service and records until `stop`; returns each file's summary.
 pub fn record(
     services: &ServiceNames,
     output: &Path,
     rotation: Rotation,
     stop: &AtomicBool,
-    mut on_message: impl FnMut(Kind),
+    mut on_event: impl FnMut(Event),
 ) -> Result<Vec<FileSummary>, RecordError> {
     let node = create_node(&format!("bk_record_{}", std::process::id()))?;
     let b = RECORDER_BUFFER;
@@ -352,6 +362,7 @@ pub fn record(
             )?),
         ),
     ];
+    on_event(Event::Subscribed);
     let mut done = Vec::new();
     let mut index = 0;
     let mut file = McapFile::create(&rotated_path(output, index), services)?;
@@ -383,7 +394,7 @@ pub fn record(
                 if let Err(e) = r {
                     failed = Some(e);
                 }
-                on_message(kind);
+                on_event(Event::Message(kind));
             });
         }
         if let Some(e) = failed {
@@ -424,5 +435,45 @@ mod tests {
         r.now_ns = 7;
         assert_eq!(publish_time(Kind::TickRecord, r.as_bytes()), 7);
         assert_eq!(publish_time(Kind::TickRecord, &[0u8; 3]), 0);
+    }
+}
+
+/// The line `bk-record` prints on stderr once [`Event::Subscribed`]: from then
+/// on nothing published is missed.
+pub const RECORDING_LINE: &str = "bk-record: recording to";
+
+/// Waits (at most `limit`) until a `bk-record` child's `stderr` has printed
+/// [`RECORDING_LINE`], then keeps draining it in a thread (so the child never
+/// blocks on, or dies of, a closed pipe); the thread returns everything read.
+/// `Err` says what came instead: the output so far, or that it timed out.
+pub fn await_recording(
+    stderr: impl std::io::Read + Send + 'static,
+    limit: Duration,
+) -> Result<std::thread::JoinHandle<String>, String> {
+    use std::io::BufRead;
+    let (tx, rx) = std::sync::mpsc::channel();
+    let reader = std::thread::spawn(move || {
+        let mut all = String::new();
+        let mut told = false;
+        for line in std::io::BufReader::new(stderr).lines() {
+            let Ok(line) = line else { break };
+            all.push_str(&line);
+            all.push('\n');
+            if !told && line.contains(RECORDING_LINE) {
+                told = true;
+                let _ = tx.send(Ok(()));
+            }
+        }
+        if !told {
+            let _ = tx.send(Err(all.clone()));
+        }
+        all
+    });
+    match rx.recv_timeout(limit) {
+        Ok(Ok(())) => Ok(reader),
+        Ok(Err(said)) => Err(format!("bk-record ended without recording: {said}")),
+        Err(_) => Err(format!(
+            "bk-record did not start recording within {limit:?}"
+        )),
     }
 }

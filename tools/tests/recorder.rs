@@ -3,9 +3,9 @@
 //! rotated recording reads back in order.
 
 use bk_firmware_config::ServiceNames;
-use bk_runtime::ipc::{create_node, publisher, subscriber_count};
+use bk_runtime::ipc::{create_node, publisher};
 use bk_shared::ipc::{JointCommand, LowState, TickRecord};
-use bk_tools::record::{Rotation, record, rotated_path};
+use bk_tools::record::{Event, Rotation, record, rotated_path};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -18,6 +18,7 @@ fn every_message_is_recorded_and_rotation_splits_files() {
     let out = dir.join("r.mcap");
     let stop = Arc::new(AtomicBool::new(false));
     let (s2, o2, stop2) = (services.clone(), out.clone(), stop.clone());
+    let (ready, ready_rx) = std::sync::mpsc::channel();
     let recorder = std::thread::spawn(move || {
         record(
             &s2,
@@ -27,24 +28,20 @@ fn every_message_is_recorded_and_rotation_splits_files() {
                 seconds: None,
             },
             &stop2,
-            |_| {},
+            |e| {
+                if e == Event::Subscribed {
+                    let _ = ready.send(());
+                }
+            },
         )
         .unwrap()
     });
-    let node = create_node("bk_rec_test_pub").unwrap();
     // The recorder's subscribers first (iceoryx2 keeps no history): on a slow
-    // machine a fixed sleep was not always enough.
-    let waited = std::time::Instant::now();
-    while subscriber_count::<LowState>(&node, &services.low_state).unwrap() == 0
-        || subscriber_count::<TickRecord>(&node, &services.tick_record).unwrap() == 0
-        || subscriber_count::<JointCommand>(&node, &services.joint_command).unwrap() == 0
-    {
-        assert!(
-            waited.elapsed() < Duration::from_secs(30),
-            "the recorder never subscribed"
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    // machine a fixed 200 ms sleep was not always enough.
+    ready_rx
+        .recv_timeout(Duration::from_secs(30))
+        .expect("the recorder subscribed");
+    let node = create_node("bk_rec_test_pub").unwrap();
     let low = publisher::<LowState>(&node, &services.low_state).unwrap();
     let rec = publisher::<TickRecord>(&node, &services.tick_record).unwrap();
     let cmd = publisher::<JointCommand>(&node, &services.joint_command).unwrap();

@@ -1,6 +1,6 @@
 //! `bk-record`: every service of a deployment into an MCAP file.
 use anyhow::{Context, Result};
-use bk_tools::record::{Rotation, record};
+use bk_tools::record::{Event, RECORDING_LINE, Rotation, record};
 use clap::Parser;
 use std::path::PathBuf;
 
@@ -34,11 +34,12 @@ fn main() -> Result<()> {
         bytes: cli.rotate_mib.map(|m| m << 20),
         seconds: cli.rotate_s,
     };
-    eprintln!(
-        "bk-record: recording to {} (Ctrl-C to stop)",
-        cli.output.display()
-    );
-    let files = record(&config.services, &cli.output, rotation, &stop, |_| {})?;
+    let files = record(&config.services, &cli.output, rotation, &stop, |e| {
+        // Printed once subscribed: a caller waiting for this line misses nothing.
+        if e == Event::Subscribed {
+            eprintln!("{RECORDING_LINE} {} (Ctrl-C to stop)", cli.output.display());
+        }
+    })?;
     for f in files {
         let total: u64 = f.messages.values().sum();
         println!("{}: {total} messages", f.path.display());
