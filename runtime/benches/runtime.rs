@@ -2,7 +2,9 @@
 //!
 //! `cargo bench -p bk-runtime --bench runtime [-- --jitter-ticks N]` prints
 //! - the batch-1 MLP forward of the paper's actor (105 → 512 → 256 → 128 → 23)
-//!   against a naive triple loop over the same weights;
+//!   against a naive triple loop over the same weights, and the runtime's
+//!   forward (packed weights) with every kernel this CPU has (`--forward-only`
+//!   stops there: the side-by-side benchmark uses it);
 //! - the controller tick (policy every 4th tick);
 //! - with `--jitter-ticks N` (default 2,000): the live loop on absolute
 //!   deadlines over iceoryx2 for N ticks (a feeder thread publishes low and
@@ -19,6 +21,7 @@ use bk_runtime::{Controller, ControllerConfig, FrozenPolicy, TickInputs};
 use bk_shared::action::{ACTION_DIM, ActionOrigin};
 use bk_shared::ipc::{BallState, LowState};
 use bk_shared::joints::{DEFAULT_POSE, NUM_JOINTS};
+use bk_shared::mlp::packed::Kernel;
 use bk_shared::mlp::{self, Activation};
 use bk_shared::observation::OBS_DIM;
 use std::hint::black_box;
@@ -69,6 +72,7 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .and_then(|v| v.parse().ok())
         .unwrap_or(0);
+    let forward_only = args.iter().any(|a| a == "--forward-only");
 
     // MLP, batch 1.
     let frames: Vec<[f32; NUM_JOINTS]> = vec![DEFAULT_POSE; 30_000];
@@ -96,7 +100,7 @@ fn main() {
         t.sort_by(f64::total_cmp);
         (percentile(&t, 0.5), percentile(&t, 0.99))
     };
-    let (fast50, fast99) = time(&mut || {
+    let (ref50, ref99) = time(&mut || {
         mlp::forward(
             &WIDTHS,
             Activation::Elu,
@@ -114,8 +118,33 @@ fn main() {
         black_box(&out2);
     });
     println!(
-        "mlp forward (105-512-256-128-23, batch 1): p50 {fast50:.1} us, p99 {fast99:.1} us; naive loop p50 {naive50:.1} us, p99 {naive99:.1} us; budget 1% of 20 ms = 200 us"
+        "mlp forward (105-512-256-128-23, batch 1), reference dot-product forward: p50 {ref50:.1} us, p99 {ref99:.1} us; naive loop p50 {naive50:.1} us, p99 {naive99:.1} us; budget 1% of 20 ms = 200 us"
     );
+    // The runtime's forward (normalisation + packed MLP), each kernel this CPU has.
+    let obs: [f32; OBS_DIM] = std::array::from_fn(|i| input[i]);
+    let detected = Kernel::detect();
+    for kernel in Kernel::available().into_iter().flatten() {
+        let mut policy = FrozenPolicy::from_bytes(&bytes)
+            .unwrap()
+            .with_kernel(kernel);
+        let mut action = [0.0f32; ACTION_DIM];
+        let (p50, p99) = time(&mut || {
+            policy.act(black_box(&obs), &mut action);
+            black_box(&action);
+        });
+        let mark = if kernel == detected {
+            " (chosen at start-up)"
+        } else {
+            ""
+        };
+        println!(
+            "runtime forward [{}]{mark}: p50 {p50:.2} us, p99 {p99:.2} us",
+            kernel.name()
+        );
+    }
+    if forward_only {
+        return;
+    }
 
     // The controller tick.
     let mut cfg = DeploymentConfig::parse(G1_SIM_TOML, "g1-sim.toml").unwrap();

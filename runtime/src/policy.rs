@@ -3,6 +3,7 @@
 
 use bk_shared::action::{ACTION_DIM, ActionOrigin};
 use bk_shared::joints::NUM_JOINTS;
+use bk_shared::mlp::packed::{self, Kernel};
 use bk_shared::mlp::{self, Activation};
 use bk_shared::observation::OBS_DIM;
 use bk_shared::policy::{PolicyError, PolicyView};
@@ -39,6 +40,10 @@ pub struct FrozenPolicy {
     obs_mean: Vec<f32>,
     obs_std: Vec<f32>,
     params: Vec<f32>,
+    /// `params` in the panel layout ([`packed`]), from `packed_at` on (64-byte aligned).
+    packed: Vec<f32>,
+    packed_at: usize,
+    kernel: Kernel,
     normalized: Vec<f32>,
     scratch: Vec<f32>,
     reference: Vec<[f32; NUM_JOINTS]>,
@@ -70,7 +75,21 @@ impl FrozenPolicy {
         view.obs_mean.copy_to(&mut obs_mean)?;
         view.obs_std.copy_to(&mut obs_std)?;
         view.params.copy_to(&mut params)?;
-        let scratch = vec![0.0; mlp::scratch_len(&widths)];
+        let scratch = vec![0.0; packed::packed_scratch_len(&widths)];
+        // Aligned to a cache line, so no vector load of a panel row splits one.
+        let n_packed = packed::packed_len(&widths);
+        let mut packed_buf = vec![0.0f32; n_packed + 16];
+        let packed_at = packed_buf.as_ptr().align_offset(64).min(16);
+        packed::pack(
+            &widths,
+            &params,
+            &mut packed_buf[packed_at..packed_at + n_packed],
+        )
+        .map_err(|e| PolicyError::SizeMismatch {
+            what: e.what,
+            found: e.found,
+            expected: e.expected,
+        })?;
         let (reference_rate_hz, reference) = match &view.reference {
             None => (0.0, Vec::new()),
             Some((rate, frames)) => {
@@ -90,6 +109,9 @@ impl FrozenPolicy {
             obs_mean,
             obs_std,
             params,
+            packed: packed_buf,
+            packed_at,
+            kernel: Kernel::detect(),
             normalized: vec![0.0; OBS_DIM],
             scratch,
             reference,
@@ -133,15 +155,34 @@ impl FrozenPolicy {
         self.reference_rate_hz
     }
 
+    /// The forward kernel chosen at load for this CPU ([`Kernel::detect`]).
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
+    }
+
+    /// Uses `kernel` instead (benchmarks and tests compare kernels; every
+    /// kernel gives the same bits).
+    pub fn with_kernel(mut self, kernel: Kernel) -> Self {
+        self.kernel = kernel;
+        self
+    }
+
+    /// The network's parameters in the policy file's layout.
+    pub fn params(&self) -> &[f32] {
+        &self.params
+    }
+
     /// The actor mean for one observation: normalise with the file's mean and
-    /// std, then the MLP. Allocation-free.
+    /// std, then the MLP on the packed weights. Allocation-free.
     pub fn act(&mut self, obs: &[f32; OBS_DIM], action: &mut [f32; ACTION_DIM]) {
         mlp::normalize(obs, &self.obs_mean, &self.obs_std, &mut self.normalized);
+        let n = packed::packed_len(&self.widths);
         // Sizes were verified at load; a mismatch here is impossible by construction.
-        let shapes_ok = mlp::forward(
+        let shapes_ok = packed::forward_packed(
+            self.kernel,
             &self.widths,
             self.activation,
-            &self.params,
+            &self.packed[self.packed_at..self.packed_at + n],
             &self.normalized,
             &mut self.scratch,
             action,

@@ -6,6 +6,8 @@
 //! `n_in = widths[l]`, `n_out = widths[l + 1]`, first `W` as `n_out` rows of `n_in`
 //! (row-major, PyTorch's `[out, in]`), then the bias `b` (`n_out`).
 
+pub mod packed;
+
 /// Most linear layers a policy may have.
 pub const MAX_LAYERS: usize = 8;
 /// Widest layer a policy may have.

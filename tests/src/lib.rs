@@ -51,16 +51,23 @@ pub fn workspace_bin(name: &str) -> PathBuf {
 /// cross-checks need it). In CI it must be (`.ci/run` installs it); elsewhere
 /// `false`, with the reason printed, and those tests skip.
 pub fn mujoco_available() -> bool {
+    python_module_available("mujoco", "pip install mujoco==4.0.1")
+}
+
+/// Whether `python3` can import `module`. In CI it must (`.ci/run` installs
+/// what the tests use); elsewhere `false`, with `install` printed, and the
+/// test skips.
+pub fn python_module_available(module: &str, install: &str) -> bool {
     let ok = std::process::Command::new("python3")
-        .args(["-c", "import mujoco"])
+        .args(["-c", &format!("import {module}")])
         .output()
         .is_ok_and(|o| o.status.success());
     if !ok {
         assert!(
             std::env::var_os("CI").is_none(),
-            "CI must install the mujoco Python package (.ci/run)"
+            "CI must install the {module} Python package (.ci/run)"
         );
-        println!("SKIPPED: python3 with the mujoco package not found (pip install mujoco==4.0.1)");
+        println!("SKIPPED: python3 with the {module} package not found ({install})");
     }
     ok
 }

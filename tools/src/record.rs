@@ -418,26 +418,6 @@ pub fn record(
     Ok(done)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn rotated_names_and_publish_times() {
-        let p = Path::new("/tmp/run.mcap");
-        assert_eq!(rotated_path(p, 0), PathBuf::from("/tmp/run.mcap"));
-        assert_eq!(rotated_path(p, 2), PathBuf::from("/tmp/run-002.mcap"));
-        let mut c = JointCommand::new();
-        c.timestamp_ns = 123_456_789;
-        assert_eq!(publish_time(Kind::JointCommand, c.as_bytes()), 123_456_789);
-        let mut r = TickRecord::new();
-        r.deadline_ns = 5;
-        r.now_ns = 7;
-        assert_eq!(publish_time(Kind::TickRecord, r.as_bytes()), 7);
-        assert_eq!(publish_time(Kind::TickRecord, &[0u8; 3]), 0);
-    }
-}
-
 /// The line `bk-record` prints on stderr once [`Event::Subscribed`]: from then
 /// on nothing published is missed.
 pub const RECORDING_LINE: &str = "bk-record: recording to";
@@ -475,5 +455,25 @@ pub fn await_recording(
         Err(_) => Err(format!(
             "bk-record did not start recording within {limit:?}"
         )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotated_names_and_publish_times() {
+        let p = Path::new("/tmp/run.mcap");
+        assert_eq!(rotated_path(p, 0), PathBuf::from("/tmp/run.mcap"));
+        assert_eq!(rotated_path(p, 2), PathBuf::from("/tmp/run-002.mcap"));
+        let mut c = JointCommand::new();
+        c.timestamp_ns = 123_456_789;
+        assert_eq!(publish_time(Kind::JointCommand, c.as_bytes()), 123_456_789);
+        let mut r = TickRecord::new();
+        r.deadline_ns = 5;
+        r.now_ns = 7;
+        assert_eq!(publish_time(Kind::TickRecord, r.as_bytes()), 7);
+        assert_eq!(publish_time(Kind::TickRecord, &[0u8; 3]), 0);
     }
 }

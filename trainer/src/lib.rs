@@ -23,6 +23,7 @@ pub mod model;
 pub mod motion;
 pub mod mujoco;
 pub mod nn;
+pub mod onnx;
 pub mod plot;
 pub mod ppo;
 pub mod prior;

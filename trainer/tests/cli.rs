@@ -635,3 +635,31 @@ fn prior_export_and_play_end_to_end() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("bad magic"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn export_needs_a_checkpoint_or_a_policy_and_names_a_bad_file() {
+    let out = bk_train(&["export"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--checkpoint") && err.contains("--policy"),
+        "{err}"
+    );
+    let dir = std::env::temp_dir().join(format!("bk-export-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.bkp");
+    std::fs::write(&bad, b"BKPOLICY but not really").unwrap();
+    let onnx = dir.join("out.onnx");
+    let out = bk_train(&[
+        "export",
+        "--policy",
+        bad.to_str().unwrap(),
+        "--onnx",
+        onnx.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.bkp") && err.contains("ONNX"), "{err}");
+    assert!(!onnx.exists(), "nothing written for a bad policy");
+    let _ = std::fs::remove_dir_all(&dir);
+}

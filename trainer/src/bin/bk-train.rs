@@ -231,14 +231,22 @@ enum Command {
         #[arg(long)]
         compare: Option<PathBuf>,
     },
-    /// Write a run's checkpoint as a frozen policy file (the runtime's format).
+    /// Write a run's checkpoint as a frozen policy file (the runtime's format),
+    /// and/or a policy as ONNX (normalisation + MLP, for onnxruntime or Netron).
+    #[command(group(clap::ArgGroup::new("source").required(true)))]
     Export {
-        /// Checkpoint (`checkpoint.bkppo` of a run).
+        /// Checkpoint (`checkpoint.bkppo` of a run) to freeze into --output.
+        #[arg(long, group = "source")]
+        checkpoint: Option<PathBuf>,
+        /// Policy file to write from --checkpoint.
+        #[arg(long, requires = "checkpoint")]
+        output: Option<PathBuf>,
+        /// An existing policy file to export as ONNX (instead of --checkpoint).
+        #[arg(long, group = "source", requires = "onnx")]
+        policy: Option<PathBuf>,
+        /// Also write the policy as an ONNX model here.
         #[arg(long)]
-        checkpoint: PathBuf,
-        /// Policy file to write.
-        #[arg(long)]
-        output: PathBuf,
+        onnx: Option<PathBuf>,
     },
     /// Roll a frozen policy out on matched contexts (actor mean): summary,
     /// responses CSV and a top-view flight PNG.
@@ -962,19 +970,53 @@ fn retarget_cmd(
     Ok(())
 }
 
-fn export_cmd(checkpoint: &std::path::Path, output: &std::path::Path) -> Result<()> {
-    let ppo = bk_trainer::ppo::Ppo::load(checkpoint)?;
-    let task = bk_trainer::imitation::default_task();
-    let bytes = bk_trainer::prior::export(&ppo, &task)?;
-    std::fs::write(output, &bytes).with_context(|| format!("writing {}", output.display()))?;
-    println!(
-        "wrote {} ({} bytes): actor {:?}, {} reference frames at 50 Hz, iteration {}",
-        output.display(),
-        bytes.len(),
-        ppo.actor.widths,
-        task.window.1 - task.window.0 + 1,
-        ppo.iteration
-    );
+fn export_cmd(
+    checkpoint: Option<&std::path::Path>,
+    output: Option<&std::path::Path>,
+    policy: Option<&std::path::Path>,
+    onnx: Option<&std::path::Path>,
+) -> Result<()> {
+    let bytes = match (checkpoint, policy) {
+        (Some(checkpoint), _) => {
+            let ppo = bk_trainer::ppo::Ppo::load(checkpoint)?;
+            let task = bk_trainer::imitation::default_task();
+            let bytes = bk_trainer::prior::export(&ppo, &task)?;
+            let Some(output) = output else {
+                anyhow::bail!("--checkpoint needs --output (the policy file to write)");
+            };
+            std::fs::write(output, &bytes)
+                .with_context(|| format!("writing {}", output.display()))?;
+            println!(
+                "wrote {} ({} bytes): actor {:?}, {} reference frames at 50 Hz, iteration {}",
+                output.display(),
+                bytes.len(),
+                ppo.actor.widths,
+                task.window.1 - task.window.0 + 1,
+                ppo.iteration
+            );
+            bytes
+        }
+        (None, Some(policy)) => {
+            std::fs::read(policy).with_context(|| format!("reading {}", policy.display()))?
+        }
+        (None, None) => anyhow::bail!("give --checkpoint or --policy"),
+    };
+    if let Some(onnx) = onnx {
+        let from = policy
+            .or(output)
+            .unwrap_or(std::path::Path::new("checkpoint"));
+        let model = bk_trainer::onnx::policy_to_onnx(&bytes)
+            .with_context(|| format!("exporting {} as ONNX", from.display()))?;
+        std::fs::write(onnx, &model).with_context(|| format!("writing {}", onnx.display()))?;
+        println!(
+            "wrote {} ({} bytes): ONNX opset {}, input obs [batch, {}], output action [batch, {}]",
+            onnx.display(),
+            model.len(),
+            bk_trainer::onnx::OPSET,
+            bk_shared::observation::OBS_DIM,
+            bk_shared::action::ACTION_DIM
+        );
+    }
     Ok(())
 }
 
@@ -1043,7 +1085,17 @@ fn main() -> Result<()> {
             steps_per_env,
             minibatches,
         )?,
-        Command::Export { checkpoint, output } => export_cmd(&checkpoint, &output)?,
+        Command::Export {
+            checkpoint,
+            output,
+            policy,
+            onnx,
+        } => export_cmd(
+            checkpoint.as_deref(),
+            output.as_deref(),
+            policy.as_deref(),
+            onnx.as_deref(),
+        )?,
         Command::Compare {
             out,
             methods,
