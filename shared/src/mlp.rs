@@ -136,6 +136,53 @@ pub fn elu(x: f32) -> f32 {
     if x > 0.0 { x } else { expm1(x) }
 }
 
+/// [`elu`] of every value in place, bit for bit the same as the scalar
+/// function, written without branches so that it vectorises; on x86-64 the
+/// AVX-512 or AVX2 build of the loop is chosen once per process
+/// ([`packed::Kernel::detect`]). The trainer's batched forward spends most of
+/// its non-GEMM time here.
+pub fn elu_in_place(v: &mut [f32]) {
+    packed::Kernel::detect().elu_in_place(v);
+}
+
+/// One lane of [`elu_in_place`]: the operations of [`elu`] (through
+/// [`expm1`] and its `e^x`), in the same order, with selects for branches.
+#[inline(always)]
+pub(crate) fn elu_lane(x: f32) -> f32 {
+    const LN2: f64 = core::f64::consts::LN_2;
+    // For x ≤ 0 (the only case that uses it) and above −104 (below, −1).
+    let xd = if x > -104.0 { x as f64 } else { -104.0 };
+    let xd = if xd < 0.0 { xd } else { 0.0 };
+    // k = trunc(kf − 0.5) as `exp_f64` takes it (kf = x / ln 2 ≤ 0), without
+    // a float → integer conversion (it does not vectorise): with y = 0.5 − kf
+    // (the same rounding, negated), k = −floor(y); floor from round-to-nearest
+    // by the 1.5·2⁵² shift (|y| ≤ 151 here).
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    let y = -(xd / LN2 - 0.5);
+    let nearest = (y + SHIFT) - SHIFT;
+    let floor = if nearest > y { nearest - 1.0 } else { nearest };
+    let k = -floor;
+    let r = xd - k * LN2;
+    let sum = 1.0
+        + r * (1.0
+            + r * (1.0 / 2.0
+                + r * (1.0 / 6.0
+                    + r * (1.0 / 24.0
+                        + r * (1.0 / 120.0
+                            + r * (1.0 / 720.0
+                                + r * (1.0 / 5040.0
+                                    + r * (1.0 / 40320.0 + r * (1.0 / 362880.0)))))))));
+    // 2^k: k + 1023 (in 872..=1023) sits in the low mantissa bits of
+    // (k + 1023) + 2⁵², shifted up into the exponent field.
+    let two_k = f64::from_bits(((k + 1023.0) + 4_503_599_627_370_496.0).to_bits() << 52);
+    let big = (sum * two_k - 1.0) as f32;
+    let taylor = (xd + 0.5 * xd * xd + xd * xd * xd / 6.0) as f32;
+    let small = if xd.abs() < 1e-5 { taylor } else { big };
+    let neg = if x < -104.0 { -1.0 } else { small };
+    // x > 0 and NaN pass through, as in `elu`.
+    if x > 0.0 || x != x { x } else { neg }
+}
+
 /// Observation normalisation `(o − mean) / std`, element-wise into `out`.
 pub fn normalize(obs: &[f32], mean: &[f32], std: &[f32], out: &mut [f32]) {
     for (((o, m), s), y) in obs.iter().zip(mean).zip(std).zip(out.iter_mut()) {

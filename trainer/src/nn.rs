@@ -1,7 +1,8 @@
 //! The networks PPO trains: multilayer perceptrons in the shared parameter
 //! layout ([`bk_shared::mlp`]: per layer `W` as `[out][in]` row-major, then `b`),
 //! a batched forward pass that keeps what the backward pass needs, manual
-//! backpropagation on `matrixmultiply`'s SGEMM, and Adam with a global
+//! backpropagation on the `gemm` crate's SGEMM (AVX-512 / AVX2 / NEON
+//! kernels chosen at run time, both cores through rayon), and Adam with a global
 //! gradient-norm clip.
 //!
 //! Why hand-written (measured, `cargo bench -p bk-trainer --bench nn`, and the
@@ -11,7 +12,11 @@
 //! conversion. The hidden activation is the shared [`bk_shared::mlp::elu`], so the
 //! trainer's forward pass equals the runtime's to rounding (tested to 1e-5).
 
-use bk_shared::mlp::{elu, param_count};
+use bk_shared::mlp::{elu_in_place, param_count};
+use rayon::prelude::*;
+
+/// Rows of a batch per parallel task in the element-wise passes.
+const ROWS_PER_TASK: usize = 256;
 use serde::{Deserialize, Serialize};
 
 /// `C = A·B` (`beta` 0) or `C += A·B` (`beta` 1) with explicit strides: `A` is
@@ -32,22 +37,30 @@ fn gemm(
     debug_assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n);
     // SAFETY: the slices hold at least the m×k, k×n and m×n elements the strides
     // address (checked above in debug builds; every caller passes exact sizes).
+    // gemm computes dst = alpha·dst + beta·lhs·rhs, its strides column first; it
+    // splits the work over output blocks only (never over k), so every output's
+    // sum has one order whatever the threads: same inputs, same bits.
     unsafe {
-        matrixmultiply::sgemm(
+        gemm::gemm(
             m,
-            k,
             n,
-            1.0,
-            a.as_ptr(),
-            rsa,
-            csa,
-            b.as_ptr(),
-            rsb,
-            csb,
-            beta,
+            k,
             c.as_mut_ptr(),
-            rsc,
             csc,
+            rsc,
+            beta != 0.0,
+            a.as_ptr(),
+            csa,
+            rsa,
+            b.as_ptr(),
+            csb,
+            rsb,
+            beta,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::Rayon(0),
         );
     }
 }
@@ -150,9 +163,10 @@ impl Mlp {
             if l + 1 == layers {
                 tape.output = y;
             } else {
-                for v in y.iter_mut() {
-                    *v = elu(*v);
-                }
+                // Both cores: fixed row blocks, each element's value independent
+                // of the split.
+                y.par_chunks_mut(ROWS_PER_TASK * n_out)
+                    .for_each(|c| elu_in_place(c));
                 tape.inputs[l + 1] = y;
             }
         }
@@ -171,6 +185,7 @@ impl Mlp {
             off += self.widths[l] * self.widths[l + 1] + self.widths[l + 1];
         }
         let mut dz = d_out[..batch * self.n_out()].to_vec();
+        let mut ones: Vec<f32> = Vec::new();
         for l in (0..layers).rev() {
             let (n_in, n_out) = (self.widths[l], self.widths[l + 1]);
             let o = offsets[l];
@@ -188,12 +203,22 @@ impl Mlp {
                 &mut grad[o..o + n_in * n_out],
                 (n_in as isize, 1),
             );
-            let db = &mut grad[o + n_in * n_out..o + n_in * n_out + n_out];
-            for row in dz.chunks_exact(n_out) {
-                for (g, d) in db.iter_mut().zip(row) {
-                    *g += d;
-                }
+            // db (1 × out) += 1 (1 × batch) · dZ (batch × out)
+            if ones.len() < batch {
+                ones.resize(batch, 1.0);
             }
+            gemm(
+                1,
+                batch,
+                n_out,
+                &ones[..batch],
+                (batch as isize, 1),
+                &dz,
+                (n_out as isize, 1),
+                1.0,
+                &mut grad[o + n_in * n_out..o + n_in * n_out + n_out],
+                (n_out as isize, 1),
+            );
             if l == 0 {
                 break;
             }
@@ -213,11 +238,13 @@ impl Mlp {
                 &mut dx,
                 (n_in as isize, 1),
             );
-            for (d, y) in dx.iter_mut().zip(x) {
-                if *y <= 0.0 {
-                    *d *= y + 1.0;
-                }
-            }
+            dx.par_chunks_mut(ROWS_PER_TASK * n_in)
+                .zip(x.par_chunks(ROWS_PER_TASK * n_in))
+                .for_each(|(dx, x)| {
+                    for (d, y) in dx.iter_mut().zip(x) {
+                        *d *= if *y <= 0.0 { y + 1.0 } else { 1.0 };
+                    }
+                });
             dz = dx;
         }
     }

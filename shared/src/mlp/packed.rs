@@ -67,14 +67,54 @@ impl Kernel {
     /// Scalar, with a software fused multiply-add: runs everywhere; the reference.
     pub const PORTABLE: Kernel = Kernel(KernelKind::Portable);
 
-    /// The widest kernel this CPU (and its operating system) supports.
+    /// The widest kernel this CPU (and its operating system) supports; found
+    /// once per process (CPUID is slow under a hypervisor), then cached.
     pub fn detect() -> Kernel {
+        use core::sync::atomic::{AtomicU8, Ordering};
+        static DETECTED: AtomicU8 = AtomicU8::new(0);
+        let code = DETECTED.load(Ordering::Relaxed);
+        if let Some(k) = Kernel::from_code(code) {
+            return k;
+        }
         let all = Kernel::available();
         let mut best = Kernel::PORTABLE;
         for k in all.into_iter().flatten() {
             best = k;
         }
+        DETECTED.store(best.code(), Ordering::Relaxed);
         best
+    }
+
+    fn code(self) -> u8 {
+        match self.0 {
+            KernelKind::Portable => 1,
+            #[cfg(target_arch = "x86_64")]
+            KernelKind::Avx2 => 2,
+            #[cfg(target_arch = "x86_64")]
+            KernelKind::Avx512 => 3,
+            #[cfg(target_arch = "aarch64")]
+            KernelKind::Neon => 4,
+        }
+    }
+
+    fn from_code(code: u8) -> Option<Kernel> {
+        Kernel::available()
+            .into_iter()
+            .flatten()
+            .find(|k| k.code() == code && code != 0)
+    }
+
+    /// [`super::elu`] of every value in place, bit-identical in every kernel
+    /// (the loop is the same; the kernel's build vectorises it).
+    pub fn elu_in_place(self, v: &mut [f32]) {
+        match self.0 {
+            // SAFETY: these kernels exist only where the CPU has the features.
+            #[cfg(target_arch = "x86_64")]
+            KernelKind::Avx512 => unsafe { x86::elu_avx512(v) },
+            #[cfg(target_arch = "x86_64")]
+            KernelKind::Avx2 => unsafe { x86::elu_avx2(v) },
+            _ => elu_generic(v),
+        }
     }
 
     /// Every kernel this CPU runs, narrowest first (for tests and benchmarks).
@@ -99,7 +139,7 @@ impl Kernel {
         }
     }
 
-    /// Its name: `portable`, `avx2-fma`, `avx512f` or `neon`.
+    /// Its name: `portable`, `avx2-fma`, `avx512f` (with DQ) or `neon`.
     pub fn name(self) -> &'static str {
         match self.0 {
             KernelKind::Portable => "portable",
@@ -213,8 +253,8 @@ pub fn forward_packed(
         };
         layer(kernel, n_in, w, b, src, dst);
         if l + 1 < n_layers {
-            for v in dst[..n_out].iter_mut() {
-                *v = activation.apply(*v);
+            match activation {
+                Activation::Elu => kernel.elu_in_place(&mut dst[..n_out]),
             }
         } else {
             out.copy_from_slice(&dst[..n_out]);
@@ -236,6 +276,13 @@ fn layer(kernel: Kernel, n_in: usize, w: &[f32], b: &[f32], x: &[f32], y: &mut [
         KernelKind::Avx512 => unsafe { x86::layer_avx512(n_in, w, b, x, y) },
         #[cfg(target_arch = "aarch64")]
         KernelKind::Neon => unsafe { arm::layer_neon(n_in, w, b, x, y) },
+    }
+}
+
+#[inline(always)]
+fn elu_generic(v: &mut [f32]) {
+    for x in v.iter_mut() {
+        *x = super::elu_lane(*x);
     }
 }
 
@@ -299,10 +346,23 @@ mod x86 {
         let l7 = __cpuid_count(7, 0);
         let avx2 = l7.ebx & (1 << 5) != 0;
         let avx512f = l7.ebx & (1 << 16) != 0;
+        let avx512dq = l7.ebx & (1 << 17) != 0;
         Features {
             avx2_fma: ymm && avx2 && fma,
-            avx512f: zmm && avx512f && fma,
+            avx512f: zmm && avx512f && avx512dq && fma,
         }
+    }
+
+    /// The ELU loop built for AVX-512 (F and DQ: 8 doubles, f64 ↔ i64).
+    #[target_feature(enable = "avx512f,avx512dq")]
+    pub unsafe fn elu_avx512(v: &mut [f32]) {
+        super::elu_generic(v)
+    }
+
+    /// The ELU loop built for AVX2.
+    #[target_feature(enable = "avx2,fma")]
+    pub unsafe fn elu_avx2(v: &mut [f32]) {
+        super::elu_generic(v)
     }
 
     /// 64 outputs per panel as 4 × 16 lanes, two chains each (8 accumulators).
@@ -535,6 +595,48 @@ mod tests {
             .unwrap();
             for (a, b) in want.iter().zip(&reference) {
                 assert!((a - b).abs() <= 1e-5 * (1.0 + b.abs()), "{a} vs {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn vector_elu_is_the_scalar_elu_bit_for_bit() {
+        let mut xs: Vec<f32> = vec![
+            0.0,
+            -0.0,
+            1e-6,
+            -1e-6,
+            -9.99e-6,
+            -1.001e-5,
+            1e-5,
+            -1e-30,
+            -1e-40, // subnormal
+            -0.5,
+            -1.0,
+            -0.346_573_6, // −ln 2 / 2: k's tie
+            -103.9,
+            -104.0,
+            -104.1,
+            -1e30,
+            f32::NEG_INFINITY,
+            f32::INFINITY,
+            f32::NAN,
+            3.5,
+            f32::MAX,
+        ];
+        xs.extend(weights(10_000, 5).iter().map(|w| w * 60.0));
+        let want: Vec<u32> = xs.iter().map(|&x| super::super::elu(x).to_bits()).collect();
+        for k in Kernel::available().into_iter().flatten() {
+            let mut v = xs.clone();
+            k.elu_in_place(&mut v);
+            for (i, (a, b)) in v.iter().zip(&want).enumerate() {
+                assert!(
+                    a.to_bits() == *b || (a.is_nan() && f32::from_bits(*b).is_nan()),
+                    "{}: elu({}) = {a}, scalar {}",
+                    k.name(),
+                    xs[i],
+                    f32::from_bits(*b)
+                );
             }
         }
     }
