@@ -180,7 +180,7 @@ pub(crate) fn elu_lane(x: f32) -> f32 {
     let small = if xd.abs() < 1e-5 { taylor } else { big };
     let neg = if x < -104.0 { -1.0 } else { small };
     // x > 0 and NaN pass through, as in `elu`.
-    if x > 0.0 || x != x { x } else { neg }
+    if x > 0.0 || x.is_nan() { x } else { neg }
 }
 
 /// Observation normalisation `(o − mean) / std`, element-wise into `out`.
