@@ -166,7 +166,7 @@ impl Mlp {
                 // Both cores: fixed row blocks, each element's value independent
                 // of the split.
                 y.par_chunks_mut(ROWS_PER_TASK * n_out)
-                    .for_each(|c| elu_in_place(c));
+                    .for_each(elu_in_place);
                 tape.inputs[l + 1] = y;
             }
         }
