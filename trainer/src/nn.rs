@@ -15,8 +15,10 @@
 use bk_shared::mlp::{elu_in_place, param_count};
 use rayon::prelude::*;
 
-/// Rows of a batch per parallel task in the element-wise passes.
-const ROWS_PER_TASK: usize = 256;
+/// Rows of a batch per parallel block: the forward and backward passes split
+/// a batch into blocks of this many rows, one task each (fixed, so results do
+/// not depend on the number of threads).
+const BLOCK_ROWS: usize = 512;
 use serde::{Deserialize, Serialize};
 
 /// `C = A·B` (`beta` 0) or `C += A·B` (`beta` 1) with explicit strides: `A` is
@@ -143,30 +145,36 @@ impl Mlp {
             let w = &params[off..off + n_in * n_out];
             let b = &params[off + n_in * n_out..off + n_in * n_out + n_out];
             off += n_in * n_out + n_out;
+            let last = l + 1 == layers;
             let mut y = vec![0.0f32; batch * n_out];
-            for row in y.chunks_exact_mut(n_out) {
-                row.copy_from_slice(b);
-            }
-            // Y (batch × out) += X (batch × in) · Wᵀ (in × out)
-            gemm(
-                batch,
-                n_in,
-                n_out,
-                &tape.inputs[l],
-                (n_in as isize, 1),
-                w,
-                (1, n_in as isize),
-                1.0,
-                &mut y,
-                (n_out as isize, 1),
-            );
-            if l + 1 == layers {
+            // Row blocks on both cores: each row's value is independent of the split.
+            y.par_chunks_mut(BLOCK_ROWS * n_out)
+                .zip(tape.inputs[l].par_chunks(BLOCK_ROWS * n_in))
+                .for_each(|(y, x)| {
+                    let rows = y.len() / n_out;
+                    for row in y.chunks_exact_mut(n_out) {
+                        row.copy_from_slice(b);
+                    }
+                    // Y (rows × out) += X (rows × in) · Wᵀ (in × out)
+                    gemm(
+                        rows,
+                        n_in,
+                        n_out,
+                        x,
+                        (n_in as isize, 1),
+                        w,
+                        (1, n_in as isize),
+                        1.0,
+                        y,
+                        (n_out as isize, 1),
+                    );
+                    if !last {
+                        elu_in_place(y);
+                    }
+                });
+            if last {
                 tape.output = y;
             } else {
-                // Both cores: fixed row blocks, each element's value independent
-                // of the split.
-                y.par_chunks_mut(ROWS_PER_TASK * n_out)
-                    .for_each(elu_in_place);
                 tape.inputs[l + 1] = y;
             }
         }
@@ -185,40 +193,55 @@ impl Mlp {
             off += self.widths[l] * self.widths[l + 1] + self.widths[l + 1];
         }
         let mut dz = d_out[..batch * self.n_out()].to_vec();
-        let mut ones: Vec<f32> = Vec::new();
+        let ones = vec![1.0f32; BLOCK_ROWS.min(batch)];
+        let blocks = batch.div_ceil(BLOCK_ROWS);
         for l in (0..layers).rev() {
             let (n_in, n_out) = (self.widths[l], self.widths[l + 1]);
             let o = offsets[l];
             let x = &tape.inputs[l];
-            // dW (out × in) += dZᵀ (out × batch) · X (batch × in)
-            gemm(
-                n_out,
-                batch,
-                n_in,
-                &dz,
-                (1, n_out as isize),
-                x,
-                (n_in as isize, 1),
-                1.0,
-                &mut grad[o..o + n_in * n_out],
-                (n_in as isize, 1),
-            );
-            // db (1 × out) += 1 (1 × batch) · dZ (batch × out)
-            if ones.len() < batch {
-                ones.resize(batch, 1.0);
+            let n_layer = n_in * n_out + n_out;
+            // Per row block, its share of dW (out × in) = dZᵀ · X and db = 1ᵀ · dZ,
+            // on both cores; then the shares are added in block order (the sum
+            // depends on the batch size only, not on the threads).
+            let mut shares = vec![0.0f32; blocks * n_layer];
+            shares
+                .par_chunks_mut(n_layer)
+                .zip(dz.par_chunks(BLOCK_ROWS * n_out))
+                .zip(x.par_chunks(BLOCK_ROWS * n_in))
+                .for_each(|((share, dz), x)| {
+                    let rows = dz.len() / n_out;
+                    let (dw, db) = share.split_at_mut(n_in * n_out);
+                    gemm(
+                        n_out,
+                        rows,
+                        n_in,
+                        dz,
+                        (1, n_out as isize),
+                        x,
+                        (n_in as isize, 1),
+                        0.0,
+                        dw,
+                        (n_in as isize, 1),
+                    );
+                    gemm(
+                        1,
+                        rows,
+                        n_out,
+                        &ones[..rows],
+                        (rows as isize, 1),
+                        dz,
+                        (n_out as isize, 1),
+                        0.0,
+                        db,
+                        (n_out as isize, 1),
+                    );
+                });
+            let g = &mut grad[o..o + n_layer];
+            for share in shares.chunks_exact(n_layer) {
+                for (g, s) in g.iter_mut().zip(share) {
+                    *g += s;
+                }
             }
-            gemm(
-                1,
-                batch,
-                n_out,
-                &ones[..batch],
-                (batch as isize, 1),
-                &dz,
-                (n_out as isize, 1),
-                1.0,
-                &mut grad[o + n_in * n_out..o + n_in * n_out + n_out],
-                (n_out as isize, 1),
-            );
             if l == 0 {
                 break;
             }
@@ -226,21 +249,23 @@ impl Mlp {
             // for y = elu(z), dy/dz = 1 (z > 0) or y + 1.
             let w = &params[o..o + n_in * n_out];
             let mut dx = vec![0.0f32; batch * n_in];
-            gemm(
-                batch,
-                n_out,
-                n_in,
-                &dz,
-                (n_out as isize, 1),
-                w,
-                (n_in as isize, 1),
-                0.0,
-                &mut dx,
-                (n_in as isize, 1),
-            );
-            dx.par_chunks_mut(ROWS_PER_TASK * n_in)
-                .zip(x.par_chunks(ROWS_PER_TASK * n_in))
-                .for_each(|(dx, x)| {
+            dx.par_chunks_mut(BLOCK_ROWS * n_in)
+                .zip(dz.par_chunks(BLOCK_ROWS * n_out))
+                .zip(x.par_chunks(BLOCK_ROWS * n_in))
+                .for_each(|((dx, dz), x)| {
+                    let rows = dz.len() / n_out;
+                    gemm(
+                        rows,
+                        n_out,
+                        n_in,
+                        dz,
+                        (n_out as isize, 1),
+                        w,
+                        (n_in as isize, 1),
+                        0.0,
+                        dx,
+                        (n_in as isize, 1),
+                    );
                     for (d, y) in dx.iter_mut().zip(x) {
                         *d *= if *y <= 0.0 { y + 1.0 } else { 1.0 };
                     }
