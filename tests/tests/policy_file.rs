@@ -69,7 +69,26 @@ fn runtime_output_equals_shared_forward() {
         &mut want,
     )
     .unwrap();
-    assert_eq!(got, want);
+    // The runtime runs the packed forward (same bits in every kernel, so the
+    // portable one here); the dot-product reference sums in another order.
+    let mut packed = vec![0.0; mlp::packed::packed_len(&WIDTHS)];
+    mlp::packed::pack(&WIDTHS, &params, &mut packed).unwrap();
+    let mut exact = [0.0; ACTION_DIM];
+    let mut scratch = vec![0.0; mlp::packed::packed_scratch_len(&WIDTHS)];
+    mlp::packed::forward_packed(
+        mlp::packed::Kernel::PORTABLE,
+        &WIDTHS,
+        Activation::Elu,
+        &packed,
+        &normalized,
+        &mut scratch,
+        &mut exact,
+    )
+    .unwrap();
+    assert_eq!(got, exact);
+    for (g, w) in got.iter().zip(&want) {
+        assert!((g - w).abs() < 1e-5, "{g} vs {w}");
+    }
     assert!(got.iter().any(|v| v.abs() > 1e-3));
     std::fs::remove_dir_all(&dir).unwrap();
 }

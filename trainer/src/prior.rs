@@ -363,7 +363,8 @@ pub fn evaluate_policy(
     velocity_scale: f32,
 ) -> Result<Vec<Episode>, PriorError> {
     use crate::sim::KickEnv;
-    use bk_shared::mlp::{forward, normalize, scratch_len};
+    use bk_shared::mlp::normalize;
+    use bk_shared::mlp::packed::{Kernel, forward_packed, pack, packed_len, packed_scratch_len};
     use rayon::prelude::*;
     let view = bk_shared::policy::PolicyView::parse(bytes)
         .map_err(|e| PriorError::Export(e.to_string()))?;
@@ -376,17 +377,30 @@ pub fn evaluate_policy(
     view.obs_mean.copy_to(&mut mean).map_err(e)?;
     view.obs_std.copy_to(&mut std).map_err(e)?;
     let activation = view.activation;
+    // The runtime's forward: packed weights, the kernel it would choose here.
+    let mut packed = vec![0.0; packed_len(&widths)];
+    pack(&widths, &params, &mut packed).map_err(|e| PriorError::Export(e.to_string()))?;
+    let kernel = Kernel::detect();
     Ok(contexts
         .par_iter()
         .map(|c| {
             let mut env = KickEnv::reset_with(task.clone(), *c, velocity_scale);
-            let mut scratch = vec![0.0; scratch_len(&widths)];
+            let mut scratch = vec![0.0; packed_scratch_len(&widths)];
             let mut norm = vec![0.0; OBS_DIM];
             let end = loop {
                 let o = env.observation();
                 normalize(&o, &mean, &std, &mut norm);
                 let mut a = [0.0f32; ACTION_DIM];
-                if forward(&widths, activation, &params, &norm, &mut scratch, &mut a).is_err() {
+                let run = forward_packed(
+                    kernel,
+                    &widths,
+                    activation,
+                    &packed,
+                    &norm,
+                    &mut scratch,
+                    &mut a,
+                );
+                if run.is_err() {
                     break crate::sim::Termination::NonFiniteAction;
                 }
                 if let Some(t) = env.step(&a) {

@@ -641,6 +641,24 @@ mod tests {
         }
     }
 
+    /// The paper actor's outputs on fixed weights, as bits: the same on every
+    /// architecture (checked on x86-64 with AVX-512 and on AArch64 NEON under
+    /// qemu-user), so a log recorded on the robot replays bit for bit elsewhere.
+    #[test]
+    fn the_same_bits_on_every_architecture() {
+        let widths = [105usize, 512, 256, 128, 23];
+        let params = weights(param_count(&widths), 3);
+        let x = weights(105, 4);
+        for k in Kernel::available().into_iter().flatten() {
+            let out = run(k, &widths, &params, &x);
+            let h = out.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, v| {
+                (h ^ v.to_bits() as u64).wrapping_mul(0x0000_0100_0000_01b3)
+            });
+            assert_eq!(h, GOLDEN, "{}: {out:?}", k.name());
+        }
+    }
+    const GOLDEN: u64 = 13_735_440_120_963_404_941;
+
     #[test]
     fn detect_picks_the_widest_available() {
         let widest = Kernel::available().into_iter().flatten().last().unwrap();
