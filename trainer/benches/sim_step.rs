@@ -2,7 +2,8 @@
 //! PD motors, box soles on a ground plane), one thread, release.
 //! Then policy steps per second of a batch of kick environments on 1 and 2
 //! threads (rayon).
-//! `cargo bench -p bk-trainer --bench sim_step [-- --iterations N]`.
+//! `cargo bench -p bk-trainer --bench sim_step [-- --iterations N]`;
+//! `-- --vs-mujoco MJCF`: the same standing G1 in rapier and MuJoCo, side by side.
 
 use bk_trainer::model::Model;
 use bk_trainer::motion::Motion;
@@ -10,8 +11,56 @@ use bk_trainer::sim::{BallSetup, Context, G1World, KickEnv, KickTask, WorldConfi
 use std::sync::Arc;
 use std::time::Instant;
 
+/// `--vs-mujoco MJCF`: the standing scenario in rapier and in MuJoCo (the same
+/// robot, drivers' PD, 5 ms step), µs per physics step side by side.
+fn vs_mujoco(mjcf: &str) {
+    use bk_trainer::mujoco::{Trajectory, run_mujoco, run_rapier, standing, tilt};
+    let ticks = 2000;
+    let ours = run_rapier(&standing(ticks, 0.005));
+    let scenarios = [standing(ticks, 0.005), standing(ticks, 0.001)];
+    let theirs = match run_mujoco(&scenarios, std::path::Path::new(mjcf)) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("MuJoCo: {e}");
+            std::process::exit(1);
+        }
+    };
+    let end = |t: &Trajectory| {
+        let h = t.base_position[t.base_position.len() - 1][2];
+        (h, tilt(&t.base_quat[t.base_quat.len() - 1]))
+    };
+    let (h, a) = end(&ours);
+    let o = ours.step_us.unwrap_or(f64::NAN);
+    println!(
+        "physics, standing G1, standing gains, {ticks} ticks of 5 ms: {} one 5 ms step p50 {o:.1} us (after: pelvis {h:.3} m, tilt {a:.3} rad)",
+        ours.engine
+    );
+    for (s, t) in scenarios.iter().zip(&theirs) {
+        let per_tick = (s.tick_dt / s.physics_dt).round();
+        let bare = t.engine_step_us.unwrap_or(f64::NAN);
+        let (h, a) = end(t);
+        println!(
+            "  {} step {:.0} ms: mj_step p50 {bare:.1} us, with the drivers' PD (numpy) {:.1} us; per 5 ms simulated {:.1} us (after: pelvis {h:.3} m, tilt {a:.3} rad); rapier / MuJoCo per 5 ms simulated: {:.2}",
+            t.engine,
+            s.physics_dt * 1e3,
+            t.step_us.unwrap_or(f64::NAN),
+            bare * per_tick,
+            o / (bare * per_tick)
+        );
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--vs-mujoco") {
+        match args.get(i + 1) {
+            Some(mjcf) => return vs_mujoco(mjcf),
+            None => {
+                eprintln!("--vs-mujoco needs the MJCF path");
+                std::process::exit(2);
+            }
+        }
+    }
     let model = Model::builtin_g1();
     for iters in [4usize, 2, 1] {
         let cfg = WorldConfig {

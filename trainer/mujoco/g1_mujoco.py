@@ -17,6 +17,7 @@ Usage:
       `release` the pelvis is welded where `init` puts it (a gantry).
 """
 import json
+import time
 import os
 import re
 import sys
@@ -144,10 +145,17 @@ def play(mjcf, sc):
     mujoco.mj_forward(m, d)
     sub = int(round(sc["tick_dt"] / sc["physics_dt"]))
     out = {"engine": "mujoco " + mujoco.__version__, "q": [], "tau": [], "base_position": [], "base_quat": []}
+    step_ns, engine_ns = [], []
+    clock = time.perf_counter_ns
     for c in map(command_arrays, sc["commands"]):
         for _ in range(sub):
+            t0 = clock()
             drv.apply(d, c)
+            t1 = clock()
             mujoco.mj_step(m, d)
+            t2 = clock()
+            step_ns.append(t2 - t0)
+            engine_ns.append(t2 - t1)
         out["q"].append(drv.q(d))
         out["tau"].append(drv.tau.tolist())
         if sc["pinned"]:
@@ -156,6 +164,9 @@ def play(mjcf, sc):
         else:
             out["base_position"].append([float(x) for x in d.qpos[0:3]])
             out["base_quat"].append([float(x) for x in d.qpos[3:7]])
+    if step_ns:
+        out["step_us"] = sorted(step_ns)[len(step_ns) // 2] / 1e3
+        out["engine_step_us"] = sorted(engine_ns)[len(engine_ns) // 2] / 1e3
     return out
 
 

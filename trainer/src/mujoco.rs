@@ -111,6 +111,14 @@ pub struct Trajectory {
     pub base_position: Vec<[f64; 3]>,
     /// Pelvis orientation (w, x, y, z).
     pub base_quat: Vec<[f64; 4]>,
+    /// Median wall time of one physics step with the drivers' PD, µs (the
+    /// engine's step alone in `engine_step_us`), on the machine that played it.
+    #[serde(default)]
+    pub step_us: Option<f64>,
+    /// Median wall time of the engine's step alone (`mj_step`), µs, where the
+    /// engine reports it separately.
+    #[serde(default)]
+    pub engine_step_us: Option<f64>,
 }
 
 /// Why the cross-check failed.
@@ -335,7 +343,10 @@ pub fn run_rapier(s: &Scenario) -> Trajectory {
         tau: Vec::new(),
         base_position: Vec::new(),
         base_quat: Vec::new(),
+        step_us: None,
+        engine_step_us: None,
     };
+    let mut times = Vec::with_capacity(s.commands.len() * steps);
     for c in &s.commands {
         world.set_commands(&std::array::from_fn(|t| MotorCommand {
             q: c.q[t],
@@ -345,7 +356,9 @@ pub fn run_rapier(s: &Scenario) -> Trajectory {
             tau_ff: c.tau_ff[t],
         }));
         for _ in 0..steps {
+            let t0 = std::time::Instant::now();
             world.step();
+            times.push(t0.elapsed().as_secs_f64() * 1e6);
         }
         out.q
             .push(world.joint_positions().iter().map(|v| *v as f64).collect());
@@ -356,7 +369,32 @@ pub fn run_rapier(s: &Scenario) -> Trajectory {
         let r = b.rotation;
         out.base_quat.push([r.w, r.i, r.j, r.k]);
     }
+    times.sort_by(f64::total_cmp);
+    out.step_us = times.get(times.len() / 2).copied();
     out
+}
+
+/// Standing on both feet in the default pose with the standing gains, `ticks`
+/// ticks of 5 ms, MuJoCo stepping every `physics_dt` s (rapier: one 5 ms step
+/// per tick) — the physics benchmark: the same robot and PD in both engines.
+pub fn standing(ticks: usize, physics_dt: f64) -> Scenario {
+    let model = Model::builtin_g1();
+    let cfg = WorldConfig {
+        gains: G1World::standing_gains(),
+        ..WorldConfig::default()
+    };
+    let q0 = DEFAULT_POSE.map(f64::from);
+    let world = G1World::new(&model, &cfg, &q0);
+    let mut s = scenario_at(
+        format!("standing, {ticks} ticks"),
+        &world,
+        &cfg,
+        false,
+        &q0,
+        vec![hold(&DEFAULT_POSE, &cfg.gains); ticks],
+    );
+    s.physics_dt = physics_dt;
+    s
 }
 
 /// Plays `scenarios` in MuJoCo on `mjcf` (one Python process for all).
