@@ -116,18 +116,24 @@ fn exp_f64(x: f64) -> f64 {
         (kf - 0.5) as i64
     };
     let r = x - k as f64 * LN2;
-    let sum = 1.0
-        + r * (1.0
+    let sum = exp_taylor(r);
+    // 2^k by building the exponent bits (k is within the normal range here).
+    let two_k = f64::from_bits(((k + 1023) as u64) << 52);
+    sum * two_k
+}
+
+/// `e^r` for `|r| ≤ ln 2 / 2`: Taylor to r⁹ in Horner form.
+#[inline(always)]
+fn exp_taylor(r: f64) -> f64 {
+    1.0 + r
+        * (1.0
             + r * (1.0 / 2.0
                 + r * (1.0 / 6.0
                     + r * (1.0 / 24.0
                         + r * (1.0 / 120.0
                             + r * (1.0 / 720.0
                                 + r * (1.0 / 5040.0
-                                    + r * (1.0 / 40320.0 + r * (1.0 / 362880.0)))))))));
-    // 2^k by building the exponent bits (k is within the normal range here).
-    let two_k = f64::from_bits(((k + 1023) as u64) << 52);
-    sum * two_k
+                                    + r * (1.0 / 40320.0 + r * (1.0 / 362880.0)))))))))
 }
 
 /// ELU with α = 1.
@@ -163,15 +169,7 @@ pub(crate) fn elu_lane(x: f32) -> f32 {
     let floor = if nearest > y { nearest - 1.0 } else { nearest };
     let k = -floor;
     let r = xd - k * LN2;
-    let sum = 1.0
-        + r * (1.0
-            + r * (1.0 / 2.0
-                + r * (1.0 / 6.0
-                    + r * (1.0 / 24.0
-                        + r * (1.0 / 120.0
-                            + r * (1.0 / 720.0
-                                + r * (1.0 / 5040.0
-                                    + r * (1.0 / 40320.0 + r * (1.0 / 362880.0)))))))));
+    let sum = exp_taylor(r);
     // 2^k: k + 1023 (in 872..=1023) sits in the low mantissa bits of
     // (k + 1023) + 2⁵², shifted up into the exponent field.
     let two_k = f64::from_bits(((k + 1023.0) + 4_503_599_627_370_496.0).to_bits() << 52);
@@ -190,6 +188,51 @@ pub fn normalize(obs: &[f32], mean: &[f32], std: &[f32], out: &mut [f32]) {
     }
 }
 
+/// `Err` naming `what` unless `found == expected`.
+pub(crate) fn check(what: &'static str, found: usize, expected: usize) -> Result<(), ShapeError> {
+    if found == expected {
+        Ok(())
+    } else {
+        Err(ShapeError {
+            what,
+            found,
+            expected,
+        })
+    }
+}
+
+/// Between 1 and [`MAX_LAYERS`] linear layers.
+pub(crate) fn check_widths(widths: &[usize]) -> Result<(), ShapeError> {
+    if widths.len() < 2 || widths.len() > MAX_LAYERS + 1 {
+        return Err(ShapeError {
+            what: "layer widths",
+            found: widths.len(),
+            expected: 2,
+        });
+    }
+    Ok(())
+}
+
+/// The input, output and scratch sizes a forward pass needs.
+pub(crate) fn check_io(
+    widths: &[usize],
+    input: &[f32],
+    scratch: &[f32],
+    scratch_needed: usize,
+    out: &[f32],
+) -> Result<(), ShapeError> {
+    check("input", input.len(), widths[0])?;
+    check("output", out.len(), widths[widths.len() - 1])?;
+    if scratch.len() < scratch_needed {
+        return Err(ShapeError {
+            what: "scratch",
+            found: scratch.len(),
+            expected: scratch_needed,
+        });
+    }
+    Ok(())
+}
+
 /// Runs the MLP: `input` (`widths[0]`) → `out` (`widths[last]`), hidden layers
 /// with `activation`, using `scratch` (at least [`scratch_len`] values). Never
 /// allocates; checks every size first and fails without touching `out` on a mismatch.
@@ -201,35 +244,10 @@ pub fn forward(
     scratch: &mut [f32],
     out: &mut [f32],
 ) -> Result<(), ShapeError> {
-    let check = |what, found, expected| {
-        if found == expected {
-            Ok(())
-        } else {
-            Err(ShapeError {
-                what,
-                found,
-                expected,
-            })
-        }
-    };
-    if widths.len() < 2 || widths.len() > MAX_LAYERS + 1 {
-        return Err(ShapeError {
-            what: "layer widths",
-            found: widths.len(),
-            expected: 2,
-        });
-    }
+    check_widths(widths)?;
     check("parameters", params.len(), param_count(widths))?;
-    check("input", input.len(), widths[0])?;
-    check("output", out.len(), widths[widths.len() - 1])?;
+    check_io(widths, input, scratch, scratch_len(widths), out)?;
     let need = scratch_len(widths);
-    if scratch.len() < need {
-        return Err(ShapeError {
-            what: "scratch",
-            found: scratch.len(),
-            expected: need,
-        });
-    }
     let half = need / 2;
     let (buf_a, rest) = scratch.split_at_mut(half);
     let buf_b = &mut rest[..half];

@@ -20,7 +20,7 @@
 //! [`Kernel::Portable`] computes the same with a correctly rounded software
 //! `fma`, and every kernel is tested bit-equal to it.
 
-use super::{Activation, MAX_LAYERS, ShapeError, param_count};
+use super::{Activation, ShapeError, check, check_io, check_widths, param_count};
 
 /// Outputs per panel (a multiple of every kernel's lane count).
 pub const PANEL: usize = 64;
@@ -153,29 +153,6 @@ impl Kernel {
     }
 }
 
-fn check(what: &'static str, found: usize, expected: usize) -> Result<(), ShapeError> {
-    if found == expected {
-        Ok(())
-    } else {
-        Err(ShapeError {
-            what,
-            found,
-            expected,
-        })
-    }
-}
-
-fn check_widths(widths: &[usize]) -> Result<(), ShapeError> {
-    if widths.len() < 2 || widths.len() > MAX_LAYERS + 1 {
-        return Err(ShapeError {
-            what: "layer widths",
-            found: widths.len(),
-            expected: 2,
-        });
-    }
-    Ok(())
-}
-
 /// Repacks `params` (the file's layout, [`super`]) into `out` ([`packed_len`]
 /// values) in the panel layout above; padding is zero.
 pub fn pack(widths: &[usize], params: &[f32], out: &mut [f32]) -> Result<(), ShapeError> {
@@ -222,16 +199,8 @@ pub fn forward_packed(
 ) -> Result<(), ShapeError> {
     check_widths(widths)?;
     check("packed parameters", packed.len(), packed_len(widths))?;
-    check("input", input.len(), widths[0])?;
-    check("output", out.len(), widths[widths.len() - 1])?;
     let need = packed_scratch_len(widths);
-    if scratch.len() < need {
-        return Err(ShapeError {
-            what: "scratch",
-            found: scratch.len(),
-            expected: need,
-        });
-    }
+    check_io(widths, input, scratch, need, out)?;
     let (buf_a, rest) = scratch.split_at_mut(need / 2);
     let buf_b = &mut rest[..need / 2];
     let n_layers = widths.len() - 1;
