@@ -122,7 +122,7 @@ fn main() {
     );
     // The runtime's forward (normalisation + packed MLP), each kernel this CPU has.
     let obs: [f32; OBS_DIM] = std::array::from_fn(|i| input[i]);
-    let detected = Kernel::detect();
+    let detected = FrozenPolicy::from_bytes(&bytes).unwrap().kernel();
     for kernel in Kernel::available().into_iter().flatten() {
         let mut policy = FrozenPolicy::from_bytes(&bytes)
             .unwrap()

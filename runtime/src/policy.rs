@@ -39,10 +39,10 @@ pub struct FrozenPolicy {
     action_scale: f32,
     obs_mean: Vec<f32>,
     obs_std: Vec<f32>,
-    params: Vec<f32>,
-    /// `params` in the panel layout ([`packed`]), from `packed_at` on (64-byte aligned).
+    /// The file's parameters in the panel layout ([`packed`]) at
+    /// `packed_range` (64-byte aligned).
     packed: Vec<f32>,
-    packed_at: usize,
+    packed_range: std::ops::Range<usize>,
     kernel: Kernel,
     normalized: Vec<f32>,
     scratch: Vec<f32>,
@@ -108,9 +108,8 @@ impl FrozenPolicy {
             action_scale: view.action_scale,
             obs_mean,
             obs_std,
-            params,
             packed: packed_buf,
-            packed_at,
+            packed_range: packed_at..packed_at + n_packed,
             kernel: Kernel::detect(),
             normalized: vec![0.0; OBS_DIM],
             scratch,
@@ -167,22 +166,16 @@ impl FrozenPolicy {
         self
     }
 
-    /// The network's parameters in the policy file's layout.
-    pub fn params(&self) -> &[f32] {
-        &self.params
-    }
-
     /// The actor mean for one observation: normalise with the file's mean and
     /// std, then the MLP on the packed weights. Allocation-free.
     pub fn act(&mut self, obs: &[f32; OBS_DIM], action: &mut [f32; ACTION_DIM]) {
         mlp::normalize(obs, &self.obs_mean, &self.obs_std, &mut self.normalized);
-        let n = packed::packed_len(&self.widths);
         // Sizes were verified at load; a mismatch here is impossible by construction.
         let shapes_ok = packed::forward_packed(
             self.kernel,
             &self.widths,
             self.activation,
-            &self.packed[self.packed_at..self.packed_at + n],
+            &self.packed[self.packed_range.clone()],
             &self.normalized,
             &mut self.scratch,
             action,

@@ -246,8 +246,8 @@ pub fn forward(
 ) -> Result<(), ShapeError> {
     check_widths(widths)?;
     check("parameters", params.len(), param_count(widths))?;
-    check_io(widths, input, scratch, scratch_len(widths), out)?;
     let need = scratch_len(widths);
+    check_io(widths, input, scratch, need, out)?;
     let half = need / 2;
     let (buf_a, rest) = scratch.split_at_mut(half);
     let buf_b = &mut rest[..half];

@@ -3,7 +3,7 @@
 //! minibatch, the batched forward alone, and batch-1 inference through the
 //! shared allocation-free forward the runtime uses.
 //!
-//! `cargo bench -p bk-trainer --bench nn` (set MATMUL_NUM_THREADS to pin threads).
+//! `cargo bench -p bk-trainer --bench nn` (set RAYON_NUM_THREADS to pin threads).
 
 use bk_shared::action::ACTION_DIM;
 use bk_shared::mlp::{Activation, forward, scratch_len};

@@ -240,11 +240,8 @@ pub fn pinned_step(t: usize) -> Scenario {
     )
 }
 
-/// The robot standing on both feet under load, free, every joint holding with
-/// [`G1World::standing_gains`] (the table's cannot hold it): after 0.3 s both
-/// knees bend by 0.2 rad, hips and ankles by −0.1 (a squat carried by the
-/// support legs and the soles' ground contact); 1.5 s (300 ticks).
-pub fn squat_under_load() -> Scenario {
+/// The G1 on both feet in the default pose, free, with the standing gains.
+fn on_both_feet() -> (WorldConfig, [f64; NUM_JOINTS], G1World) {
     let model = Model::builtin_g1();
     let cfg = WorldConfig {
         gains: G1World::standing_gains(),
@@ -252,6 +249,15 @@ pub fn squat_under_load() -> Scenario {
     };
     let q0 = DEFAULT_POSE.map(f64::from);
     let world = G1World::new(&model, &cfg, &q0);
+    (cfg, q0, world)
+}
+
+/// The robot standing on both feet under load, free, every joint holding with
+/// [`G1World::standing_gains`] (the table's cannot hold it): after 0.3 s both
+/// knees bend by 0.2 rad, hips and ankles by −0.1 (a squat carried by the
+/// support legs and the soles' ground contact); 1.5 s (300 ticks).
+pub fn squat_under_load() -> Scenario {
+    let (cfg, q0, world) = on_both_feet();
     let mut squat = DEFAULT_POSE;
     for (t, d) in [
         (0, -0.1),
@@ -378,13 +384,7 @@ pub fn run_rapier(s: &Scenario) -> Trajectory {
 /// ticks of 5 ms, MuJoCo stepping every `physics_dt` s (rapier: one 5 ms step
 /// per tick) — the physics benchmark: the same robot and PD in both engines.
 pub fn standing(ticks: usize, physics_dt: f64) -> Scenario {
-    let model = Model::builtin_g1();
-    let cfg = WorldConfig {
-        gains: G1World::standing_gains(),
-        ..WorldConfig::default()
-    };
-    let q0 = DEFAULT_POSE.map(f64::from);
-    let world = G1World::new(&model, &cfg, &q0);
+    let (cfg, q0, world) = on_both_feet();
     let mut s = scenario_at(
         format!("standing, {ticks} ticks"),
         &world,

@@ -6,20 +6,20 @@
 //! gradient-norm clip.
 //!
 //! Why hand-written (measured, `cargo bench -p bk-trainer --bench nn`, and the
-//! notes of issue 5): on this 2-core machine a manual MLP over `matrixmultiply`
-//! trains a 4,096-sample minibatch 2–3× faster than burn or candle, builds in
+//! notes of issue 5): on this 2-core machine a manual MLP over an SGEMM
+//! (then `matrixmultiply`) trained a 4,096-sample minibatch 2–3× faster than burn or candle, builds in
 //! seconds, and its parameters *are* the policy file's weight section — no
 //! conversion. The hidden activation is the shared [`bk_shared::mlp::elu`], so the
 //! trainer's forward pass equals the runtime's to rounding (tested to 1e-5).
 
 use bk_shared::mlp::{elu_in_place, param_count};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 /// Rows of a batch per parallel block: the forward and backward passes split
 /// a batch into blocks of this many rows, one task each (fixed, so results do
 /// not depend on the number of threads).
 const BLOCK_ROWS: usize = 512;
-use serde::{Deserialize, Serialize};
 
 /// `C = A·B` (`beta` 0) or `C += A·B` (`beta` 1) with explicit strides: `A` is
 /// `m × k`, `B` is `k × n`, `C` is `m × n`.

@@ -97,11 +97,20 @@ impl Kernel {
         }
     }
 
+    /// The kernel `detect` stored (only codes of kernels it found here are ever
+    /// stored, so no CPUID again); `None` before the first detection.
     fn from_code(code: u8) -> Option<Kernel> {
-        Kernel::available()
-            .into_iter()
-            .flatten()
-            .find(|k| k.code() == code && code != 0)
+        let kind = match code {
+            1 => KernelKind::Portable,
+            #[cfg(target_arch = "x86_64")]
+            2 => KernelKind::Avx2,
+            #[cfg(target_arch = "x86_64")]
+            3 => KernelKind::Avx512,
+            #[cfg(target_arch = "aarch64")]
+            4 => KernelKind::Neon,
+            _ => return None,
+        };
+        Some(Kernel(kind))
     }
 
     /// [`super::elu`] of every value in place, bit-identical in every kernel
