@@ -362,6 +362,21 @@ pub fn evaluate_policy(
     contexts: &[crate::sim::Context],
     velocity_scale: f32,
 ) -> Result<Vec<Episode>, PriorError> {
+    let off = crate::sim::Randomisation::off();
+    evaluate_policy_varied(bytes, task, contexts, velocity_scale, &off, 0)
+}
+
+/// As [`evaluate_policy`] on robots, balls and sensors drawn from
+/// `randomisation` as in training (episode `i`'s draw seeded by `seed` and
+/// `i`; observation noise included): how robust the policy is.
+pub fn evaluate_policy_varied(
+    bytes: &[u8],
+    task: &Arc<KickTask>,
+    contexts: &[crate::sim::Context],
+    velocity_scale: f32,
+    randomisation: &crate::sim::Randomisation,
+    seed: u64,
+) -> Result<Vec<Episode>, PriorError> {
     use crate::sim::KickEnv;
     use bk_shared::mlp::normalize;
     use bk_shared::mlp::packed::{Kernel, forward_packed, pack, packed_len, packed_scratch_len};
@@ -381,14 +396,19 @@ pub fn evaluate_policy(
     let mut packed = vec![0.0; packed_len(&widths)];
     pack(&widths, &params, &mut packed).map_err(|e| PriorError::Export(e.to_string()))?;
     let kernel = Kernel::detect();
+    let steps = task.episode_end() - task.window.0;
     Ok(contexts
         .par_iter()
-        .map(|c| {
-            let mut env = KickEnv::reset_with(task.clone(), *c, velocity_scale);
+        .enumerate()
+        .map(|(i, c)| {
+            let mut rng =
+                crate::rng::SplitMix64::new(seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            let v = randomisation.sample(&mut rng, task.model.bodies.len(), &task.ball, steps);
+            let mut env = KickEnv::reset_varied(task.clone(), *c, velocity_scale, v);
             let mut scratch = vec![0.0; packed_scratch_len(&widths)];
             let mut norm = vec![0.0; OBS_DIM];
             let end = loop {
-                let o = env.observation();
+                let o = env.noisy_observation();
                 normalize(&o, &mean, &std, &mut norm);
                 let mut a = [0.0f32; ACTION_DIM];
                 let run = forward_packed(

@@ -561,6 +561,25 @@ fn prior_export_and_play_end_to_end() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(text.contains("4 episodes: right foot first"), "{text}");
+    // on training's randomisation, from rest: seeded, so the same twice
+    let varied = [
+        "play",
+        "--policy",
+        policy.to_str().unwrap(),
+        "--contexts",
+        "2",
+        "--at-rest",
+        "--randomisation",
+        "on",
+        "--seed",
+        "5",
+    ];
+    let first = succeeds(&varied);
+    assert!(first.contains("2 episodes: right foot first"), "{first}");
+    assert_eq!(first, succeeds(&varied));
+    let out = bk_train(&["play", "--policy", "x.bkp", "--randomisation", "some"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("possible values: on, off"));
     // the responses file is what `score` reads
     let out = bk_train(&["score", "--responses", csv.to_str().unwrap()]);
     assert!(

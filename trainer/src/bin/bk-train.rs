@@ -270,6 +270,11 @@ enum Command {
         /// robot) instead of with the reference's joint velocities.
         #[arg(long)]
         at_rest: bool,
+        /// Evaluate on the nominal robot (`off`) or on robots, balls and
+        /// sensors drawn as in training (`on`: friction, masses, gains,
+        /// 0–20 ms action latency, pushes, noise), seeded by `--seed`.
+        #[arg(long, default_value = "off", value_parser = ["on", "off"])]
+        randomisation: String,
     },
     /// Play a kick reference through PD in the simulated world (pelvis pinned: no
     /// policy balances the robot yet) and report the kick's response and the
@@ -1027,6 +1032,7 @@ fn play_cmd(
     responses: Option<&std::path::Path>,
     png: Option<&std::path::Path>,
     at_rest: bool,
+    randomisation: &bk_trainer::sim::Randomisation,
 ) -> Result<()> {
     use bk_trainer::adaptation::{responses_csv, scored_response};
     use bk_trainer::rise::Response;
@@ -1034,8 +1040,9 @@ fn play_cmd(
     let task = bk_trainer::imitation::default_task();
     let bank = bk_trainer::sim::Context::bank(contexts, seed, 0.05);
     let scale = if at_rest { 0.0 } else { 1.0 };
-    let episodes = bk_trainer::prior::evaluate_policy(&bytes, &task, &bank, scale)
-        .with_context(|| format!("{}", policy.display()))?;
+    let episodes =
+        bk_trainer::prior::evaluate_policy_varied(&bytes, &task, &bank, scale, randomisation, seed)
+            .with_context(|| format!("{}", policy.display()))?;
     println!("{}", bk_trainer::prior::summary(&episodes));
     if let Some(path) = responses {
         let r = task.ball.ball.radius;
@@ -1142,6 +1149,7 @@ fn main() -> Result<()> {
             responses,
             png,
             at_rest,
+            randomisation: r,
         } => play_cmd(
             &policy,
             contexts,
@@ -1149,6 +1157,7 @@ fn main() -> Result<()> {
             responses.as_deref(),
             png.as_deref(),
             at_rest,
+            &randomisation(&r),
         )?,
         Command::Kick {
             motion,

@@ -312,8 +312,6 @@ pub struct KickEnv {
     pub variation: Variation,
     /// Policy steps taken.
     pub steps: usize,
-    /// The action waiting to take effect (one step of latency).
-    pending_action: [f32; ACTION_DIM],
     /// Largest |q̇| / velocity limit over the joints during the last policy step.
     pub peak_speed_ratio: f32,
     noise_rng: SplitMix64,
@@ -390,7 +388,6 @@ impl KickEnv {
             done: None,
             context,
             steps: 0,
-            pending_action: [0.0; ACTION_DIM],
             peak_speed_ratio: 0.0,
             noise_rng: SplitMix64::new(variation.noise_seed),
             noise: [0.0; OBS_DIM],
@@ -461,9 +458,10 @@ impl KickEnv {
         o
     }
 
-    /// One policy step: targets = reference frame + 0.25 · action (the action
-    /// of the step before with one step of latency), then four physics steps
-    /// (a push, if this episode has one now, changes the base velocity first).
+    /// One policy step: targets = reference frame + 0.25 · action, then four
+    /// physics steps; with action latency the drivers keep the previous
+    /// targets for the episode's first `action_delay` physics steps (a push, if
+    /// this episode has one now, changes the base velocity first).
     /// Returns the termination, if the episode ended.
     pub fn step(&mut self, action: &[f32; ACTION_DIM]) -> Option<Termination> {
         if self.done.is_some() {
@@ -473,16 +471,13 @@ impl KickEnv {
             self.done = Some(Termination::NonFiniteAction);
             return self.done;
         }
-        let applied = if self.variation.action_delay > 0 {
-            std::mem::replace(&mut self.pending_action, *action)
-        } else {
-            *action
-        };
+        // Action latency: the drivers keep the previous command for the
+        // episode's first `delay` physics steps of this policy step.
         let k = self.task.reference_frame(self.frame);
         let origin: [f32; NUM_JOINTS] = self.task.motion.frames[k].q.map(|x| x as f32);
         let mut targets = [0.0; NUM_JOINTS];
-        joint_targets(&applied, &origin, DEFAULT_ACTION_SCALE, &mut targets);
-        self.world.set_targets(&targets);
+        joint_targets(action, &origin, DEFAULT_ACTION_SCALE, &mut targets);
+        let delay = self.variation.action_delay.min(DECIMATION);
         if let Some((at, dv)) = self.variation.push
             && at == self.steps
         {
@@ -490,12 +485,18 @@ impl KickEnv {
         }
         let drives = *self.world.drives();
         let mut peak = 0.0f32;
-        for _ in 0..DECIMATION {
+        for i in 0..DECIMATION {
+            if i == delay {
+                self.world.set_targets(&targets);
+            }
             self.world.step();
             let dq = self.world.joint_velocities();
             for (v, d) in dq.iter().zip(&drives) {
                 peak = peak.max(v.abs() / d.velocity_limit);
             }
+        }
+        if delay == DECIMATION {
+            self.world.set_targets(&targets);
         }
         self.peak_speed_ratio = peak;
         self.prev_action = *action;
@@ -846,28 +847,52 @@ mod actuator_task_tests {
     }
 
     #[test]
-    fn a_delayed_action_takes_effect_one_step_late() {
+    fn a_delayed_action_takes_effect_its_physics_steps_late() {
         let t = task();
         let c = Context {
             ball_offset: [0.0; 2],
         };
-        let mut v = Variation::nominal(t.model.bodies.len(), &t.ball);
-        v.action_delay = 1;
-        let mut late = KickEnv::reset_varied(t.clone(), c, 0.0, v);
         let mut a = [0.0f32; ACTION_DIM];
         a[22] = 1.0;
-        late.step(&a);
-        // the driver still has the reference's target: the zero action before
-        let origin = t.motion.frames[t.window.0].q[22] as f32;
-        assert!((late.world.commands()[22].q - origin).abs() < 1e-6);
-        late.step(&a);
-        let origin = t.motion.frames[t.window.0 + 1].q[22] as f32;
-        assert!((late.world.commands()[22].q - (origin + 0.25)).abs() < 1e-6);
-        // without latency it takes effect at once
+        let first = t.motion.frames[t.window.0].q.map(|x| x as f32);
+        let mut target = [0.0; NUM_JOINTS];
+        joint_targets(&a, &first, DEFAULT_ACTION_SCALE, &mut target);
+        assert!((target[22] - (first[22] + 0.25)).abs() < 1e-6);
+        for delay in 0..=DECIMATION {
+            let mut v = Variation::nominal(t.model.bodies.len(), &t.ball);
+            v.action_delay = delay;
+            let mut late = KickEnv::reset_varied(t.clone(), c, 0.0, v);
+            // by hand: `delay` physics steps on the targets the world had,
+            // then the new ones
+            let mut by_hand = KickEnv::reset_with(t.clone(), c, 0.0);
+            for i in 0..DECIMATION {
+                if i == delay {
+                    by_hand.world.set_targets(&target);
+                }
+                by_hand.world.step();
+            }
+            late.step(&a);
+            assert_eq!(
+                late.world.joint_positions(),
+                by_hand.world.joint_positions(),
+                "{delay}"
+            );
+            assert_eq!(late.world.base_pose(), by_hand.world.base_pose(), "{delay}");
+            // after the step the driver has the new command
+            assert!(
+                (late.world.commands()[22].q - target[22]).abs() < 1e-6,
+                "{delay}"
+            );
+        }
+        // a whole policy step late: the first step still ran on the old targets
+        let mut v = Variation::nominal(t.model.bodies.len(), &t.ball);
+        v.action_delay = DECIMATION;
+        let mut late = KickEnv::reset_varied(t.clone(), c, 0.0, v);
         let mut now = KickEnv::reset_with(t.clone(), c, 0.0);
-        now.step(&a);
-        let origin = t.motion.frames[t.window.0].q[22] as f32;
-        assert!((now.world.commands()[22].q - (origin + 0.25)).abs() < 1e-6);
+        let zero = [0.0f32; ACTION_DIM];
+        now.step(&zero);
+        late.step(&a);
+        assert_eq!(late.world.joint_positions(), now.world.joint_positions());
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! Domain randomisation, as ASAP and unitree_rl_gym do it: per episode, the
 //! ground's friction, the links' masses and the pelvis's and torso's centres of
-//! mass, the drivers' gain and the motors' strength scales, one policy step of
-//! action latency, pushes, the ball's mass, radius and restitution; per policy
+//! mass, the drivers' gain and the motors' strength scales, action latency of
+//! zero to one policy step, pushes, the ball's mass, radius and restitution; per policy
 //! step, observation noise. Every range is in [`Randomisation`] (part of a
 //! run's config), each can be switched off, and every draw comes from the
 //! environment's seeded generator: same seed, same episodes.
@@ -15,7 +15,7 @@
 //! | pelvis / torso CoM | ±2 cm per axis | ASAP ±10 cm; narrower (the kick is on one foot) |
 //! | kp, kd | ×0.75–1.25 per joint | ASAP |
 //! | motor strength | ×0.9–1.1 per joint | unitree_rl_gym / legged_gym `motor_strength` |
-//! | action latency | 0 or 1 policy step (20 ms), half the episodes each | ASAP 0–2 steps |
+//! | action latency | 0–4 physics steps (0–20 ms, one policy step), uniform | ASAP 0–2 steps; a policy trained on 0 or 20 ms only learnt to rely on the 20 ms and fell without it |
 //! | push | one base-velocity kick ≤ 0.3 m/s (horizontal) at a random step, in half the episodes | ASAP ≤ 1 m/s every 5–10 s |
 //! | ball mass, radius | 0.41–0.45 kg, 0.108–0.111 m | IFAB Law 2 (`../shared/data/kick-calibration`) |
 //! | ball restitution | e₀ ± 0.05 | within the boot–ball COR spread of the calibration data |
@@ -48,8 +48,10 @@ pub struct Randomisation {
     pub kd_scale: Option<Range>,
     /// Scale on the torque each motor gives (per joint).
     pub motor_strength: Option<Range>,
-    /// Fraction of episodes whose actions take effect one policy step late.
-    pub action_delay_fraction: Option<f64>,
+    /// Action latency: the physics steps (`WorldConfig::dt`, 5 ms) by
+    /// which each new action is late, drawn per episode uniformly from
+    /// this inclusive range ([`super::env::DECIMATION`] steps: one policy step).
+    pub action_delay_steps: Option<(usize, usize)>,
     /// Push: fraction of episodes pushed once, largest horizontal base-velocity change, m/s.
     pub push: Option<(f64, f64)>,
     /// Ball mass, kg.
@@ -71,7 +73,7 @@ impl Default for Randomisation {
             kp_scale: Some((0.75, 1.25)),
             kd_scale: Some((0.75, 1.25)),
             motor_strength: Some((0.9, 1.1)),
-            action_delay_fraction: Some(0.5),
+            action_delay_steps: Some((0, super::env::DECIMATION)),
             push: Some((0.5, 0.3)),
             ball_mass: Some((0.41, 0.45)),
             ball_radius: Some((0.108, 0.111)),
@@ -91,7 +93,7 @@ impl Randomisation {
             kp_scale: None,
             kd_scale: None,
             motor_strength: None,
-            action_delay_fraction: None,
+            action_delay_steps: None,
             push: None,
             ball_mass: None,
             ball_radius: None,
@@ -126,7 +128,13 @@ impl Randomisation {
         let kd: [f32; NUM_JOINTS] = std::array::from_fn(|_| u(self.kd_scale, 1.0) as f32);
         let strength: [f32; NUM_JOINTS] =
             std::array::from_fn(|_| u(self.motor_strength, 1.0) as f32);
-        let delayed = u(Some((0.0, 1.0)), 0.0) < self.action_delay_fraction.unwrap_or(0.0);
+        let action_delay = match self.action_delay_steps {
+            Some((a, b)) if b > a => {
+                (a + (u(Some((0.0, (b - a + 1) as f64)), 0.0) as usize)).min(b)
+            }
+            Some((a, _)) => a,
+            None => 0,
+        };
         let push = match self.push {
             Some((fraction, max)) if u(Some((0.0, 1.0)), 0.0) < fraction => {
                 let step = (u(Some((0.0, steps as f64)), 0.0) as usize).min(steps);
@@ -153,7 +161,7 @@ impl Randomisation {
             kp,
             kd,
             strength,
-            action_delay: delayed as usize,
+            action_delay,
             push,
             ball,
             noise: self.observation_noise,
@@ -177,7 +185,8 @@ pub struct Variation {
     pub kd: [f32; NUM_JOINTS],
     /// Per-joint motor strength.
     pub strength: [f32; NUM_JOINTS],
-    /// Policy steps by which actions are late (0 or 1).
+    /// Physics steps by which each new action is late (at most
+    /// [`super::env::DECIMATION`]: one policy step).
     pub action_delay: usize,
     /// The push: at which policy step, the horizontal base-velocity change (m/s).
     pub push: Option<(usize, [f32; 2])>,
@@ -219,6 +228,7 @@ impl Variation {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::env::DECIMATION;
 
     #[test]
     fn same_seed_same_draw_and_every_draw_inside_its_range() {
@@ -228,7 +238,7 @@ mod tests {
         let b = r.sample(&mut SplitMix64::new(7), 24, &ball, 100);
         assert_eq!(a, b);
         let mut rng = SplitMix64::new(1);
-        let mut delayed = 0;
+        let mut delays = [0; DECIMATION + 1];
         let mut pushed = 0;
         for _ in 0..500 {
             let v = r.sample(&mut rng, 24, &ball, 100);
@@ -240,14 +250,15 @@ mod tests {
             assert!((0.41..=0.45).contains(&v.ball.ball.mass));
             assert!((0.108..=0.111).contains(&v.ball.ball.radius));
             assert!((v.ball.contact.restitution - ball.contact.restitution).abs() <= 0.05);
-            delayed += v.action_delay;
+            assert!(v.action_delay <= DECIMATION);
+            delays[v.action_delay] += 1;
             if let Some((step, dv)) = v.push {
                 pushed += 1;
                 assert!(step <= 100 && (dv[0].hypot(dv[1]) as f64) <= 0.3 + 1e-6);
             }
         }
-        // about half delayed, about half pushed
-        assert!((200..300).contains(&delayed), "{delayed}");
+        // each latency about as often (0–20 ms in 5 ms steps), about half pushed
+        assert!(delays.iter().all(|n| (70..130).contains(n)), "{delays:?}");
         assert!((200..300).contains(&pushed), "{pushed}");
     }
 
