@@ -39,6 +39,10 @@ pub struct PriorConfig {
     /// optimiser state; iteration count reset to 0), instead of from scratch.
     #[serde(default)]
     pub init: Option<String>,
+    /// With `init`: the warm-started policy's action std is set to this
+    /// (every dimension; [`Ppo::set_action_std`]) instead of the checkpoint's.
+    #[serde(default)]
+    pub init_action_std: Option<f32>,
 }
 
 /// Why training failed.
@@ -176,6 +180,9 @@ pub fn train(
                     });
                 }
                 ppo.reconfigure(cfg.ppo.clone());
+                if let Some(std) = cfg.init_action_std {
+                    ppo.set_action_std(std);
+                }
                 ppo.iteration = 0;
                 ppo.rng = crate::rng::SplitMix64::new(cfg.ppo.seed);
                 ppo
@@ -276,6 +283,7 @@ pub(crate) fn tiny_config() -> PriorConfig {
         context_range: 0.05,
         randomisation: crate::sim::Randomisation::default(),
         init: None,
+        init_action_std: None,
     }
 }
 
@@ -350,6 +358,8 @@ pub struct Episode {
     pub end: crate::sim::Termination,
     /// The ball's flight after the first contact, to 20 m or the ground.
     pub flight: Option<crate::flight::Flight>,
+    /// Policy steps taken until `end` (50 Hz).
+    pub steps: usize,
 }
 
 /// Runs a frozen policy file (exactly as the runtime evaluates it: the shared
@@ -363,12 +373,15 @@ pub fn evaluate_policy(
     velocity_scale: f32,
 ) -> Result<Vec<Episode>, PriorError> {
     let off = crate::sim::Randomisation::off();
-    evaluate_policy_varied(bytes, task, contexts, velocity_scale, &off, 0)
+    evaluate_policy_varied(bytes, task, contexts, velocity_scale, &off, 0, 0.0)
 }
 
 /// As [`evaluate_policy`] on robots, balls and sensors drawn from
 /// `randomisation` as in training (episode `i`'s draw seeded by `seed` and
-/// `i`; observation noise included): how robust the policy is.
+/// `i`; observation noise included): how robust the policy is. With
+/// `action_std` > 0 each action gets independent Gaussian noise of that
+/// standard deviation (from the same seeded stream), as PPO's exploration
+/// adds in training: 0 runs the mean, as deployed.
 pub fn evaluate_policy_varied(
     bytes: &[u8],
     task: &Arc<KickTask>,
@@ -376,6 +389,7 @@ pub fn evaluate_policy_varied(
     velocity_scale: f32,
     randomisation: &crate::sim::Randomisation,
     seed: u64,
+    action_std: f32,
 ) -> Result<Vec<Episode>, PriorError> {
     use crate::sim::KickEnv;
     use bk_shared::mlp::normalize;
@@ -423,6 +437,11 @@ pub fn evaluate_policy_varied(
                 if run.is_err() {
                     break crate::sim::Termination::NonFiniteAction;
                 }
+                if action_std > 0.0 {
+                    for x in &mut a {
+                        *x += action_std * rng.normal() as f32;
+                    }
+                }
                 if let Some(t) = env.step(&a) {
                     break t;
                 }
@@ -432,6 +451,7 @@ pub fn evaluate_policy_varied(
                 response: env.response(),
                 end,
                 flight: env.flight(20.0),
+                steps: env.steps,
             }
         })
         .collect())

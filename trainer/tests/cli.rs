@@ -494,6 +494,8 @@ fn prior_export_and_play_end_to_end() {
         "12",
         "--minibatches",
         "2",
+        "--init-action-std",
+        "0.3",
     ]);
     assert!(
         out.status.success(),
@@ -501,6 +503,7 @@ fn prior_export_and_play_end_to_end() {
         String::from_utf8_lossy(&out.stderr)
     );
     let cfg = std::fs::read_to_string(tuned.join("config.json")).unwrap();
+    assert!(cfg.contains("\"init_action_std\": 0.3"), "{cfg}");
     assert!(
         cfg.contains("\"num_envs\": 8")
             && cfg.contains("\"ground_friction\": null")
@@ -512,6 +515,26 @@ fn prior_export_and_play_end_to_end() {
     assert!(cfg.contains("checkpoint.bkppo"), "{cfg}");
     let out = bk_train(&["prior", "--out", tuned.to_str().unwrap(), "--envs", "0"]);
     assert!(!out.status.success());
+    // the std is for warm starts only, and must be positive
+    let out = bk_train(&[
+        "prior",
+        "--out",
+        tuned.to_str().unwrap(),
+        "--init-action-std",
+        "0.3",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--init"));
+    let out = bk_train(&[
+        "prior",
+        "--out",
+        dir.join("neg").to_str().unwrap(),
+        "--init",
+        run.join("checkpoint.bkppo").to_str().unwrap(),
+        "--init-action-std=-1",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("expected a finite value > 0"));
     let out = bk_train(&[
         "prior",
         "--out",

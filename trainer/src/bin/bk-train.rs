@@ -159,6 +159,11 @@ enum Command {
         /// optimiser state (fine-tuning an earlier prior) instead of from scratch.
         #[arg(long, conflicts_with = "resume")]
         init: Option<PathBuf>,
+        /// With --init: set the policy's action std (exploration noise, every
+        /// joint) to this instead of the checkpoint's; a smaller one trains
+        /// the mean action the runtime runs more directly.
+        #[arg(long, requires = "init")]
+        init_action_std: Option<f32>,
         /// Domain randomisation: `on` or `off`.
         #[arg(long, default_value = "on", value_parser = ["on", "off"])]
         randomisation: String,
@@ -638,6 +643,7 @@ fn prior_cmd(
     seed: u64,
     resume: bool,
     init: Option<PathBuf>,
+    init_action_std: Option<f32>,
     randomisation_flag: &str,
     envs: Option<usize>,
     entropy_coef: Option<f32>,
@@ -662,6 +668,12 @@ fn prior_cmd(
         entropy_coef.is_finite() && entropy_coef >= 0.0,
         "--entropy-coef {entropy_coef}: expected a finite value ≥ 0"
     );
+    if let Some(std) = init_action_std {
+        anyhow::ensure!(
+            std.is_finite() && std > 0.0,
+            "--init-action-std {std}: expected a finite value > 0"
+        );
+    }
     let steps_per_env = steps_per_env.unwrap_or(ppo.steps_per_env);
     let minibatches = minibatches.unwrap_or(ppo.minibatches);
     anyhow::ensure!(steps_per_env > 0, "--steps-per-env must be at least 1");
@@ -684,6 +696,7 @@ fn prior_cmd(
         context_range: 0.05,
         randomisation: randomisation(randomisation_flag),
         init: init.map(|p| p.display().to_string()),
+        init_action_std,
     };
     let stop = stop_flag()?;
     let bar = bar(iterations);
@@ -1040,9 +1053,16 @@ fn play_cmd(
     let task = bk_trainer::imitation::default_task();
     let bank = bk_trainer::sim::Context::bank(contexts, seed, 0.05);
     let scale = if at_rest { 0.0 } else { 1.0 };
-    let episodes =
-        bk_trainer::prior::evaluate_policy_varied(&bytes, &task, &bank, scale, randomisation, seed)
-            .with_context(|| format!("{}", policy.display()))?;
+    let episodes = bk_trainer::prior::evaluate_policy_varied(
+        &bytes,
+        &task,
+        &bank,
+        scale,
+        randomisation,
+        seed,
+        0.0,
+    )
+    .with_context(|| format!("{}", policy.display()))?;
     println!("{}", bk_trainer::prior::summary(&episodes));
     if let Some(path) = responses {
         let r = task.ball.ball.radius;
@@ -1073,6 +1093,7 @@ fn main() -> Result<()> {
             seed,
             resume,
             init,
+            init_action_std,
             randomisation: r,
             envs,
             entropy_coef,
@@ -1086,6 +1107,7 @@ fn main() -> Result<()> {
             seed,
             resume,
             init,
+            init_action_std,
             &r,
             envs,
             entropy_coef,

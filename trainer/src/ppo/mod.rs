@@ -232,6 +232,19 @@ impl Ppo {
         self.config = config;
     }
 
+    /// Sets every action dimension's std to `std` (the policy's log-std
+    /// parameters to ln std, their optimiser moments to zero): fine-tuning a
+    /// checkpoint with less exploration, so that what PPO reinforces is
+    /// closer to the mean action the runtime runs.
+    pub fn set_action_std(&mut self, std: f32) {
+        let (a, b) = self.split();
+        for i in a..b {
+            self.params[i] = std.ln();
+            self.adam.m[i] = 0.0;
+            self.adam.v[i] = 0.0;
+        }
+    }
+
     /// The action std.
     pub fn action_std(&self) -> Vec<f32> {
         let (a, b) = self.split();

@@ -114,6 +114,32 @@ mod tests {
     }
 
     #[test]
+    fn set_action_std_resets_only_the_log_std_and_its_moments() {
+        let mut env = PointMass::new(32, 5);
+        let mut ppo = Ppo::new(small(), 6, 2);
+        ppo.iterate(&mut env);
+        let before = ppo.params.clone();
+        let (m, v) = (ppo.adam.m.clone(), ppo.adam.v.clone());
+        let a = ppo.actor.param_count();
+        assert!(ppo.action_std().iter().all(|s| (s - 0.8).abs() > 1e-6));
+        ppo.set_action_std(0.25);
+        let std = ppo.action_std();
+        assert_eq!(std.len(), 2);
+        assert!(std.iter().all(|s| (s - 0.25).abs() < 1e-6), "{std:?}");
+        for i in 0..ppo.params.len() {
+            if (a..a + 2).contains(&i) {
+                assert_eq!((ppo.adam.m[i], ppo.adam.v[i]), (0.0, 0.0));
+            } else {
+                assert_eq!(ppo.params[i], before[i]);
+                assert_eq!((ppo.adam.m[i], ppo.adam.v[i]), (m[i], v[i]));
+            }
+        }
+        // it trains on from there: the next update moves the std a little
+        ppo.iterate(&mut env);
+        assert!(ppo.action_std().iter().all(|s| (s - 0.25).abs() < 0.05));
+    }
+
+    #[test]
     fn resume_gives_the_same_bytes() {
         let dir = std::env::temp_dir().join(format!("bk-ppo-resume-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();

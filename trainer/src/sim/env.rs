@@ -360,8 +360,16 @@ impl KickEnv {
         let f = &task.motion.frames[frame];
         let mut world = if frame == task.window.0 && velocity_scale == 0.0 {
             // At rest in the window's first pose: as the gantry sets the robot
-            // down after the runtime's soft start, on both feet.
-            G1World::set_down_on_both_feet(&task.model, &task.world, &f.q, Some(&variation))
+            // down after the runtime's soft start, on both feet; the joints
+            // off the pose by the episode's start offsets, the drivers on it.
+            let mut q = f.q;
+            for (x, o) in q.iter_mut().zip(variation.start_offset) {
+                *x += o as f64;
+            }
+            let mut w =
+                G1World::set_down_on_both_feet(&task.model, &task.world, &q, Some(&variation));
+            w.set_targets(&f.q.map(|x| x as f32));
+            w
         } else {
             let tilt_only = heading_of(&f.root_rot).inverse() * f.root_rot;
             G1World::with_variation(&task.model, &task.world, &f.q, tilt_only, Some(&variation))
@@ -844,6 +852,31 @@ mod actuator_task_tests {
         let r = t.window_reference();
         assert_eq!(r.len(), t.window.1 - t.window.0 + 1);
         assert_eq!(*r.last().unwrap(), DEFAULT_POSE);
+    }
+
+    #[test]
+    fn a_rest_start_is_off_the_pose_by_its_offsets_with_the_drivers_on_it() {
+        let t = task();
+        let c = Context {
+            ball_offset: [0.0; 2],
+        };
+        let pose = t.motion.frames[t.window.0].q.map(|x| x as f32);
+        let mut v = Variation::nominal(t.model.bodies.len(), &t.ball);
+        v.start_offset = std::array::from_fn(|j| if j % 2 == 0 { 0.04 } else { -0.03 });
+        let env = KickEnv::reset_varied(t.clone(), c, 0.0, v.clone());
+        let q = env.world.joint_positions();
+        for j in 0..NUM_JOINTS {
+            assert!((q[j] - (pose[j] + v.start_offset[j])).abs() < 1e-4, "{j}");
+            assert!((env.world.commands()[j].q - pose[j]).abs() < 1e-6, "{j}");
+        }
+        // without offsets the start is the pose itself
+        let plain = KickEnv::reset_with(t.clone(), c, 0.0);
+        let q = plain.world.joint_positions();
+        assert!(q.iter().zip(&pose).all(|(a, b)| (a - b).abs() < 1e-4));
+        // a start with the reference's velocities ignores them
+        let moving = KickEnv::reset_varied(t.clone(), c, 1.0, v);
+        let q = moving.world.joint_positions();
+        assert!(q.iter().zip(&pose).all(|(a, b)| (a - b).abs() < 1e-4));
     }
 
     #[test]

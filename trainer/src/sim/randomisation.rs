@@ -20,6 +20,7 @@
 //! | ball mass, radius | 0.41–0.45 kg, 0.108–0.111 m | IFAB Law 2 (`../shared/data/kick-calibration`) |
 //! | ball restitution | e₀ ± 0.05 | within the boot–ball COR spread of the calibration data |
 //! | observation noise | uniform: q 0.01 rad, q̇ 0.5 rad/s, ω 0.2 rad/s, g 0.05, ball 1 cm / 0.1 m/s | ASAP's noise model (added before scaling), smaller |
+//! | start pose (rest starts) | each joint ±0.05 rad from the window's first pose, the drivers' targets on that pose | the gantry hands the policy the legs' sag under the soft start's gains: 0.06 rad (rapier), 0.08 rad (MuJoCo), `bk-sim2sim`'s hold gap |
 
 use super::BallSetup;
 use crate::rng::SplitMix64;
@@ -62,6 +63,11 @@ pub struct Randomisation {
     pub ball_restitution_offset: Option<f64>,
     /// Observation noise amplitudes (uniform ±): q, q̇, ω, g, ball position, ball velocity.
     pub observation_noise: Option<[f64; 6]>,
+    /// Rest starts: each joint this far (uniform ±, rad) from the start pose,
+    /// with the drivers still targeting the pose (as the gantry hands the
+    /// robot over, sagging under the soft start's gains).
+    #[serde(default)]
+    pub start_pose_noise: Option<f64>,
 }
 
 impl Default for Randomisation {
@@ -79,6 +85,7 @@ impl Default for Randomisation {
             ball_radius: Some((0.108, 0.111)),
             ball_restitution_offset: Some(0.05),
             observation_noise: Some([0.01, 0.5, 0.2, 0.05, 0.01, 0.1]),
+            start_pose_noise: Some(0.05),
         }
     }
 }
@@ -99,6 +106,7 @@ impl Randomisation {
             ball_radius: None,
             ball_restitution_offset: None,
             observation_noise: None,
+            start_pose_noise: None,
         }
     }
 
@@ -154,6 +162,12 @@ impl Randomisation {
             ball.contact.restitution =
                 (ball.contact.restitution + u(Some((-e, e)), 0.0)).clamp(0.0, 1.0);
         }
+        let noise_seed = rng.next_u64();
+        // Drawn last, and only when on: runs without it draw what they drew before.
+        let start_offset = match self.start_pose_noise {
+            Some(a) => std::array::from_fn(|_| ((2.0 * rng.uniform() - 1.0) * a) as f32),
+            None => [0.0; NUM_JOINTS],
+        };
         Variation {
             ground_friction,
             link_mass_scale,
@@ -165,7 +179,8 @@ impl Randomisation {
             push,
             ball,
             noise: self.observation_noise,
-            noise_seed: rng.next_u64(),
+            noise_seed,
+            start_offset,
         }
     }
 }
@@ -196,6 +211,8 @@ pub struct Variation {
     pub noise: Option<[f64; 6]>,
     /// Seed of the episode's observation noise.
     pub noise_seed: u64,
+    /// A rest start's joint offsets from the start pose, rad (joint-table order).
+    pub start_offset: [f32; NUM_JOINTS],
 }
 
 impl Variation {
@@ -251,6 +268,7 @@ mod tests {
             assert!((0.108..=0.111).contains(&v.ball.ball.radius));
             assert!((v.ball.contact.restitution - ball.contact.restitution).abs() <= 0.05);
             assert!(v.action_delay <= DECIMATION);
+            assert!(v.start_offset.iter().all(|o| o.abs() <= 0.05));
             delays[v.action_delay] += 1;
             if let Some((step, dv)) = v.push {
                 pushed += 1;
