@@ -49,3 +49,19 @@ fn the_shipped_kick_runs_through_the_runtime_against_mujoco() {
     sane(&r, 500);
     println!("{r}");
 }
+
+/// Issue 14's bar for the prior, in our engine: through the runtime's own
+/// controller and the gantry start, the shipped prior kicks with its right
+/// foot, no runtime fault, and stands on its own to the end (6 s: 1 s soft
+/// start and hold, then 5 s of policy).
+#[test]
+fn the_shipped_prior_kicks_and_stays_up_through_the_runtime_against_rapier() {
+    let prior = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/prior.bkp");
+    let r = run(&mut Rapier::new(), &prior, 1200).unwrap();
+    sane(&r, 1200);
+    assert_eq!(r.faults, 0, "{r}");
+    assert_eq!(r.first_foot, "right", "{r}");
+    assert!(r.foot_speed > 3.0, "{r}");
+    assert!(r.standing && r.final_pelvis.0 > 0.7, "{r}");
+    assert!(r.min_pelvis_height > 0.6, "{r}");
+}

@@ -722,11 +722,26 @@ fn prior_cmd(
     )?;
     bar.finish();
     let log = bk_trainer::prior::read_log(&out.join("log.csv"))?;
-    let series = |col: usize| log.iter().map(|r| (r[0], r[col])).collect::<Vec<_>>();
+    // Environments reset together, so single iterations see a few episodes or
+    // many: each point is a window of CURVE_WINDOW iterations, the rates
+    // weighted by the episodes that ended in it (column 4).
+    const CURVE_WINDOW: usize = 10;
+    let series = |col: usize, weighted: bool| {
+        log.chunks(CURVE_WINDOW)
+            .filter_map(|w| {
+                let weight = |r: &Vec<f64>| if weighted { r[4] } else { 1.0 };
+                let total: f64 = w.iter().map(weight).sum();
+                (total > 0.0).then(|| {
+                    let x = w[w.len() - 1][0];
+                    (x, w.iter().map(|r| weight(r) * r[col]).sum::<f64>() / total)
+                })
+            })
+            .collect::<Vec<_>>()
+    };
     let png = out.join("curve.png");
-    bk_trainer::plot::curves(&[series(1), series(5), series(7)], &png)?;
+    bk_trainer::plot::curves(&[series(1, false), series(5, true), series(7, true)], &png)?;
     println!(
-        "{} iterations; checkpoint {}; curve {} (orange: mean reward, blue: right-foot-first %, green: fall %, each scaled to its range)",
+        "{} iterations; checkpoint {}; curve {} (per {CURVE_WINDOW} iterations: orange mean reward, blue right-foot-first %, green fall % of the episodes that ended; each scaled to its range)",
         ppo.iteration,
         out.join("checkpoint.bkppo").display(),
         png.display()
