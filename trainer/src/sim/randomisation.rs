@@ -20,6 +20,7 @@
 //! | ball mass, radius | 0.41–0.45 kg, 0.108–0.111 m | IFAB Law 2 (`../shared/data/kick-calibration`) |
 //! | ball restitution | e₀ ± 0.05 | within the boot–ball COR spread of the calibration data |
 //! | observation noise | uniform: q 0.01 rad, q̇ 0.5 rad/s, ω 0.2 rad/s, g 0.05, ball 1 cm / 0.1 m/s | ASAP's noise model (added before scaling), smaller |
+//! | ground contact stiffness | natural frequency 100–240 Hz (rapier's static-contact softness) | our 240 Hz is stiffer than MuJoCo's default soft contact, in which the policies fell after the kick; below ~60 Hz the soles rock and the stand fails |
 //! | start pose (rest starts) | each joint ±0.05 rad from the window's first pose, the drivers' targets on that pose | the gantry hands the policy the legs' sag under the soft start's gains: 0.06 rad (rapier), 0.08 rad (MuJoCo), `bk-sim2sim`'s hold gap |
 
 use super::BallSetup;
@@ -68,6 +69,9 @@ pub struct Randomisation {
     /// robot over, sagging under the soft start's gains).
     #[serde(default)]
     pub start_pose_noise: Option<f64>,
+    /// Natural frequency of the ground contact, Hz (`WorldConfig::ground_contact_hz`).
+    #[serde(default)]
+    pub ground_contact_hz: Option<Range>,
 }
 
 impl Default for Randomisation {
@@ -86,6 +90,7 @@ impl Default for Randomisation {
             ball_restitution_offset: Some(0.05),
             observation_noise: Some([0.01, 0.5, 0.2, 0.05, 0.01, 0.1]),
             start_pose_noise: Some(0.05),
+            ground_contact_hz: Some((100.0, 240.0)),
         }
     }
 }
@@ -107,6 +112,7 @@ impl Randomisation {
             ball_restitution_offset: None,
             observation_noise: None,
             start_pose_noise: None,
+            ground_contact_hz: None,
         }
     }
 
@@ -168,6 +174,9 @@ impl Randomisation {
             Some(a) => std::array::from_fn(|_| ((2.0 * rng.uniform() - 1.0) * a) as f32),
             None => [0.0; NUM_JOINTS],
         };
+        let ground_contact_hz = self
+            .ground_contact_hz
+            .map(|(a, b)| (a + (b - a) * rng.uniform()) as f32);
         Variation {
             ground_friction,
             link_mass_scale,
@@ -181,6 +190,7 @@ impl Randomisation {
             noise: self.observation_noise,
             noise_seed,
             start_offset,
+            ground_contact_hz,
         }
     }
 }
@@ -213,6 +223,8 @@ pub struct Variation {
     pub noise_seed: u64,
     /// A rest start's joint offsets from the start pose, rad (joint-table order).
     pub start_offset: [f32; NUM_JOINTS],
+    /// The ground contact's natural frequency, Hz, if drawn (else the world's).
+    pub ground_contact_hz: Option<f32>,
 }
 
 impl Variation {
@@ -269,6 +281,10 @@ mod tests {
             assert!((v.ball.contact.restitution - ball.contact.restitution).abs() <= 0.05);
             assert!(v.action_delay <= DECIMATION);
             assert!(v.start_offset.iter().all(|o| o.abs() <= 0.05));
+            assert!(
+                v.ground_contact_hz
+                    .is_some_and(|f| (100.0..=240.0).contains(&f))
+            );
             delays[v.action_delay] += 1;
             if let Some((step, dv)) = v.push {
                 pushed += 1;

@@ -236,6 +236,9 @@ impl G1World {
         let mut cfg = *cfg;
         if let Some(v) = variation {
             cfg.ground_friction = v.ground_friction;
+            if let Some(hz) = v.ground_contact_hz {
+                cfg.ground_contact_hz = hz;
+            }
         }
         let cfg = &cfg;
         let mut world = PhysicsWorld::new();
@@ -673,6 +676,31 @@ pub fn base_height_and_tilt(p: &Pose3) -> (f32, f32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_softer_drawn_ground_contact_lets_the_robot_sink_further() {
+        // Set down on both feet with holding gains: after 0.25 s the pelvis
+        // stands lower on a 60 Hz contact than on the 240 Hz default.
+        let model = Model::builtin_g1();
+        let cfg = WorldConfig {
+            gains: G1World::standing_gains(),
+            ..WorldConfig::default()
+        };
+        let ball = crate::sim::BallSetup::default();
+        let height = |hz: Option<f32>| {
+            let mut v = super::super::randomisation::Variation::nominal(model.bodies.len(), &ball);
+            v.ground_contact_hz = hz;
+            let q = bk_shared::joints::DEFAULT_POSE.map(|x| x as f64);
+            let mut w = G1World::set_down_on_both_feet(&model, &cfg, &q, Some(&v));
+            for _ in 0..50 {
+                w.step();
+            }
+            w.base_pose().translation.z
+        };
+        let (stiff, default, soft) = (height(Some(240.0)), height(None), height(Some(60.0)));
+        assert_eq!(stiff, default);
+        assert!(soft < stiff - 1e-4, "60 Hz {soft} m, 240 Hz {stiff} m");
+    }
 
     #[test]
     fn the_solver_keeps_joints_within_their_limits() {
