@@ -4,7 +4,7 @@
 //! `mujoco` package (CI installs it); skipped with the reason elsewhere.
 
 use bk_shared::joints::NUM_JOINTS;
-use bk_tools::sim2sim::{Mujoco, Rapier, Sim2SimReport, run};
+use bk_tools::sim2sim::{Mujoco, Rapier, Sim2SimReport, run, run_traced, trace_header};
 
 fn policy() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/banana_kick.bkp")
@@ -64,4 +64,45 @@ fn the_shipped_prior_kicks_and_stays_up_through_the_runtime_against_rapier() {
     assert!(r.foot_speed > 3.0, "{r}");
     assert!(r.standing && r.final_pelvis.0 > 0.7, "{r}");
     assert!(r.min_pelvis_height > 0.6, "{r}");
+}
+
+/// `bk-sim2sim --trace`: one row per tick, as many fields as the header names,
+/// and the same report as the untraced run.
+#[test]
+fn a_traced_run_writes_a_row_per_tick_and_reports_the_same() {
+    let cfg =
+        bk_firmware_config::DeploymentConfig::parse(bk_firmware_config::G1_SIM_TOML, "g1-sim.toml")
+            .unwrap();
+    let mut out = Vec::new();
+    let path = std::path::Path::new("trace.csv");
+    let traced = run_traced(
+        &mut Rapier::new(),
+        &policy(),
+        300,
+        &cfg,
+        Some((path, &mut out)),
+    )
+    .unwrap();
+    assert_eq!(traced, run(&mut Rapier::new(), &policy(), 300).unwrap());
+    let text = String::from_utf8(out).unwrap();
+    let header = trace_header();
+    let columns = header.split(',').count();
+    assert_eq!(columns, 9 + 3 * NUM_JOINTS);
+    let rows: Vec<&str> = text.lines().collect();
+    assert_eq!(rows.len(), 300);
+    for (i, row) in rows.iter().enumerate() {
+        let fields: Vec<&str> = row.split(',').collect();
+        assert_eq!(fields.len(), columns, "row {i}");
+        assert_eq!(fields[0], (i + 1).to_string());
+        assert!(
+            fields[1..].iter().all(|f| f.parse::<f64>().is_ok()),
+            "row {i}"
+        );
+    }
+    // the soft start on the gantry, then the policy running (mode 3)
+    let modes: Vec<&str> = rows.iter().map(|r| r.split(',').nth(2).unwrap()).collect();
+    assert_ne!(modes[0], "3");
+    let running = modes.iter().filter(|m| **m == "3").count();
+    assert!(running > 0);
+    assert_eq!(running as u64, traced.running_ticks, "{traced}");
 }

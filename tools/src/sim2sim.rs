@@ -666,7 +666,32 @@ pub fn run_with(
     ticks: u64,
     cfg: &DeploymentConfig,
 ) -> Result<Sim2SimReport, Sim2SimError> {
-    let policy = FrozenPolicy::load(policy)?;
+    run_traced(plant, policy, ticks, cfg, None)
+}
+
+/// The header of [`run_traced`]'s CSV: per tick the runtime's mode and fault
+/// flags, the pelvis (height, tilt from upright, velocity), then per joint the
+/// commanded angle, the measured angle and the applied torque.
+pub fn trace_header() -> String {
+    let mut h = String::from("tick,t_s,mode,faults,pelvis_z_m,tilt_rad,vx_mps,vy_mps,vz_mps");
+    for prefix in ["cmd_q", "q", "tau"] {
+        for j in bk_shared::joints::JOINTS.iter() {
+            h.push_str(&format!(",{prefix}_{}", j.name));
+        }
+    }
+    h
+}
+
+/// As [`run_with`], writing one CSV row per tick to `trace` (header
+/// [`trace_header`]): where two engines part, tick by tick.
+pub fn run_traced(
+    plant: &mut dyn Plant,
+    policy_path: &Path,
+    ticks: u64,
+    cfg: &DeploymentConfig,
+    mut trace: Option<(&Path, &mut dyn std::io::Write)>,
+) -> Result<Sim2SimReport, Sim2SimError> {
+    let policy = FrozenPolicy::load(policy_path)?;
     let mut c = Controller::new(ControllerConfig::from_deployment(cfg), policy);
     let mut obs = KickObserver::new(plant.name(), ticks);
     let dt_ns = 5_000_000u64;
@@ -687,7 +712,32 @@ pub fn run_with(
         }
         obs.command(tick, mode, flags, &cmd, &plant.state());
         plant.step(&cmd)?;
-        obs.stepped(tick, &plant.state());
+        let after = plant.state();
+        obs.stepped(tick, &after);
+        if let Some((path, w)) = trace.as_mut() {
+            let [_, qx, qy, _] = after.base_quat;
+            // the body z axis's world z component: 1 − 2(x² + y²)
+            let up = (1.0 - 2.0 * (qx * qx + qy * qy)).clamp(-1.0, 1.0);
+            let mut row = format!(
+                "{tick},{:.4},{mode},{flags},{:.4},{:.4},{:.4},{:.4},{:.4}",
+                after.t,
+                after.base_position[2],
+                up.acos(),
+                after.base_velocity[0],
+                after.base_velocity[1],
+                after.base_velocity[2]
+            );
+            for q in &cmd.q {
+                row.push_str(&format!(",{q:.4}"));
+            }
+            for x in after.q.iter().chain(&after.tau) {
+                row.push_str(&format!(",{x:.4}"));
+            }
+            writeln!(w, "{row}").map_err(|source| Sim2SimError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
+        }
     }
     Ok(obs.finish(&plant.state(), ticks))
 }

@@ -2,10 +2,11 @@
 //! lock-step with our rapier G1 and with MuJoCo's (ASAP's MJCF), gantry start
 //! as in `bk-demo`; prints both engines' figures side by side (JSON with --json).
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use bk_firmware_config::{DeploymentConfig, G1_SIM_TOML};
-use bk_tools::sim2sim::{Mujoco, Plant, Rapier, run_with};
+use bk_tools::sim2sim::{Mujoco, Plant, Rapier, run_traced, trace_header};
 use clap::Parser;
+use std::io::Write;
 use std::path::PathBuf;
 
 /// Sim-to-sim: the same policy and runtime against rapier and MuJoCo.
@@ -34,6 +35,10 @@ struct Args {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+    /// Write each engine's per-tick trace (mode, faults, pelvis, commanded and
+    /// measured joint angles, torques) to DIR/<engine>.csv.
+    #[arg(long, value_name = "DIR")]
+    trace: Option<PathBuf>,
 }
 
 fn main() -> Result<()> {
@@ -43,13 +48,30 @@ fn main() -> Result<()> {
         None => DeploymentConfig::parse(G1_SIM_TOML, "g1-sim.toml")?,
     };
     let mut reports = Vec::new();
+    let mut plants: Vec<(&str, Box<dyn Plant>)> = Vec::new();
     if a.only.as_deref() != Some("mujoco") {
-        let mut p: Box<dyn Plant> = Box::new(Rapier::new());
-        reports.push(run_with(p.as_mut(), &a.policy, a.ticks, &cfg)?);
+        plants.push(("rapier", Box::new(Rapier::new())));
     }
     if a.only.as_deref() != Some("rapier") {
-        let mut p: Box<dyn Plant> = Box::new(Mujoco::new(&a.mjcf)?);
-        reports.push(run_with(p.as_mut(), &a.policy, a.ticks, &cfg)?);
+        plants.push(("mujoco", Box::new(Mujoco::new(&a.mjcf)?)));
+    }
+    for (name, mut p) in plants {
+        let report = match &a.trace {
+            Some(dir) => {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("--trace {}", dir.display()))?;
+                let path = dir.join(format!("{name}.csv"));
+                let file =
+                    std::fs::File::create(&path).with_context(|| format!("{}", path.display()))?;
+                let mut w = std::io::BufWriter::new(file);
+                writeln!(w, "{}", trace_header())?;
+                let r = run_traced(p.as_mut(), &a.policy, a.ticks, &cfg, Some((&path, &mut w)))?;
+                w.flush().with_context(|| format!("{}", path.display()))?;
+                r
+            }
+            None => run_traced(p.as_mut(), &a.policy, a.ticks, &cfg, None)?,
+        };
+        reports.push(report);
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&reports)?);
