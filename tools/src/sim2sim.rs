@@ -715,14 +715,11 @@ pub fn run_traced(
         let after = plant.state();
         obs.stepped(tick, &after);
         if let Some((path, w)) = trace.as_mut() {
-            let [_, qx, qy, _] = after.base_quat;
-            // the body z axis's world z component: 1 − 2(x² + y²)
-            let up = (1.0 - 2.0 * (qx * qx + qy * qy)).clamp(-1.0, 1.0);
             let mut row = format!(
                 "{tick},{:.4},{mode},{flags},{:.4},{:.4},{:.4},{:.4},{:.4}",
                 after.t,
                 after.base_position[2],
-                up.acos(),
+                bk_trainer::mujoco::tilt(&after.base_quat),
                 after.base_velocity[0],
                 after.base_velocity[1],
                 after.base_velocity[2]

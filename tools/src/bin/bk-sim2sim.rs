@@ -55,11 +55,12 @@ fn main() -> Result<()> {
     if a.only.as_deref() != Some("rapier") {
         plants.push(("mujoco", Box::new(Mujoco::new(&a.mjcf)?)));
     }
+    if let Some(dir) = &a.trace {
+        std::fs::create_dir_all(dir).with_context(|| format!("--trace {}", dir.display()))?;
+    }
     for (name, mut p) in plants {
         let report = match &a.trace {
             Some(dir) => {
-                std::fs::create_dir_all(dir)
-                    .with_context(|| format!("--trace {}", dir.display()))?;
                 let path = dir.join(format!("{name}.csv"));
                 let file =
                     std::fs::File::create(&path).with_context(|| format!("{}", path.display()))?;

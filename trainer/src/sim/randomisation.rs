@@ -169,7 +169,8 @@ impl Randomisation {
                 (ball.contact.restitution + u(Some((-e, e)), 0.0)).clamp(0.0, 1.0);
         }
         let noise_seed = rng.next_u64();
-        // Drawn last, and only when on: runs without it draw what they drew before.
+        // Drawn after everything else, and only when on: runs without these
+        // draw what they drew before.
         let start_offset = match self.start_pose_noise {
             Some(a) => std::array::from_fn(|_| ((2.0 * rng.uniform() - 1.0) * a) as f32),
             None => [0.0; NUM_JOINTS],
