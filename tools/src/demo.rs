@@ -82,8 +82,11 @@ pub struct DemoReport {
     pub first_foot: &'static str,
     /// Ball speed just after the first contact, m/s.
     pub ball_speed: f64,
-    /// Ball spin just after the first contact, rad/s.
+    /// Ball spin just after the first contact |ω|, rad/s.
     pub ball_spin: f64,
+    /// Its sidespin, the component about the vertical (what curves the
+    /// ball), rad/s, signed: + curves the ball to the left.
+    pub ball_sidespin: f64,
     /// Top-view bow of the ball's path after contact, m.
     pub bow_m: f64,
     /// Heading change of the ball over its path, degrees.
@@ -118,8 +121,8 @@ impl std::fmt::Display for DemoReport {
         writeln!(f, "first foot on the ball: {}", self.first_foot)?;
         writeln!(
             f,
-            "ball after contact: {:.2} m/s, spin {:.1} rad/s",
-            self.ball_speed, self.ball_spin
+            "ball after contact: {:.2} m/s, spin {:.1} rad/s (sidespin {:+.1})",
+            self.ball_speed, self.ball_spin, self.ball_sidespin
         )?;
         writeln!(
             f,
@@ -417,6 +420,7 @@ pub fn figures(rec: &Recording, mcap: PathBuf, png: PathBuf) -> DemoReport {
         first_foot,
         ball_speed: launch.map_or(0.0, |t| norm(t.ball_velocity)),
         ball_spin: launch.map_or(0.0, |t| norm(t.ball_spin)),
+        ball_sidespin: launch.map_or(0.0, |t| t.ball_spin[2] as f64),
         bow_m,
         heading_change_deg,
         distance_m,
@@ -470,6 +474,7 @@ mod tests {
         assert!(!r.standing());
         assert!(r.to_string().contains("caught by the gantry"), "{r}");
         assert!((r.ball_spin - 8.0).abs() < 1e-9);
+        assert!((r.ball_sidespin - 8.0).abs() < 1e-9);
         assert!(r.bow_m > 0.1, "{r:?}");
         assert!(r.heading_change_deg < -10.0, "{r:?}");
         plot_top_view(&ball_path(&rec), &png).unwrap();

@@ -22,7 +22,7 @@
 //! ([`crate::sim::randomisation`]); evaluations run on the nominal robot.
 //!
 //! In the reward above, `kick(y)` is the [`KickObjective`] of the response `y`: for the prior
-//! the straight-kick term `w_k min(v_ball, v_cap)/v_cap · α − c_s spin` (`α`:
+//! the straight-kick term `w_k min(v_ball, v_cap)/v_cap · α − c_s |ω|` (`α`:
 //! the alignment of the foot's velocity with the kick direction; the paper's
 //! straight kick: fast, aligned, near-zero spin); for the adaptation the
 //! response objective `λ r_η(y)` of `eq:objective`, the only term RISE and its
@@ -133,7 +133,7 @@ impl KickObjective {
         match self {
             KickObjective::Straight => {
                 w.kick.0 * (y.v_ball as f32).min(w.kick.1) / w.kick.1 * y.alignment as f32
-                    - w.kick.2 * y.spin as f32
+                    - w.kick.2 * y.spin_total as f32
             }
             KickObjective::Response { eta, fixed, scale } => scale * fixed.reward(eta, y) as f32,
         }

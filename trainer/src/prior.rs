@@ -502,7 +502,7 @@ pub fn summary(episodes: &[Episode]) -> String {
     format!(
         "{} episodes: right foot first {:.1} % (ball > 3 m/s: {:.1} %), left foot first {:.1} %, ball untouched {:.1} %, falls {:.1} %\n\
          prior criterion (right foot first, ball > 3 m/s, no fall in the window): {:.1} %\n\
-         right-foot kicks: ball speed {:.2} m/s, spin {:.2} rad/s, patch error {:.3} m, tangential foot speed {:.2} m/s, alignment {:.3}\n\
+         right-foot kicks: ball speed {:.2} m/s, sidespin {:.2} rad/s (|ω| {:.2}), patch error {:.3} m, tangential foot speed {:.2} m/s, alignment {:.3}\n\
          flight: mean bow {:.3} m over {} kicks",
         episodes.len(),
         100.0 * right.len() as f64 / n,
@@ -513,6 +513,7 @@ pub fn summary(episodes: &[Episode]) -> String {
         100.0 * criterion as f64 / n,
         mean(&|r| r.v_ball),
         mean(&|r| r.spin),
+        mean(&|r| r.spin_total),
         mean(&|r| r.e_patch),
         mean(&|r| r.v_tan),
         mean(&|r| r.alignment),

@@ -602,7 +602,30 @@ fn prior_export_and_play_end_to_end() {
     assert_eq!(first, succeeds(&varied));
     let out = bk_train(&["play", "--policy", "x.bkp", "--randomisation", "some"]);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("possible values: on, off"));
+    assert!(
+        String::from_utf8_lossy(&out.stderr)
+            .contains("--randomisation some: expected `on`, `off` or a readable JSON file")
+    );
+    // or a file of ranges: the run's own config.json `randomisation`, here with
+    // only the solver's iterations drawn
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).unwrap()).unwrap();
+    let mut ranges = config["randomisation"].clone();
+    for (_, v) in ranges.as_object_mut().unwrap().iter_mut() {
+        *v = serde_json::Value::Null;
+    }
+    ranges["solver_iterations"] = serde_json::json!([2, 3]);
+    let file = dir.join("ranges.json");
+    std::fs::write(&file, serde_json::to_string_pretty(&ranges).unwrap()).unwrap();
+    let mut from_file = varied;
+    from_file[7] = file.to_str().unwrap();
+    let text = succeeds(&from_file);
+    assert!(text.contains("2 episodes: right foot first"), "{text}");
+    std::fs::write(&file, "{\n  \"push\": [0.5,\n").unwrap();
+    let out = bk_train(&from_file);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(&format!("{}:3:", file.display())), "{err}");
     // the responses file is what `score` reads
     let out = bk_train(&["score", "--responses", csv.to_str().unwrap()]);
     assert!(

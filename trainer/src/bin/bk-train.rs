@@ -33,8 +33,9 @@ struct RunArgs {
     #[arg(long, default_value_t = 512)]
     bank: usize,
     /// Domain randomisation of the training episodes: `on` (the ranges of
-    /// `bk_trainer::sim::randomisation`) or `off` (the nominal robot).
-    #[arg(long, default_value = "on", value_parser = ["on", "off"])]
+    /// `bk_trainer::sim::randomisation`), `off` (the nominal robot), or a JSON
+    /// file of ranges (the `randomisation` object of a run's config.json).
+    #[arg(long, default_value = "on")]
     randomisation: String,
 }
 
@@ -43,23 +44,36 @@ impl RunArgs {
         &self,
         method: bk_trainer::adaptation::Method,
         seed: u64,
-    ) -> bk_trainer::adaptation::AdaptConfig {
-        bk_trainer::adaptation::AdaptConfig {
+    ) -> Result<bk_trainer::adaptation::AdaptConfig> {
+        Ok(bk_trainer::adaptation::AdaptConfig {
             inner_iterations: self.inner,
             budget_iterations: self.budget,
             bank_size: self.bank,
-            randomisation: randomisation(&self.randomisation),
+            randomisation: randomisation(&self.randomisation)?,
             ..bk_trainer::adaptation::AdaptConfig::cpu(method, seed)
-        }
+        })
     }
 }
 
-/// The randomisation a `--randomisation on|off` names.
-fn randomisation(flag: &str) -> bk_trainer::sim::Randomisation {
-    if flag == "off" {
-        bk_trainer::sim::Randomisation::off()
-    } else {
-        bk_trainer::sim::Randomisation::default()
+/// The randomisation a `--randomisation on|off|FILE` names: the default
+/// ranges, none, or a JSON file of ranges (every field of
+/// `bk_trainer::sim::Randomisation`; `null` switches a term off).
+fn randomisation(flag: &str) -> Result<bk_trainer::sim::Randomisation> {
+    match flag {
+        "on" => Ok(bk_trainer::sim::Randomisation::default()),
+        "off" => Ok(bk_trainer::sim::Randomisation::off()),
+        path => {
+            let text = std::fs::read_to_string(path).with_context(|| {
+                format!("--randomisation {path}: expected `on`, `off` or a readable JSON file")
+            })?;
+            serde_json::from_str(&text).map_err(|e| {
+                anyhow::anyhow!(
+                    "{path}:{}:{}: {e} (expected the ranges of a run's config.json `randomisation`)",
+                    e.line(),
+                    e.column()
+                )
+            })
+        }
     }
 }
 
@@ -164,8 +178,9 @@ enum Command {
         /// the mean action the runtime runs more directly.
         #[arg(long, requires = "init")]
         init_action_std: Option<f32>,
-        /// Domain randomisation: `on` or `off`.
-        #[arg(long, default_value = "on", value_parser = ["on", "off"])]
+        /// Domain randomisation: `on`, `off`, or a JSON file of ranges (the
+        /// `randomisation` object of a run's config.json).
+        #[arg(long, default_value = "on")]
         randomisation: String,
         /// Parallel environments (the preset's by default: 64 for `cpu`).
         #[arg(long)]
@@ -278,7 +293,8 @@ enum Command {
         /// Evaluate on the nominal robot (`off`) or on robots, balls and
         /// sensors drawn as in training (`on`: friction, masses, gains,
         /// 0–20 ms action latency, pushes, noise), seeded by `--seed`.
-        #[arg(long, default_value = "off", value_parser = ["on", "off"])]
+        /// Or a JSON file of ranges (the `randomisation` object of a run's config.json).
+        #[arg(long, default_value = "off")]
         randomisation: String,
     },
     /// Play a kick reference through PD in the simulated world (pelvis pinned: no
@@ -547,8 +563,8 @@ fn kick(motion: &std::path::Path, offset: &str, distance: f64, json: bool) -> Re
     match (response, flight) {
         (Some(r), Some(f)) => {
             println!(
-                "response: patch error {:.3} m, tangential speed {:.2} m/s, spin {:.2} rad/s, ball speed {:.2} m/s, alignment {:.3}, correct foot {}",
-                r.e_patch, r.v_tan, r.spin, r.v_ball, r.alignment, r.correct_foot
+                "response: patch error {:.3} m, tangential speed {:.2} m/s, sidespin {:.2} rad/s (|ω| {:.2}), ball speed {:.2} m/s, alignment {:.3}, correct foot {}",
+                r.e_patch, r.v_tan, r.spin, r.spin_total, r.v_ball, r.alignment, r.correct_foot
             );
             println!(
                 "flight: {} after {:.3} s, bow {:.3} m, heading change {:+.2} deg, lateral {:+.3} m",
@@ -694,7 +710,7 @@ fn prior_cmd(
         iterations,
         checkpoint_every,
         context_range: 0.05,
-        randomisation: randomisation(randomisation_flag),
+        randomisation: randomisation(randomisation_flag)?,
         init: init.map(|p| p.display().to_string()),
         init_action_std,
     };
@@ -906,7 +922,7 @@ fn compare_cmd(
         })
         .collect::<Result<Vec<_>>>()?;
     let cfg = CompareConfig {
-        template: run.config(Method::Rise, 0),
+        template: run.config(Method::Rise, 0)?,
         methods,
         seeds,
         eval_contexts: contexts,
@@ -1158,7 +1174,7 @@ fn main() -> Result<()> {
             let m = Method::from_name(&method).with_context(|| {
                 format!("--method {method:?}: expected rise, lp, no-ranking, no-feedback or direct")
             })?;
-            let cfg = run.config(m, seed);
+            let cfg = run.config(m, seed)?;
             let stop = stop_flag()?;
             let s = adapt_run(&out, &cfg, &run.prior, resume, &stop)?;
             match &s.finished {
@@ -1194,7 +1210,7 @@ fn main() -> Result<()> {
             responses.as_deref(),
             png.as_deref(),
             at_rest,
-            &randomisation(&r),
+            &randomisation(&r)?,
         )?,
         Command::Kick {
             motion,

@@ -73,6 +73,8 @@ impl ResponseTable {
                 e_patch: rec.number(2)?,
                 v_tan: rec.number(3)?,
                 spin: rec.number(4)?,
+                // the file holds the spin channel (sidespin) only
+                spin_total: rec.number(4)?,
                 v_ball: rec.number(5)?,
                 alignment: rec.number(6)?,
                 correct_foot,

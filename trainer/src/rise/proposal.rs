@@ -246,6 +246,7 @@ mod tests {
                     e_patch: 0.12 + 0.08 * u,
                     v_tan: 4.5 + u,
                     spin: 0.0,
+                    spin_total: 0.0,
                     v_ball: 8.0 + 0.6 * u,
                     alignment: 0.85,
                     correct_foot: true,

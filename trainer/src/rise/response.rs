@@ -11,7 +11,7 @@ pub enum Channel {
     Patch,
     /// Tangential foot speed at impact `v_tan`, m/s.
     Tan,
-    /// Ball spin after contact `ω`, rad/s.
+    /// Ball sidespin after contact `ω` (about the vertical), rad/s.
     Spin,
     /// Ball speed after contact `v_ball`, m/s.
     Speed,
@@ -44,8 +44,17 @@ pub struct Response {
     pub e_patch: f64,
     /// Tangential foot speed at impact, m/s.
     pub v_tan: f64,
-    /// Ball spin rate after contact, rad/s.
+    /// Ball sidespin after contact, rad/s: the spin's component about the
+    /// world vertical, |ω·ẑ|, the part whose Magnus force (∝ ω × v) bends a
+    /// ball kicked along the ground sideways. Topspin and backspin (about
+    /// horizontal axes) only lift or dip it. This is the paper's spin channel
+    /// `ω` for a curved kick (`eq:task-param`); [`Response::spin_total`] is
+    /// |ω|.
     pub spin: f64,
+    /// Ball spin rate after contact |ω|, rad/s, about any axis (what the
+    /// straight prior is penalised for; reported beside the sidespin).
+    #[serde(default)]
+    pub spin_total: f64,
     /// Ball speed after contact, m/s.
     pub v_ball: f64,
     /// Normalised contact alignment α (1 = foot velocity along the intended direction).
@@ -55,7 +64,8 @@ pub struct Response {
 }
 
 impl Response {
-    /// A response from its values.
+    /// A response from its values, all of its spin about the vertical
+    /// (`spin_total == spin`).
     pub const fn new(
         e_patch: f64,
         v_tan: f64,
@@ -68,6 +78,7 @@ impl Response {
             e_patch,
             v_tan,
             spin,
+            spin_total: spin,
             v_ball,
             alignment,
             correct_foot,

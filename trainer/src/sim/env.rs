@@ -551,7 +551,8 @@ impl KickEnv {
         Some(Response {
             e_patch: (imp.contact_offset - desired).norm(),
             v_tan: ut.norm(),
-            spin: imp.ball_spin.norm(),
+            spin: imp.ball_spin.z.abs(),
+            spin_total: imp.ball_spin.norm(),
             v_ball: imp.ball_velocity.norm(),
             alignment,
             correct_foot: imp.foot == Foot::Right,
@@ -676,8 +677,14 @@ mod tests {
             r.correct_foot
                 && (r.v_ball - (15.0f64 * 15.0 + 9.0).sqrt()).abs() < 1e-9
                 && r.spin == 20.0
+                && r.spin_total == 20.0
         );
         assert!((r.alignment - 1.0).abs() < 1e-9 && r.v_tan < 1e-9);
+        // topspin does not count as the spin channel: only the part about the vertical
+        env.world.ball.as_mut().unwrap().impacts[0].ball_spin = Vector3::new(3.0, 30.0, -4.0);
+        let r = env.response().unwrap();
+        assert_eq!(r.spin, 4.0);
+        assert!((r.spin_total - 925f64.sqrt()).abs() < 1e-12);
     }
 
     #[test]

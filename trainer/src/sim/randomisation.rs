@@ -21,6 +21,7 @@
 //! | ball restitution | e₀ ± 0.05 | within the boot–ball COR spread of the calibration data |
 //! | observation noise | uniform: q 0.01 rad, q̇ 0.5 rad/s, ω 0.2 rad/s, g 0.05, ball 1 cm / 0.1 m/s | ASAP's noise model (added before scaling), smaller |
 //! | ground contact stiffness | natural frequency 100–240 Hz (rapier's static-contact softness) | our 240 Hz is stiffer than MuJoCo's default soft contact, in which the policies fell after the kick; below ~60 Hz the soles rock and the stand fails |
+//! | solver iterations (off by default) | rapier substeps per 5 ms step, uniform in a range, e.g. 1–3 | the prior trained at 1 stood there and fell at 4 or 8 in rapier (3.2–3.6 s after release) and in MuJoCo |
 //! | start pose (rest starts) | each joint ±0.05 rad from the window's first pose, the drivers' targets on that pose | the gantry hands the policy the legs' sag under the soft start's gains: 0.06 rad (rapier), 0.08 rad (MuJoCo), `bk-sim2sim`'s hold gap |
 
 use super::BallSetup;
@@ -72,6 +73,13 @@ pub struct Randomisation {
     /// Natural frequency of the ground contact, Hz (`WorldConfig::ground_contact_hz`).
     #[serde(default)]
     pub ground_contact_hz: Option<Range>,
+    /// The physics engine's solver iterations (rapier's substeps of the 5 ms
+    /// step, `WorldConfig::solver_iterations`), drawn per episode uniformly
+    /// from this inclusive range: one iteration under-resolves contacts and
+    /// joint limits, and a policy that leans on that falls on a stiffer,
+    /// converged solver (MuJoCo's).
+    #[serde(default)]
+    pub solver_iterations: Option<(usize, usize)>,
 }
 
 impl Default for Randomisation {
@@ -91,6 +99,7 @@ impl Default for Randomisation {
             observation_noise: Some([0.01, 0.5, 0.2, 0.05, 0.01, 0.1]),
             start_pose_noise: Some(0.05),
             ground_contact_hz: Some((100.0, 240.0)),
+            solver_iterations: None,
         }
     }
 }
@@ -113,6 +122,7 @@ impl Randomisation {
             observation_noise: None,
             start_pose_noise: None,
             ground_contact_hz: None,
+            solver_iterations: None,
         }
     }
 
@@ -178,6 +188,10 @@ impl Randomisation {
         let ground_contact_hz = self
             .ground_contact_hz
             .map(|(a, b)| (a + (b - a) * rng.uniform()) as f32);
+        let solver_iterations = self.solver_iterations.map(|(a, b)| {
+            let (a, b) = (a.max(1), b.max(a.max(1)));
+            (a + (rng.uniform() * (b - a + 1) as f64) as usize).min(b)
+        });
         Variation {
             ground_friction,
             link_mass_scale,
@@ -192,6 +206,7 @@ impl Randomisation {
             noise_seed,
             start_offset,
             ground_contact_hz,
+            solver_iterations,
         }
     }
 }
@@ -226,6 +241,8 @@ pub struct Variation {
     pub start_offset: [f32; NUM_JOINTS],
     /// The ground contact's natural frequency, Hz, if drawn (else the world's).
     pub ground_contact_hz: Option<f32>,
+    /// The solver iterations, if drawn (else the world's).
+    pub solver_iterations: Option<usize>,
 }
 
 impl Variation {
@@ -295,6 +312,39 @@ mod tests {
         // each latency about as often (0–20 ms in 5 ms steps), about half pushed
         assert!(delays.iter().all(|n| (70..130).contains(n)), "{delays:?}");
         assert!((200..300).contains(&pushed), "{pushed}");
+    }
+
+    #[test]
+    fn solver_iterations_cover_their_range_and_leave_the_other_draws_alone() {
+        let ball = BallSetup::default();
+        let mut r = Randomisation::default();
+        let plain = r.sample(&mut SplitMix64::new(5), 24, &ball, 100);
+        assert_eq!(plain.solver_iterations, None, "off by default");
+        r.solver_iterations = Some((1, 3));
+        let mut rng = SplitMix64::new(5);
+        let first = r.sample(&mut rng, 24, &ball, 100);
+        // drawn last: everything else is what the run without it drew
+        assert_eq!(
+            Variation {
+                solver_iterations: None,
+                ..first.clone()
+            },
+            plain
+        );
+        let mut seen = [0; 4];
+        for _ in 0..300 {
+            let n = r
+                .sample(&mut rng, 24, &ball, 100)
+                .solver_iterations
+                .unwrap();
+            assert!((1..=3).contains(&n), "{n}");
+            seen[n] += 1;
+        }
+        assert!(seen[1..].iter().all(|k| (70..130).contains(k)), "{seen:?}");
+        // a degenerate range is its value; zero iterations is not a solver
+        r.solver_iterations = Some((0, 0));
+        let v = r.sample(&mut SplitMix64::new(1), 24, &ball, 100);
+        assert_eq!(v.solver_iterations, Some(1));
     }
 
     #[test]

@@ -239,6 +239,9 @@ impl G1World {
             if let Some(hz) = v.ground_contact_hz {
                 cfg.ground_contact_hz = hz;
             }
+            if let Some(n) = v.solver_iterations {
+                cfg.solver_iterations = n;
+            }
         }
         let cfg = &cfg;
         let mut world = PhysicsWorld::new();
@@ -700,6 +703,20 @@ mod tests {
         let (stiff, default, soft) = (height(Some(240.0)), height(None), height(Some(60.0)));
         assert_eq!(stiff, default);
         assert!(soft < stiff - 1e-4, "60 Hz {soft} m, 240 Hz {stiff} m");
+    }
+
+    #[test]
+    fn a_drawn_solver_iteration_count_is_the_worlds() {
+        let model = Model::builtin_g1();
+        let cfg = WorldConfig::default();
+        let ball = crate::sim::BallSetup::default();
+        let q = bk_shared::joints::DEFAULT_POSE.map(|x| x as f64);
+        let mut v = super::super::randomisation::Variation::nominal(model.bodies.len(), &ball);
+        let w = G1World::set_down_on_both_feet(&model, &cfg, &q, Some(&v));
+        assert_eq!(w.world.integration_parameters.num_solver_iterations, 1);
+        v.solver_iterations = Some(3);
+        let w = G1World::set_down_on_both_feet(&model, &cfg, &q, Some(&v));
+        assert_eq!(w.world.integration_parameters.num_solver_iterations, 3);
     }
 
     #[test]
