@@ -325,7 +325,14 @@ pub fn run(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     let mut report = figures(&recording, mcap, png.clone());
     report.replay = (r.ticks, r.matched);
     let path = ball_path(&recording);
-    plot_top_view(&path, &png)?;
+    let caption = format!(
+        "policy {}, {} ticks at 200 Hz, bk-sim (rapier) + bk-runtime + bk-record; first foot {}, ball {:.1} m/s",
+        policy.display(),
+        o.ticks,
+        report.first_foot,
+        report.ball_speed
+    );
+    plot_top_view(&path, &caption, &png)?;
     Ok(report)
 }
 
@@ -433,9 +440,16 @@ pub fn figures(rec: &Recording, mcap: PathBuf, png: PathBuf) -> DemoReport {
     }
 }
 
-/// A top-view plot of a ball path (`[t, x, y, z]`), grid every 0.5 m.
-pub fn plot_top_view(path: &[[f64; 4]], png: &Path) -> Result<(), DemoError> {
-    bk_trainer::plot::top_view(&[path.to_vec()], 0.5, png).map_err(|e| DemoError::Plot {
+/// A top-view plot of a ball path (`[t, x, y, z]`, world frame) under
+/// `caption` (the policy and what the run was).
+pub fn plot_top_view(path: &[[f64; 4]], caption: &str, png: &Path) -> Result<(), DemoError> {
+    bk_trainer::plot::top_view(
+        "bk-demo: the ball's path from above",
+        caption,
+        &[("ball after the kick", 0, &[path.to_vec()][..])],
+        png,
+    )
+    .map_err(|e| DemoError::Plot {
         path: png.to_path_buf(),
         reason: e.reason,
     })
@@ -477,7 +491,7 @@ mod tests {
         assert!((r.ball_sidespin - 8.0).abs() < 1e-9);
         assert!(r.bow_m > 0.1, "{r:?}");
         assert!(r.heading_change_deg < -10.0, "{r:?}");
-        plot_top_view(&ball_path(&rec), &png).unwrap();
+        plot_top_view(&ball_path(&rec), "fixture", &png).unwrap();
         let bytes = std::fs::read(&png).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");
         let _ = std::fs::remove_dir_all(&dir);

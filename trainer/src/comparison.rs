@@ -343,69 +343,84 @@ fn label(r: &MethodRow) -> &'static str {
     r.method.map_or("(prior, start)", Method::label)
 }
 
-/// Writes the comparison's figures into `dir`; returns each file with what its
-/// colours mean (the PNGs carry no text).
+/// Writes the comparison's figures into `dir` (each with its title, axes,
+/// legend and a caption naming the run); returns each file with a line saying
+/// what it shows.
 pub fn figures(dir: &Path, c: &Comparison) -> Result<Vec<(PathBuf, String)>, AdaptError> {
-    use crate::plot::{histograms, scatter, shared_curves, top_view_colored};
+    use crate::plot::{Figure, Series, Style, histogram_series, top_view};
     let plot = |e: crate::plot::PlotError| AdaptError::Config(e.to_string());
     let mut out = Vec::new();
     let seed = c.config.seeds[0];
     let k = EvalConstants::default();
+    let conditions = format!(
+        "{} method(s) x {} seed(s), bank {}, {} evaluation contexts (seed {})",
+        c.config.methods.len(),
+        c.config.seeds.len(),
+        c.config.template.bank_size,
+        c.config.eval_contexts,
+        c.config.eval_seed
+    );
     // fig:response-evolution: normalised mean responses over accepted checkpoints.
     if c.config.methods.contains(&Method::Rise) {
         let state = crate::adaptation::load_state(&run_dir(dir, Method::Rise, seed))?;
         let mut means = vec![(state.prior_mean, state.prior_score)];
         means.extend(state.accepted().map(|r| (r.mean, r.score)));
-        let series: Vec<Vec<(f64, f64)>> = (0..5)
-            .map(|ch| {
-                means
-                    .iter()
-                    .enumerate()
-                    .map(|(j, (m, score))| {
-                        let v = match ch {
-                            0 => m.y[0] / k.s_p,
-                            1 => m.y[1] / k.s_t,
-                            2 => m.y[2] / k.s_w,
-                            3 => m.y[3] / k.s_v,
-                            _ => score / k.j_max(),
-                        };
-                        (j as f64, v)
-                    })
-                    .collect()
-            })
-            .collect();
+        let names = [
+            "patch error / 0.06 m",
+            "tangential speed / 5 m/s",
+            "sidespin / 18 rad/s",
+            "ball speed / 15 m/s",
+            "score / J_max",
+        ];
+        let mut fig = Figure::new(
+            "Response evolution across accepted RISE checkpoints (fig:response-evolution)",
+            "accepted checkpoint (0 = prior)",
+            "normalised mean response",
+        )
+        .caption(format!("RISE seed {seed}; {conditions}"))
+        .mark(0.0, "")
+        .mark(1.0, "scale (1)");
+        for (ch, name) in names.iter().enumerate() {
+            let pts = means
+                .iter()
+                .enumerate()
+                .map(|(j, (m, score))| {
+                    let v = match ch {
+                        0 => m.y[0] / k.s_p,
+                        1 => m.y[1] / k.s_t,
+                        2 => m.y[2] / k.s_w,
+                        3 => m.y[3] / k.s_v,
+                        _ => score / k.j_max(),
+                    };
+                    (j as f64, v)
+                })
+                .collect();
+            fig = fig.with(Series::new(*name, pts, Style::LineDots, ch));
+        }
         let p = dir.join("response-evolution.png");
-        shared_curves(&series, &[0.0, 1.0], &p).map_err(plot)?;
-        out.push((p, format!("fig:response-evolution, RISE seed {seed}: x = accepted checkpoint (0 = prior); orange patch error / 0.06 m, blue tangential speed / 5 m/s, green spin / 18 rad/s, red ball speed / 15 m/s, purple score / J_max; dashed lines at 0 and 1")));
+        fig.write(&p).map_err(plot)?;
+        out.push((p, format!("fig:response-evolution, RISE seed {seed}: normalised mean responses and score over accepted checkpoints")));
         // fig:geom: every candidate's excitation gain over its deformation.
         if let crate::adaptation::Teacher::Rise(r) = &state.teacher {
-            let pts: Vec<(f64, f64, usize)> = r
-                .history()
-                .iter()
-                .filter_map(|h| {
-                    h.decision.map(|d| {
-                        (
-                            h.proposal.deformation,
-                            h.proposal.gain,
-                            if d.accepted { 2 } else { 3 },
-                        )
-                    })
-                })
-                .collect();
+            let (mut acc, mut rej) = (Vec::new(), Vec::new());
+            for h in r.history() {
+                if let Some(d) = h.decision {
+                    let p = (h.proposal.deformation, h.proposal.gain);
+                    if d.accepted { acc.push(p) } else { rej.push(p) }
+                }
+            }
             let p = dir.join("geom-candidates.png");
-            scatter(&pts, &p).map_err(plot)?;
-            out.push((p, "fig:geom (d): each RISE candidate, x = deformation D(η', η_j), y = excitation gain Î(η') − Î(η_j); green accepted, red rejected".into()));
-            let series: Vec<Vec<(f64, f64)>> = r
-                .history()
-                .iter()
-                .map(|h| {
-                    h.scales
-                        .iter()
-                        .filter(|s| s.channel == crate::rise::Channel::Patch)
-                        .map(|s| (s.sigma, s.excitation))
-                        .collect()
-                })
-                .collect();
+            Figure::new(
+                "RISE candidates: excitation gain over deformation (fig:geom d)",
+                "deformation D(eta', eta_j)",
+                "excitation gain I(eta') - I(eta_j)",
+            )
+            .caption(format!("RISE seed {seed}; {conditions}"))
+            .with(Series::new("accepted", acc, Style::Dots, 2))
+            .with(Series::new("rejected", rej, Style::Dots, 3))
+            .write(&p)
+            .map_err(plot)?;
+            out.push((p, "fig:geom (d): each RISE candidate's deformation and excitation gain, accepted or rejected".into()));
             // fig:geom (b): incumbent scale over the response-matched scale σ*
             // (eq:sigmastar, = 1/Z) of the two bell channels, per round.
             let ratio = |k: crate::rise::Channel| -> Vec<(f64, f64)> {
@@ -423,19 +438,57 @@ pub fn figures(dir: &Path, c: &Comparison) -> Result<Vec<(PathBuf, String)>, Ada
                     .collect()
             };
             let p = dir.join("geom-matched-scales.png");
-            shared_curves(
-                &[
-                    ratio(crate::rise::Channel::Patch),
-                    ratio(crate::rise::Channel::Tan),
-                ],
-                &[1.0],
-                &p,
+            Figure::new(
+                "Incumbent vs response-matched kernel scales (fig:geom b)",
+                "RISE round",
+                "incumbent scale / matched scale sigma*",
             )
+            .caption(format!("RISE seed {seed}; eq:sigmastar; {conditions}"))
+            .mark(1.0, "matched (1)")
+            .with(Series::new(
+                "sigma_patch",
+                ratio(crate::rise::Channel::Patch),
+                Style::LineDots,
+                0,
+            ))
+            .with(Series::new(
+                "sigma_tan",
+                ratio(crate::rise::Channel::Tan),
+                Style::LineDots,
+                1,
+            ))
+            .write(&p)
             .map_err(plot)?;
-            out.push((p, "fig:geom (b): incumbent scale / response-matched scale σ* (eq:sigmastar) per round, orange σ_patch, blue σ_tan; dashed at 1 (matched)".into()));
+            out.push((
+                p,
+                "fig:geom (b): incumbent scale over the response-matched scale per round".into(),
+            ));
+            let mut fig = Figure::new(
+                "Patch-channel excitation over the admissible scales (fig:geom a)",
+                "sigma_patch (m)",
+                "excitation (w/Z) mean g",
+            )
+            .caption(format!(
+                "RISE seed {seed}, at each round's incumbent; {conditions}"
+            ))
+            .mark(0.0, "");
+            for h in r.history() {
+                let pts = h
+                    .scales
+                    .iter()
+                    .filter(|s| s.channel == crate::rise::Channel::Patch)
+                    .map(|s| (s.sigma, s.excitation))
+                    .collect();
+                fig = fig.with(Series::new(
+                    format!("round {}", h.round),
+                    pts,
+                    Style::LineDots,
+                    h.round,
+                ));
+            }
             let p = dir.join("geom-patch-scales.png");
-            shared_curves(&series, &[0.0], &p).map_err(plot)?;
-            out.push((p, "fig:geom (a): patch-channel excitation (w/Z)·mean g over the admissible scales σ_patch ∈ {0.02, 0.06, 0.10} m at each round's incumbent; colours by round (orange, blue, green, red, purple, grey, repeating)".into()));
+            fig.write(&p).map_err(plot)?;
+            out.push((p, "fig:geom (a): patch-channel excitation over sigma_patch in {0.02, 0.06, 0.10} m, one line per round".into()));
         }
     }
     // fig:flight: 20 kicks, the prior vs each method's terminal policy (seed 0).
@@ -455,60 +508,72 @@ pub fn figures(dir: &Path, c: &Comparison) -> Result<Vec<(PathBuf, String)>, Ada
     let best = c.config.methods.first().copied().unwrap_or(Method::Rise);
     let bytes = final_of(best).map_err(io(dir))?;
     let (a, b) = (flights(&prior_bytes)?, flights(&bytes)?);
-    let colors: Vec<usize> = std::iter::repeat_n(1, a.len())
-        .chain(std::iter::repeat_n(0, b.len()))
-        .collect();
-    let paths: Vec<Vec<[f64; 4]>> = a.into_iter().chain(b).collect();
     let p = dir.join("flight.png");
-    top_view_colored(&paths, &colors, 1.0, &p).map_err(plot)?;
-    out.push((p, format!("fig:flight: top view of 20 kicks (+x the kick direction, grid 1 m, blue dot the robot's ball spot): blue the prior, orange {} seed {seed}", best.label())));
+    let final_name = format!("{} seed {seed}", best.label());
+    top_view(
+        "Straight vs adapted kick: ball paths from above (fig:flight)",
+        &format!(
+            "20 kicks each, matched contexts (seed {}); {conditions}",
+            c.config.eval_seed
+        ),
+        &[("prior", 1, &a[..]), (final_name.as_str(), 0, &b[..])],
+        &p,
+    )
+    .map_err(plot)?;
+    out.push((
+        p,
+        format!(
+            "fig:flight: top view of 20 kicks, the prior and {} seed {seed}",
+            best.label()
+        ),
+    ));
     // Histograms of bow and heading change: the prior, then each method.
-    let groups = |f: &dyn Fn(&FlightFigures) -> f64| -> Result<Vec<Vec<f64>>, AdaptError> {
-        let mut g = vec![
-            read_flights(&dir.join("prior").join("eval.flights.csv"))?
-                .iter()
-                .map(f)
-                .collect(),
-        ];
-        for &m in &c.config.methods {
-            let mut all = Vec::new();
-            for &s in &c.config.seeds {
-                all.extend(
-                    read_flights(&run_dir(dir, m, s).join("eval.flights.csv"))?
-                        .iter()
-                        .map(f),
-                );
+    let groups =
+        |f: &dyn Fn(&FlightFigures) -> f64| -> Result<Vec<(String, Vec<f64>)>, AdaptError> {
+            let mut g = vec![(
+                "prior".to_string(),
+                read_flights(&dir.join("prior").join("eval.flights.csv"))?
+                    .iter()
+                    .map(f)
+                    .collect(),
+            )];
+            for &m in &c.config.methods {
+                let mut all = Vec::new();
+                for &s in &c.config.seeds {
+                    all.extend(
+                        read_flights(&run_dir(dir, m, s).join("eval.flights.csv"))?
+                            .iter()
+                            .map(f),
+                    );
+                }
+                g.push((m.label().to_string(), all));
             }
-            g.push(all);
-        }
-        Ok(g)
-    };
-    let names: Vec<&str> = std::iter::once("prior")
-        .chain(c.config.methods.iter().map(|m| m.label()))
-        .collect();
-    let legend = ["orange", "blue", "green", "red", "purple", "grey"]
-        .iter()
-        .zip(&names)
-        .map(|(c, n)| format!("{c} {n}"))
-        .collect::<Vec<_>>()
-        .join(", ");
-    for (file, what, f) in [
+            Ok(g)
+        };
+    for (file, title, what, f) in [
         (
             "bow-histogram.png",
-            "top-view bow (m)",
+            "Top-view bow of the ball's path",
+            "bow (m)",
             &(|x: &FlightFigures| x.bow_m) as &dyn Fn(&FlightFigures) -> f64,
         ),
         (
             "heading-histogram.png",
+            "Heading change of the ball's path",
             "heading change (degrees)",
             &|x: &FlightFigures| x.heading_change_deg,
         ),
     ] {
         let p = dir.join(file);
-        histograms(&groups(f)?, 30, &p).map_err(plot)?;
+        let mut fig = Figure::new(title, what, "fraction of kicks per bin")
+            .caption(format!("every evaluated kick; {conditions}"));
+        for s in histogram_series(&groups(f)?, 30) {
+            fig = fig.with(s);
+        }
+        fig.write(&p).map_err(plot)?;
         out.push((
             p,
-            format!("histogram of {what} over all evaluated kicks, fraction per bin: {legend}"),
+            format!("histogram of {what} over all evaluated kicks, per method"),
         ));
     }
     Ok(out)

@@ -755,9 +755,34 @@ fn prior_cmd(
             .collect::<Vec<_>>()
     };
     let png = out.join("curve.png");
-    bk_trainer::plot::curves(&[series(1, false), series(5, true), series(7, true)], &png)?;
+    {
+        use bk_trainer::plot::{Figure, Series, Style, write_panels};
+        let panel = |title: &str, y: &str, pts, colour| {
+            Figure::new(title, "PPO iteration", y).with(Series::new(
+                "",
+                pts,
+                Style::LineDots,
+                colour,
+            ))
+        };
+        write_panels(
+            &format!("Prior training: {}", out.display()),
+            &format!(
+                "per {CURVE_WINDOW} iterations, rates over the episodes that ended; {} envs x {} steps, seed {}, randomisation {randomisation_flag}",
+                cfg.ppo.num_envs, cfg.ppo.steps_per_env, cfg.ppo.seed
+            ),
+            &[
+                panel("mean reward per step", "reward", series(1, false), 0),
+                panel("right foot first", "% of episodes", series(5, true), 1),
+                panel("falls", "% of episodes", series(7, true), 3),
+            ],
+            900,
+            230,
+            &png,
+        )?;
+    }
     println!(
-        "{} iterations; checkpoint {}; curve {} (per {CURVE_WINDOW} iterations: orange mean reward, blue right-foot-first %, green fall % of the episodes that ended; each scaled to its range)",
+        "{} iterations; checkpoint {}; curve {} (per {CURVE_WINDOW} iterations: mean reward, right-foot-first %, fall % of the episodes that ended)",
         ppo.iteration,
         out.join("checkpoint.bkppo").display(),
         png.display()
@@ -787,37 +812,80 @@ fn crosscheck(mjcf: &std::path::Path, out: &std::path::Path) -> Result<()> {
             (0..n).map(|k| ((k + 1) as f64 * dt, f(k))).collect()
         };
         let n = c.rapier.q.len().min(c.mujoco.q.len());
-        let (name, curves, marks) = if i < bk_shared::joints::NUM_JOINTS {
+        use bk_trainer::plot::{Figure, Series, Style};
+        let caption = format!(
+            "explicit PD at the table's gains, physics {} ms, ticks {} ms; {}",
+            c.scenario.physics_dt * 1e3,
+            dt * 1e3,
+            mjcf.display()
+        );
+        let (name, fig) = if i < bk_shared::joints::NUM_JOINTS {
+            let joint = bk_shared::joints::JOINTS[i].name;
             let target = c.scenario.commands[0].q[i] as f64;
             (
-                format!("step-{}.png", bk_shared::joints::JOINTS[i].name),
-                vec![
+                format!("step-{joint}.png"),
+                Figure::new(
+                    format!("Step response, pelvis pinned: {joint}"),
+                    "time (s)",
+                    "joint angle (rad)",
+                )
+                .with(Series::new(
+                    "rapier",
                     series(&|k| c.rapier.q[k][i], n),
+                    Style::Line,
+                    0,
+                ))
+                .with(Series::new(
+                    "MuJoCo",
                     series(&|k| c.mujoco.q[k][i], n),
-                ],
-                vec![target],
+                    Style::Line,
+                    1,
+                ))
+                .mark(target, "target"),
             )
         } else {
-            let tag = if i == bk_shared::joints::NUM_JOINTS {
-                "one-foot"
+            let (tag, what) = if i == bk_shared::joints::NUM_JOINTS {
+                ("one-foot", "standing on one foot")
             } else {
-                "squat"
+                ("squat", "squat on both feet")
             };
             (
                 format!("load-{tag}.png"),
-                vec![
+                Figure::new(
+                    format!("Under load, {what}: pelvis height and tilt"),
+                    "time (s)",
+                    "height (m) / tilt (rad)",
+                )
+                .with(Series::new(
+                    "rapier height",
                     series(&|k| c.rapier.base_position[k][2], n),
+                    Style::Line,
+                    0,
+                ))
+                .with(Series::new(
+                    "MuJoCo height",
                     series(&|k| c.mujoco.base_position[k][2], n),
+                    Style::Line,
+                    1,
+                ))
+                .with(Series::new(
+                    "rapier tilt",
                     series(&|k| tilt(&c.rapier.base_quat[k]), n),
+                    Style::Line,
+                    2,
+                ))
+                .with(Series::new(
+                    "MuJoCo tilt",
                     series(&|k| tilt(&c.mujoco.base_quat[k]), n),
-                ],
-                vec![],
+                    Style::Line,
+                    3,
+                )),
             )
         };
-        bk_trainer::plot::shared_curves(&curves, &marks, &out.join(&name))?;
+        fig.caption(caption).write(&out.join(&name))?;
     }
     println!(
-        "wrote {}: table.txt, crosscheck.json, step-<joint>.png (joint angle, rad, over 0.4 s: orange rapier, blue MuJoCo, dashed the target), load-*.png (orange/blue pelvis height in m, green/red tilt in rad: rapier/MuJoCo)",
+        "wrote {}: table.txt, crosscheck.json, step-<joint>.png (joint angle over 0.4 s, rapier and MuJoCo, the target), load-*.png (pelvis height and tilt)",
         out.display()
     );
     Ok(())
@@ -1108,8 +1176,23 @@ fn play_cmd(
             .filter_map(|e| e.flight.as_ref().map(|f| f.samples.clone()))
             .take(20)
             .collect();
-        bk_trainer::plot::top_view(&flights, 1.0, path)?;
-        println!("top view (grid 1 m, kick direction +x): {}", path.display());
+        bk_trainer::plot::top_view(
+            &format!("Ball paths from above: {}", policy.display()),
+            &format!(
+                "{} of {} kicks, contexts seed {seed}{}, randomisation {}",
+                flights.len(),
+                episodes.len(),
+                if at_rest { ", from rest" } else { "" },
+                if randomisation == &bk_trainer::sim::Randomisation::off() {
+                    "off"
+                } else {
+                    "on"
+                }
+            ),
+            &[("ball path", 0, &flights[..])],
+            path,
+        )?;
+        println!("top view (kick direction +x): {}", path.display());
     }
     Ok(())
 }
