@@ -465,6 +465,10 @@ pub struct Sim2SimReport {
     /// far the pose handed to the policy at the release is from the reference
     /// pose it was trained to start from.
     pub hold_gap: f64,
+    /// Per tick after the release: seconds since the release, pelvis height
+    /// (m) and tilt (rad), for [`plot_pelvis`] (not in the JSON).
+    #[serde(skip)]
+    pub pelvis: Vec<[f64; 3]>,
 }
 
 /// The state as the robot's sensors report it.
@@ -542,6 +546,7 @@ impl KickObserver {
                 tracking_rms: 0.0,
                 tracking_max: 0.0,
                 hold_gap: 0.0,
+                pelvis: Vec::new(),
             },
             released: None,
             sq: 0.0,
@@ -602,7 +607,12 @@ impl KickObserver {
     /// The plant's state after the step of `tick`.
     pub fn stepped(&mut self, tick: u64, s: &PlantState) {
         let r = &mut self.report;
-        if self.released.is_some() {
+        if let Some(at) = self.released {
+            r.pelvis.push([
+                (tick - at) as f64 * crate::sim::DT,
+                s.base_position[2],
+                bk_trainer::mujoco::tilt(&s.base_quat),
+            ]);
             r.min_pelvis_height = r.min_pelvis_height.min(s.base_position[2]);
             for t in 0..NUM_JOINTS {
                 r.peak_joint_speed[t] = r.peak_joint_speed[t].max(s.dq[t].abs());
@@ -644,6 +654,46 @@ impl KickObserver {
         }
         self.report
     }
+}
+
+/// Pelvis height and tilt after the release, one line each per engine, the
+/// first fault of each engine named in the legend: where the engines part.
+pub fn plot_pelvis(
+    reports: &[Sim2SimReport],
+    policy: &Path,
+    png: &Path,
+) -> Result<(), bk_trainer::plot::PlotError> {
+    use bk_trainer::plot::{Figure, Series, Style};
+    let mut fig = Figure::new(
+        format!("Sim-to-sim: pelvis after the gantry's release, {}", policy.display()),
+        "time after release (s)",
+        "pelvis height (m) / tilt (rad)",
+    )
+    .caption("bk-sim2sim: the runtime's controller in lock-step with each engine; gantry start, 200 Hz ticks")
+    .mark(0.6, "standing: height > 0.6 m")
+    .mark(0.5, "standing: tilt < 0.5 rad");
+    for (i, r) in reports.iter().enumerate() {
+        let fault = match r.fault_after_s {
+            Some(t) => format!(", fault 0x{:x} at {t:.2} s", r.faults),
+            None => String::new(),
+        };
+        let height = r.pelvis.iter().map(|p| (p[0], p[1])).collect();
+        let tilt = r.pelvis.iter().map(|p| (p[0], p[2].min(1.5))).collect();
+        fig = fig
+            .with(Series::new(
+                format!("{} height{fault}", r.engine),
+                height,
+                Style::Line,
+                2 * i,
+            ))
+            .with(Series::new(
+                format!("{} tilt (capped at 1.5)", r.engine),
+                tilt,
+                Style::Line,
+                2 * i + 1,
+            ));
+    }
+    fig.write(png)
 }
 
 /// Runs `policy` through the runtime's controller (the simulated deployment's

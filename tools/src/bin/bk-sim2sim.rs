@@ -39,6 +39,10 @@ struct Args {
     /// measured joint angles, torques) to DIR/<engine>.csv.
     #[arg(long, value_name = "DIR")]
     trace: Option<PathBuf>,
+    /// Write a figure of both engines' pelvis height and tilt after the
+    /// release here (PNG, or SVG for a `.svg` name).
+    #[arg(long, value_name = "FILE")]
+    plot: Option<PathBuf>,
 }
 
 fn main() -> Result<()> {
@@ -73,6 +77,10 @@ fn main() -> Result<()> {
             None => run_traced(p.as_mut(), &a.policy, a.ticks, &cfg, None)?,
         };
         reports.push(report);
+    }
+    if let Some(png) = &a.plot {
+        bk_tools::sim2sim::plot_pelvis(&reports, &a.policy, png)?;
+        eprintln!("figure: {}", png.display());
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&reports)?);
