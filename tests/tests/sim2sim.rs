@@ -64,6 +64,14 @@ fn the_shipped_prior_kicks_and_stays_up_through_the_runtime_against_rapier() {
     assert!(r.foot_speed > 3.0, "{r}");
     assert!(r.standing && r.final_pelvis.0 > 0.7, "{r}");
     assert!(r.min_pelvis_height > 0.6, "{r}");
+    // the pelvis series behind `--plot`: one sample per tick after the release
+    assert_eq!(r.pelvis.len() as u64, r.running_ticks, "{r}");
+    assert!(r.pelvis.iter().all(|p| p[1] > 0.6 && p[2] < 0.5));
+    let png = std::env::temp_dir().join(format!("bk-sim2sim-{}.png", std::process::id()));
+    bk_tools::sim2sim::plot_pelvis(std::slice::from_ref(&r), &prior, &png).unwrap();
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+    let _ = std::fs::remove_file(&png);
 }
 
 /// `bk-sim2sim --trace`: one row per tick, as many fields as the header names,
