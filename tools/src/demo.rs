@@ -161,6 +161,13 @@ impl std::fmt::Display for DemoReport {
                 "fastest joint (of its limit): {} {:.1} of {:.0} rad/s",
                 joints[worst].name, v, joints[worst].velocity_limit
             )?;
+            write!(f, "peak joint speed, % of the limit:")?;
+            for (k, (v, j)) in self.peak_joint_speed.iter().zip(joints.iter()).enumerate() {
+                let sep = if k % 6 == 0 { "\n " } else { "," };
+                let name = j.name.trim_end_matches("_joint");
+                write!(f, "{sep} {name} {:.0}", 100.0 * v / j.velocity_limit as f64)?;
+            }
+            writeln!(f)?;
         }
         writeln!(
             f,
@@ -487,6 +494,13 @@ mod tests {
         r.final_mode = "Damping".into();
         assert!(!r.standing());
         assert!(r.to_string().contains("caught by the gantry"), "{r}");
+        r.peak_joint_speed = vec![1.0; bk_shared::joints::NUM_JOINTS];
+        let text = r.to_string();
+        assert!(text.contains("peak joint speed, % of the limit:"), "{text}");
+        assert!(
+            text.contains("left_knee 5,") && text.contains("left_hip_pitch 3,"),
+            "{text}"
+        );
         assert!((r.ball_spin - 8.0).abs() < 1e-9);
         assert!((r.ball_sidespin - 8.0).abs() < 1e-9);
         assert!(r.bow_m > 0.1, "{r:?}");
