@@ -69,6 +69,8 @@ pub struct DemoOptions {
     pub ball: Option<[f32; 3]>,
     /// Where the workspace binaries are.
     pub bin_dir: PathBuf,
+    /// The top view's format.
+    pub format: bk_trainer::plot::Format,
 }
 
 /// The kick's figures.
@@ -328,7 +330,9 @@ pub fn run(o: &DemoOptions) -> Result<DemoReport, DemoError> {
 
     let recording = log::read(std::slice::from_ref(&mcap))?;
     let r = log::replay(&config, None, &recording, 0.0)?;
-    let png = o.out.join("demo_top_view.png");
+    let png = o
+        .out
+        .join(format!("demo_top_view.{}", o.format.extension()));
     let mut report = figures(&recording, mcap, png.clone());
     report.replay = (r.ticks, r.matched);
     let path = ball_path(&recording);

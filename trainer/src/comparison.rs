@@ -346,7 +346,12 @@ fn label(r: &MethodRow) -> &'static str {
 /// Writes the comparison's figures into `dir` (each with its title, axes,
 /// legend and a caption naming the run); returns each file with a line saying
 /// what it shows.
-pub fn figures(dir: &Path, c: &Comparison) -> Result<Vec<(PathBuf, String)>, AdaptError> {
+pub fn figures(
+    dir: &Path,
+    c: &Comparison,
+    format: crate::plot::Format,
+) -> Result<Vec<(PathBuf, String)>, AdaptError> {
+    let file = |name: &str| dir.join(format!("{name}.{}", format.extension()));
     use crate::plot::{Figure, Series, Style, histogram_series, top_view};
     let plot = |e: crate::plot::PlotError| AdaptError::Config(e.to_string());
     let mut out = Vec::new();
@@ -397,7 +402,7 @@ pub fn figures(dir: &Path, c: &Comparison) -> Result<Vec<(PathBuf, String)>, Ada
                 .collect();
             fig = fig.with(Series::new(*name, pts, Style::LineDots, ch));
         }
-        let p = dir.join("response-evolution.png");
+        let p = file("response-evolution");
         fig.write(&p).map_err(plot)?;
         out.push((p, format!("fig:response-evolution, RISE seed {seed}: normalised mean responses and score over accepted checkpoints")));
         // fig:geom: every candidate's excitation gain over its deformation.
@@ -409,7 +414,7 @@ pub fn figures(dir: &Path, c: &Comparison) -> Result<Vec<(PathBuf, String)>, Ada
                     if d.accepted { acc.push(p) } else { rej.push(p) }
                 }
             }
-            let p = dir.join("geom-candidates.png");
+            let p = file("geom-candidates");
             Figure::new(
                 "RISE candidates: excitation gain over deformation (fig:geom d)",
                 "deformation D(eta', eta_j)",
@@ -437,7 +442,7 @@ pub fn figures(dir: &Path, c: &Comparison) -> Result<Vec<(PathBuf, String)>, Ada
                     })
                     .collect()
             };
-            let p = dir.join("geom-matched-scales.png");
+            let p = file("geom-matched-scales");
             Figure::new(
                 "Incumbent vs response-matched kernel scales (fig:geom b)",
                 "RISE round",
@@ -486,7 +491,7 @@ pub fn figures(dir: &Path, c: &Comparison) -> Result<Vec<(PathBuf, String)>, Ada
                     h.round,
                 ));
             }
-            let p = dir.join("geom-patch-scales.png");
+            let p = file("geom-patch-scales");
             fig.write(&p).map_err(plot)?;
             out.push((p, "fig:geom (a): patch-channel excitation over sigma_patch in {0.02, 0.06, 0.10} m, one line per round".into()));
         }
@@ -508,7 +513,7 @@ pub fn figures(dir: &Path, c: &Comparison) -> Result<Vec<(PathBuf, String)>, Ada
     let best = c.config.methods.first().copied().unwrap_or(Method::Rise);
     let bytes = final_of(best).map_err(io(dir))?;
     let (a, b) = (flights(&prior_bytes)?, flights(&bytes)?);
-    let p = dir.join("flight.png");
+    let p = file("flight");
     let final_name = format!("{} seed {seed}", best.label());
     top_view(
         "Straight vs adapted kick: ball paths from above (fig:flight)",
@@ -550,21 +555,21 @@ pub fn figures(dir: &Path, c: &Comparison) -> Result<Vec<(PathBuf, String)>, Ada
             }
             Ok(g)
         };
-    for (file, title, what, f) in [
+    for (name, title, what, f) in [
         (
-            "bow-histogram.png",
+            "bow-histogram",
             "Top-view bow of the ball's path",
             "bow (m)",
             &(|x: &FlightFigures| x.bow_m) as &dyn Fn(&FlightFigures) -> f64,
         ),
         (
-            "heading-histogram.png",
+            "heading-histogram",
             "Heading change of the ball's path",
             "heading change (degrees)",
             &|x: &FlightFigures| x.heading_change_deg,
         ),
     ] {
-        let p = dir.join(file);
+        let p = file(name);
         let mut fig = Figure::new(title, what, "fraction of kicks per bin")
             .caption(format!("every evaluated kick; {conditions}"));
         for s in histogram_series(&groups(f)?, 30) {
@@ -713,7 +718,7 @@ mod tests {
             .unwrap()
             .unwrap();
         assert_eq!(again.rows[0].summary, c.rows[0].summary);
-        let figs = figures(&dir, &c).unwrap();
+        let figs = figures(&dir, &c, crate::plot::Format::Png).unwrap();
         assert_eq!(figs.len(), 7);
         for (p, _) in &figs {
             assert_eq!(&std::fs::read(p).unwrap()[1..4], b"PNG");

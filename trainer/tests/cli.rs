@@ -465,6 +465,8 @@ fn prior_export_and_play_end_to_end() {
         "--iterations",
         "3",
         "--resume",
+        "--format",
+        "svg",
     ]);
     assert!(
         out.status.success(),
@@ -473,6 +475,12 @@ fn prior_export_and_play_end_to_end() {
     );
     let log = std::fs::read_to_string(run.join("log.csv")).unwrap();
     assert_eq!(log.lines().count(), 4, "{log}");
+    // --format svg: the curve as SVG, titled
+    let svg = std::fs::read_to_string(run.join("curve.svg")).unwrap();
+    assert!(
+        svg.starts_with("<svg") && svg.contains("Prior training"),
+        "{svg}"
+    );
     // fine-tune from that checkpoint with other settings: more environments,
     // no randomisation; the config records both
     let tuned = dir.join("tuned");

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 /// Starts bk-record, bk-sim and bk-runtime (over iceoryx2) with a policy, kicks,
 /// stops them, then prints the kick (ball speed, spin, bow, heading change),
-/// writes the MCAP and a top-view PNG, and replays the recording bit-exactly.
+/// writes the MCAP and a top-view figure, and replays the recording bit-exactly.
 #[derive(Parser)]
 #[command(version)]
 struct Cli {
@@ -25,6 +25,9 @@ struct Cli {
     /// With the embedded reference: do not hold the pelvis (it will fall).
     #[arg(long)]
     free_pelvis: bool,
+    /// The top view as `png` or `svg`.
+    #[arg(long, default_value = "png", value_parser = ["png", "svg"])]
+    format: String,
 }
 
 fn main() -> Result<()> {
@@ -54,6 +57,7 @@ fn main() -> Result<()> {
         policy,
         ticks: cli.ticks,
         bin_dir,
+        format: bk_trainer::plot::Format::parse(&cli.format).context("--format: png or svg")?,
     })?;
     println!("{report}");
     Ok(())

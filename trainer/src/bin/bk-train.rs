@@ -13,6 +13,9 @@ use std::path::PathBuf;
 #[derive(Parser)]
 #[command(version)]
 struct Cli {
+    /// Figures as `png` or `svg` (prior's curve, crosscheck, compare).
+    #[arg(long, global = true, default_value = "png", value_parser = ["png", "svg"])]
+    format: String,
     #[command(subcommand)]
     command: Command,
 }
@@ -665,6 +668,7 @@ fn prior_cmd(
     entropy_coef: Option<f32>,
     steps_per_env: Option<usize>,
     minibatches: Option<usize>,
+    fmt: bk_trainer::plot::Format,
 ) -> Result<()> {
     use bk_trainer::ppo::PpoConfig;
     use bk_trainer::prior::{PriorConfig, train};
@@ -754,7 +758,7 @@ fn prior_cmd(
             })
             .collect::<Vec<_>>()
     };
-    let png = out.join("curve.png");
+    let png = out.join(format!("curve.{}", fmt.extension()));
     {
         use bk_trainer::plot::{Figure, Series, Style, write_panels};
         let panel = |title: &str, y: &str, pts, colour| {
@@ -790,7 +794,11 @@ fn prior_cmd(
     Ok(())
 }
 
-fn crosscheck(mjcf: &std::path::Path, out: &std::path::Path) -> Result<()> {
+fn crosscheck(
+    mjcf: &std::path::Path,
+    out: &std::path::Path,
+    fmt: bk_trainer::plot::Format,
+) -> Result<()> {
     use bk_trainer::mujoco::{cross_check, table, tilt};
     anyhow::ensure!(
         mjcf.is_file(),
@@ -823,7 +831,7 @@ fn crosscheck(mjcf: &std::path::Path, out: &std::path::Path) -> Result<()> {
             let joint = bk_shared::joints::JOINTS[i].name;
             let target = c.scenario.commands[0].q[i] as f64;
             (
-                format!("step-{joint}.png"),
+                format!("step-{joint}.{}", fmt.extension()),
                 Figure::new(
                     format!("Step response, pelvis pinned: {joint}"),
                     "time (s)",
@@ -850,7 +858,7 @@ fn crosscheck(mjcf: &std::path::Path, out: &std::path::Path) -> Result<()> {
                 ("squat", "squat on both feet")
             };
             (
-                format!("load-{tag}.png"),
+                format!("load-{tag}.{}", fmt.extension()),
                 Figure::new(
                     format!("Under load, {what}: pelvis height and tilt"),
                     "time (s)",
@@ -969,6 +977,7 @@ fn compare_cmd(
     seeds: &str,
     run: &RunArgs,
     contexts: usize,
+    fmt: bk_trainer::plot::Format,
 ) -> Result<()> {
     let (prior, inner, budget, bank) = (&run.prior, run.inner, run.budget, run.bank);
     use bk_trainer::adaptation::{Method, Progress};
@@ -1038,7 +1047,7 @@ fn compare_cmd(
     print!("{text}");
     std::fs::write(out.join("tables.txt"), &text)
         .with_context(|| format!("writing {}", out.join("tables.txt").display()))?;
-    for (p, what) in figures(out, &c)? {
+    for (p, what) in figures(out, &c, fmt)? {
         println!("{}: {what}", p.display());
     }
     println!(
@@ -1198,7 +1207,10 @@ fn play_cmd(
 }
 
 fn main() -> Result<()> {
-    match Cli::parse().command {
+    let cli = Cli::parse();
+    let fmt =
+        bk_trainer::plot::Format::parse(&cli.format).context("--format: expected png or svg")?;
+    match cli.command {
         Command::Prior {
             out,
             preset,
@@ -1227,6 +1239,7 @@ fn main() -> Result<()> {
             entropy_coef,
             steps_per_env,
             minibatches,
+            fmt,
         )?,
         Command::Export {
             checkpoint,
@@ -1245,7 +1258,7 @@ fn main() -> Result<()> {
             seeds,
             run,
             contexts,
-        } => compare_cmd(&out, &methods, &seeds, &run, contexts)?,
+        } => compare_cmd(&out, &methods, &seeds, &run, contexts, fmt)?,
         Command::Adapt {
             method,
             out,
@@ -1306,7 +1319,7 @@ fn main() -> Result<()> {
             foot_radius,
             json,
         } => calibrate(&data, foot_radius, json)?,
-        Command::Crosscheck { mjcf, out } => crosscheck(&mjcf, &out)?,
+        Command::Crosscheck { mjcf, out } => crosscheck(&mjcf, &out, fmt)?,
         Command::Flight {
             speed,
             elevation_deg,
