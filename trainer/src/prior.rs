@@ -267,6 +267,65 @@ pub fn read_log(path: &Path) -> Result<Vec<Vec<f64>>, PriorError> {
         .collect())
 }
 
+/// Iterations per point of [`plot_curve`]: environments reset together, so a
+/// single iteration sees few episodes or many.
+pub const CURVE_WINDOW: usize = 10;
+
+/// The training curve of the run in `dir` (its `log.csv` and `config.json`)
+/// as three panels — mean reward, right foot first, falls — each point a
+/// window of [`CURVE_WINDOW`] iterations, the rates weighted by the episodes
+/// that ended in it; written to `path` (PNG, or SVG for `.svg`).
+pub fn plot_curve(dir: &Path, path: &Path) -> Result<(), PriorError> {
+    use crate::plot::{Figure, Series, Style, write_panels};
+    let log = read_log(&dir.join("log.csv"))?;
+    let cfg_path = dir.join("config.json");
+    let text = std::fs::read_to_string(&cfg_path).map_err(io(&cfg_path))?;
+    let cfg: PriorConfig = serde_json::from_str(&text).map_err(|e| PriorError::Mismatch {
+        path: cfg_path.clone(),
+        what: format!("unreadable: {e}"),
+    })?;
+    // columns: 1 mean reward, 4 episodes ended, 5 right foot first %, 7 falls %
+    let series = |col: usize, weighted: bool| -> Vec<(f64, f64)> {
+        log.chunks(CURVE_WINDOW)
+            .filter_map(|w| {
+                let weight = |r: &Vec<f64>| if weighted { r[4] } else { 1.0 };
+                let total: f64 = w.iter().map(weight).sum();
+                (total > 0.0 && w.iter().all(|r| r.len() > 7)).then(|| {
+                    let x = w[w.len() - 1][0];
+                    (x, w.iter().map(|r| weight(r) * r[col]).sum::<f64>() / total)
+                })
+            })
+            .collect()
+    };
+    let panel = |title: &str, y: &str, pts, colour| {
+        Figure::new(title, "PPO iteration", y).with(Series::new("", pts, Style::LineDots, colour))
+    };
+    let randomised = if cfg.randomisation == crate::sim::Randomisation::off() {
+        "off"
+    } else {
+        "on"
+    };
+    write_panels(
+        &format!("Prior training: {}", dir.display()),
+        &format!(
+            "per {CURVE_WINDOW} iterations, rates over the episodes that ended; {} envs x {} steps, seed {}, randomisation {randomised}{}",
+            cfg.ppo.num_envs,
+            cfg.ppo.steps_per_env,
+            cfg.ppo.seed,
+            cfg.init.as_ref().map(|i| format!(", from {i}")).unwrap_or_default()
+        ),
+        &[
+            panel("mean reward per step", "reward", series(1, false), 0),
+            panel("right foot first", "% of episodes", series(5, true), 1),
+            panel("falls", "% of episodes", series(7, true), 3),
+        ],
+        900,
+        230,
+        path,
+    )
+    .map_err(|e| PriorError::Export(e.to_string()))
+}
+
 /// A tiny run (4 envs × 8 steps, 16-unit networks, one iteration) for tests.
 #[cfg(test)]
 pub(crate) fn tiny_config() -> PriorConfig {

@@ -481,6 +481,19 @@ fn prior_export_and_play_end_to_end() {
         svg.starts_with("<svg") && svg.contains("Prior training"),
         "{svg}"
     );
+    // drawn again from the run's log alone
+    let again = dir.join("again.png");
+    let text = succeeds(&[
+        "curve",
+        run.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert!(text.contains("curve:"), "{text}");
+    assert_eq!(&std::fs::read(&again).unwrap()[1..4], b"PNG");
+    let out = bk_train(&["curve", dir.join("nothing").to_str().unwrap()]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("log.csv"));
     // fine-tune from that checkpoint with other settings: more environments,
     // no randomisation; the config records both
     let tuned = dir.join("tuned");

@@ -202,6 +202,15 @@ enum Command {
         #[arg(long)]
         minibatches: Option<usize>,
     },
+    /// Draw a prior run's training curve again from its log.csv and config.json
+    /// (reward, right foot first, falls: three panels).
+    Curve {
+        /// The run folder (`bk-train prior --out`).
+        run: PathBuf,
+        /// Figure to write (default: RUN/curve.png, or .svg with --format svg).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Adapt the prior with RISE or one of its baselines (one seed) in a run folder:
     /// every candidate's checkpoint and bank responses, state.json, log.csv, final.bkp;
     /// --resume continues an interrupted run.
@@ -741,50 +750,9 @@ fn prior_cmd(
         || stop.load(std::sync::atomic::Ordering::Relaxed),
     )?;
     bar.finish();
-    let log = bk_trainer::prior::read_log(&out.join("log.csv"))?;
-    // Environments reset together, so single iterations see a few episodes or
-    // many: each point is a window of CURVE_WINDOW iterations, the rates
-    // weighted by the episodes that ended in it (column 4).
-    const CURVE_WINDOW: usize = 10;
-    let series = |col: usize, weighted: bool| {
-        log.chunks(CURVE_WINDOW)
-            .filter_map(|w| {
-                let weight = |r: &Vec<f64>| if weighted { r[4] } else { 1.0 };
-                let total: f64 = w.iter().map(weight).sum();
-                (total > 0.0).then(|| {
-                    let x = w[w.len() - 1][0];
-                    (x, w.iter().map(|r| weight(r) * r[col]).sum::<f64>() / total)
-                })
-            })
-            .collect::<Vec<_>>()
-    };
     let png = out.join(format!("curve.{}", fmt.extension()));
-    {
-        use bk_trainer::plot::{Figure, Series, Style, write_panels};
-        let panel = |title: &str, y: &str, pts, colour| {
-            Figure::new(title, "PPO iteration", y).with(Series::new(
-                "",
-                pts,
-                Style::LineDots,
-                colour,
-            ))
-        };
-        write_panels(
-            &format!("Prior training: {}", out.display()),
-            &format!(
-                "per {CURVE_WINDOW} iterations, rates over the episodes that ended; {} envs x {} steps, seed {}, randomisation {randomisation_flag}",
-                cfg.ppo.num_envs, cfg.ppo.steps_per_env, cfg.ppo.seed
-            ),
-            &[
-                panel("mean reward per step", "reward", series(1, false), 0),
-                panel("right foot first", "% of episodes", series(5, true), 1),
-                panel("falls", "% of episodes", series(7, true), 3),
-            ],
-            900,
-            230,
-            &png,
-        )?;
-    }
+    bk_trainer::prior::plot_curve(out, &png)?;
+    use bk_trainer::prior::CURVE_WINDOW;
     println!(
         "{} iterations; checkpoint {}; curve {} (per {CURVE_WINDOW} iterations: mean reward, right-foot-first %, fall % of the episodes that ended)",
         ppo.iteration,
@@ -1320,6 +1288,11 @@ fn main() -> Result<()> {
             json,
         } => calibrate(&data, foot_radius, json)?,
         Command::Crosscheck { mjcf, out } => crosscheck(&mjcf, &out, fmt)?,
+        Command::Curve { run, out } => {
+            let path = out.unwrap_or_else(|| run.join(format!("curve.{}", fmt.extension())));
+            bk_trainer::prior::plot_curve(&run, &path)?;
+            println!("curve: {}", path.display());
+        }
         Command::Flight {
             speed,
             elevation_deg,
