@@ -16,13 +16,16 @@ fn responses(n: usize, seed: u64) -> Vec<Response> {
     let mut rng = SplitMix64::new(seed);
     let mut u = move || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
     (0..n)
-        .map(|_| Response {
-            e_patch: 0.01 + 0.08 * u(),
-            v_tan: 5.0 + 5.0 * u(),
-            spin: 15.0 * u(),
-            v_ball: 7.0 + 3.0 * u(),
-            alignment: 0.8 + 0.2 * u(),
-            correct_foot: u() < 0.9,
+        .map(|_| {
+            let (e, t, w, v, a) = (u(), u(), u(), u(), u());
+            Response::new(
+                0.01 + 0.08 * e,
+                5.0 + 5.0 * t,
+                15.0 * w,
+                7.0 + 3.0 * v,
+                0.8 + 0.2 * a,
+                u() < 0.9,
+            )
         })
         .collect()
 }

@@ -256,10 +256,10 @@ fn render(
         path: path.display().to_string(),
         reason,
     };
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
-            return Err(err(format!("folder {} does not exist", dir.display())));
-        }
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
+        && !dir.is_dir()
+    {
+        return Err(err(format!("folder {} does not exist", dir.display())));
     }
     let backend = match Format::of(path) {
         Format::Png => DynBackend::Png(BitMapBackend::new(path, size)),
@@ -437,6 +437,10 @@ pub fn top_view_points(path: &[[f64; 4]]) -> Vec<(f64, f64)> {
     path.iter().map(|p| (p[1], p[2])).collect()
 }
 
+/// One legend entry of a [`top_view`]: its name, palette colour and the
+/// `[t, x, y, z]` paths drawn in it.
+pub type PathGroup<'a> = (&'a str, usize, &'a [Vec<[f64; 4]>]);
+
 /// A top view of ball paths: groups of `[t, x, y, z]` paths, each group one
 /// colour and one legend entry (`(name, colour, paths)`), the robot's ball
 /// spot (the origin) as a marker, each path's end as a dot; metres on equal
@@ -444,7 +448,7 @@ pub fn top_view_points(path: &[[f64; 4]]) -> Vec<(f64, f64)> {
 pub fn top_view(
     title: &str,
     caption: &str,
-    groups: &[(&str, usize, &[Vec<[f64; 4]>])],
+    groups: &[PathGroup<'_>],
     path: &Path,
 ) -> Result<(), PlotError> {
     let mut fig = Figure::new(
