@@ -468,6 +468,53 @@ pub fn figures(
                 p,
                 "fig:geom (b): incumbent scale over the response-matched scale per round".into(),
             ));
+            // fig:geom (c): each round's scale mismatch ln(σ/σ*) of a bell
+            // channel against that channel's change over the round (the
+            // candidate's mean response minus the incumbent's, in unit scales b).
+            let b = c.config.template.rise.unit_scales.b;
+            let mismatch = |k: crate::rise::Channel| -> Vec<(f64, f64)> {
+                r.history()
+                    .iter()
+                    .filter_map(|h| {
+                        let cand = h.candidate_mean.as_ref()?;
+                        let (_, sigma) = c
+                            .config
+                            .template
+                            .rise
+                            .fixed
+                            .weight_and_scale(&h.incumbent, k);
+                        let i = k.index();
+                        let x = (sigma * h.normalizers.z[i]).ln();
+                        let y = (cand.y[i] - h.incumbent_mean.y[i]) / b[i];
+                        (x.is_finite() && y.is_finite()).then_some((x, y))
+                    })
+                    .collect()
+            };
+            let p = file("geom-mismatch-change");
+            Figure::new(
+                "Scale mismatch vs the channel's change over the round (fig:geom c)",
+                "scale mismatch ln(sigma / sigma*)",
+                "channel change (candidate - incumbent) / b",
+            )
+            .caption(format!(
+                "RISE seed {seed}, every evaluated round; {conditions}"
+            ))
+            .mark(0.0, "")
+            .with(Series::new(
+                "patch error",
+                mismatch(crate::rise::Channel::Patch),
+                Style::Dots,
+                0,
+            ))
+            .with(Series::new(
+                "tangential speed",
+                mismatch(crate::rise::Channel::Tan),
+                Style::Dots,
+                1,
+            ))
+            .write(&p)
+            .map_err(plot)?;
+            out.push((p, "fig:geom (c): each round's scale mismatch of the bell channels against their change over the round".into()));
             let mut fig = Figure::new(
                 "Patch-channel excitation over the admissible scales (fig:geom a)",
                 "sigma_patch (m)",
@@ -719,10 +766,25 @@ mod tests {
             .unwrap();
         assert_eq!(again.rows[0].summary, c.rows[0].summary);
         let figs = figures(&dir, &c, crate::plot::Format::Png).unwrap();
-        assert_eq!(figs.len(), 7);
+        assert_eq!(figs.len(), 8);
         for (p, _) in &figs {
             assert_eq!(&std::fs::read(p).unwrap()[1..4], b"PNG");
         }
+        // and as SVG, titled
+        let svgs = figures(&dir, &c, crate::plot::Format::Svg).unwrap();
+        assert_eq!(svgs.len(), 8);
+        for (p, _) in &svgs {
+            let text = std::fs::read_to_string(p).unwrap();
+            assert!(
+                text.starts_with("<svg") && text.contains("font-family"),
+                "{}",
+                p.display()
+            );
+        }
+        assert!(
+            svgs.iter()
+                .any(|(p, _)| p.ends_with("geom-mismatch-change.svg"))
+        );
         assert!(matches!(
             compare(
                 &dir,
