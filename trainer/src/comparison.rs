@@ -426,72 +426,71 @@ pub fn figures(
             .write(&p)
             .map_err(plot)?;
             out.push((p, "fig:geom (d): each RISE candidate's deformation and excitation gain, accepted or rejected".into()));
-            // fig:geom (b): incumbent scale over the response-matched scale σ*
-            // (eq:sigmastar, = 1/Z) of the two bell channels, per round.
-            let ratio = |k: crate::rise::Channel| -> Vec<(f64, f64)> {
-                r.history()
-                    .iter()
-                    .map(|h| {
-                        let (_, sigma) = c
-                            .config
-                            .template
-                            .rise
-                            .fixed
-                            .weight_and_scale(&h.incumbent, k);
-                        (h.round as f64, sigma * h.normalizers.z[k.index()])
-                    })
-                    .collect()
+            // The incumbent's scale over the response-matched scale σ*
+            // (eq:sigmastar, = 1/Z) of bell channel k at a round.
+            use crate::rise::Channel::{Patch, Tan};
+            let matched = |h: &crate::rise::continuation::Round, k: crate::rise::Channel| {
+                let (_, sigma) = c
+                    .config
+                    .template
+                    .rise
+                    .fixed
+                    .weight_and_scale(&h.incumbent, k);
+                sigma * h.normalizers.z[k.index()]
             };
+            // Both bell channels' series from `f` (per channel), as `style`.
+            let bells = |fig: Figure,
+                         f: &dyn Fn(crate::rise::Channel) -> Vec<(f64, f64)>,
+                         style,
+                         names: [&str; 2]| {
+                fig.with(Series::new(names[0], f(Patch), style, 0))
+                    .with(Series::new(names[1], f(Tan), style, 1))
+            };
+            // fig:geom (b): that ratio per round.
             let p = file("geom-matched-scales");
-            Figure::new(
+            let fig = Figure::new(
                 "Incumbent vs response-matched kernel scales (fig:geom b)",
                 "RISE round",
                 "incumbent scale / matched scale sigma*",
             )
             .caption(format!("RISE seed {seed}; eq:sigmastar; {conditions}"))
-            .mark(1.0, "matched (1)")
-            .with(Series::new(
-                "sigma_patch",
-                ratio(crate::rise::Channel::Patch),
+            .mark(1.0, "matched (1)");
+            let per_round = |k| {
+                r.history()
+                    .iter()
+                    .map(|h| (h.round as f64, matched(h, k)))
+                    .collect()
+            };
+            bells(
+                fig,
+                &per_round,
                 Style::LineDots,
-                0,
-            ))
-            .with(Series::new(
-                "sigma_tan",
-                ratio(crate::rise::Channel::Tan),
-                Style::LineDots,
-                1,
-            ))
+                ["sigma_patch", "sigma_tan"],
+            )
             .write(&p)
             .map_err(plot)?;
             out.push((
                 p,
                 "fig:geom (b): incumbent scale over the response-matched scale per round".into(),
             ));
-            // fig:geom (c): each round's scale mismatch ln(σ/σ*) of a bell
-            // channel against that channel's change over the round (the
-            // candidate's mean response minus the incumbent's, in unit scales b).
+            // fig:geom (c): each round's mismatch ln(σ/σ*) against that
+            // channel's change over the round (the candidate's mean response
+            // minus the incumbent's, in unit scales b).
             let b = c.config.template.rise.unit_scales.b;
-            let mismatch = |k: crate::rise::Channel| -> Vec<(f64, f64)> {
+            let change = |k: crate::rise::Channel| -> Vec<(f64, f64)> {
                 r.history()
                     .iter()
                     .filter_map(|h| {
                         let cand = h.candidate_mean.as_ref()?;
-                        let (_, sigma) = c
-                            .config
-                            .template
-                            .rise
-                            .fixed
-                            .weight_and_scale(&h.incumbent, k);
                         let i = k.index();
-                        let x = (sigma * h.normalizers.z[i]).ln();
+                        let x = matched(h, k).ln();
                         let y = (cand.y[i] - h.incumbent_mean.y[i]) / b[i];
                         (x.is_finite() && y.is_finite()).then_some((x, y))
                     })
                     .collect()
             };
             let p = file("geom-mismatch-change");
-            Figure::new(
+            let fig = Figure::new(
                 "Scale mismatch vs the channel's change over the round (fig:geom c)",
                 "scale mismatch ln(sigma / sigma*)",
                 "channel change (candidate - incumbent) / b",
@@ -499,19 +498,13 @@ pub fn figures(
             .caption(format!(
                 "RISE seed {seed}, every evaluated round; {conditions}"
             ))
-            .mark(0.0, "")
-            .with(Series::new(
-                "patch error",
-                mismatch(crate::rise::Channel::Patch),
+            .mark(0.0, "");
+            bells(
+                fig,
+                &change,
                 Style::Dots,
-                0,
-            ))
-            .with(Series::new(
-                "tangential speed",
-                mismatch(crate::rise::Channel::Tan),
-                Style::Dots,
-                1,
-            ))
+                ["patch error", "tangential speed"],
+            )
             .write(&p)
             .map_err(plot)?;
             out.push((p, "fig:geom (c): each round's scale mismatch of the bell channels against their change over the round".into()));
