@@ -72,12 +72,20 @@ pub struct MethodRow {
     pub summary: Summary,
     /// Table `tab:physical-outcomes` columns: mean response over all rows.
     pub mean: MeanResponse,
-    /// Median top-view bow of the flights, m.
+    /// Median top-view bow of the flights, m (NaN without flights: `null` in
+    /// the JSON, read back as NaN).
+    #[serde(deserialize_with = "nan_if_null")]
     pub median_bow_m: f64,
-    /// Median heading change, degrees.
+    /// Median heading change, degrees (as the bow).
+    #[serde(deserialize_with = "nan_if_null")]
     pub median_heading_deg: f64,
     /// Per seed.
     pub runs: Vec<RunResult>,
+}
+
+/// A number JSON wrote as `null` (serde_json's NaN) read back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// The comparison's result (`comparison.json`).

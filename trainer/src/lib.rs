@@ -31,4 +31,5 @@ pub mod report;
 pub mod retarget;
 pub mod rise;
 pub mod rng;
+pub mod run_report;
 pub mod sim;

@@ -702,6 +702,28 @@ fn prior_export_and_play_end_to_end() {
         cmp.join("responses-rise.csv").to_str().unwrap(),
     ]);
     assert!(out.status.success());
+    // one self-contained report.html per run, which a real browser loads with
+    // every figure decoded and no script error
+    for (folder, figures) in [(&run, 1), (&adapt, 1), (&cmp, 8)] {
+        let page = folder.join("report.html");
+        let html = std::fs::read_to_string(&page).unwrap();
+        assert!(
+            html.contains("<h2>Reproduce</h2>") && html.contains("bk-train "),
+            "{}",
+            page.display()
+        );
+        assert_eq!(
+            html.matches("src=\"data:image/svg+xml;base64,").count(),
+            figures,
+            "{}",
+            page.display()
+        );
+        assert!(
+            !html.contains("src=\"file:") && !html.contains("src=\"/"),
+            "nothing outside the file"
+        );
+        browser_loads(&page, figures);
+    }
     // bad input: unknown method, seeds that are not numbers
     let out = bk_train(&["adapt", "--method", "magic", "--out", "/tmp/none"]);
     assert!(!out.status.success());
@@ -720,6 +742,75 @@ fn prior_export_and_play_end_to_end() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("bad magic"));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Opens `page` in headless Chromium (Debian's `chromium`; skipped with a
+/// message where it is not installed): the page's own script must report every
+/// one of `figures` images decoded and no error, and a screenshot must not be
+/// blank.
+fn browser_loads(page: &std::path::Path, figures: usize) {
+    let Some(chromium) = ["chromium", "chromium-browser"].into_iter().find(|c| {
+        std::process::Command::new(c)
+            .arg("--version")
+            .output()
+            .is_ok_and(|o| o.status.success())
+    }) else {
+        println!(
+            "SKIPPED: the browser check of {} (no chromium installed)",
+            page.display()
+        );
+        return;
+    };
+    let url = format!("file://{}", page.canonicalize().unwrap().display());
+    let base = [
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--virtual-time-budget=5000",
+    ];
+    let out = std::process::Command::new(chromium)
+        .args(base)
+        .args(["--dump-dom", &url])
+        .output()
+        .unwrap();
+    let dom = String::from_utf8_lossy(&out.stdout);
+    let body = dom
+        .split("<body")
+        .nth(1)
+        .and_then(|b| b.split('>').next())
+        .unwrap_or("");
+    assert!(
+        body.contains(&format!("data-images=\"{figures}/{figures}\"")),
+        "{}: <body{body}>",
+        page.display()
+    );
+    assert!(
+        !body.contains("data-errors"),
+        "{}: <body{body}>",
+        page.display()
+    );
+    let shot = page.with_extension("png");
+    let out = std::process::Command::new(chromium)
+        .args(base)
+        .args([
+            "--window-size=1000,1400",
+            &format!("--screenshot={}", shot.display()),
+            &url,
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let img = image::open(&shot).unwrap().to_rgb8();
+    let inked = img.pixels().filter(|p| p.0 != [255, 255, 255]).count();
+    assert!(
+        inked > 20_000,
+        "{}: a blank screenshot ({inked} pixels)",
+        page.display()
+    );
 }
 
 #[test]

@@ -202,6 +202,13 @@ enum Command {
         #[arg(long)]
         minibatches: Option<usize>,
     },
+    /// Write RUN/report.html: a prior, adaptation or comparison run's settings,
+    /// tables, every figure inline and the commands that reproduce it (one
+    /// self-contained file; `prior`, `adapt` and `compare` write it at their end).
+    Report {
+        /// The run folder.
+        run: PathBuf,
+    },
     /// Draw a prior run's training curve again from its log.csv and config.json
     /// (reward, right foot first, falls: three panels).
     Curve {
@@ -752,12 +759,14 @@ fn prior_cmd(
     bar.finish();
     let png = out.join(format!("curve.{}", fmt.extension()));
     bk_trainer::prior::plot_curve(out, &png)?;
+    let report = bk_trainer::run_report::write(out)?;
     use bk_trainer::prior::CURVE_WINDOW;
     println!(
-        "{} iterations; checkpoint {}; curve {} (per {CURVE_WINDOW} iterations: mean reward, right-foot-first %, fall % of the episodes that ended)",
+        "{} iterations; checkpoint {}; curve {} (per {CURVE_WINDOW} iterations: mean reward, right-foot-first %, fall % of the episodes that ended); report {}",
         ppo.iteration,
         out.join("checkpoint.bkppo").display(),
-        png.display()
+        png.display(),
+        report.display()
     );
     Ok(())
 }
@@ -1022,6 +1031,7 @@ fn compare_cmd(
         "{}: both tables as JSON; responses-<method>.csv: every (seed, context) row for `bk-train score`",
         out.join("comparison.json").display()
     );
+    println!("report: {}", bk_trainer::run_report::write(out)?.display());
     Ok(())
 }
 
@@ -1253,6 +1263,7 @@ fn main() -> Result<()> {
                     s.rounds.len()
                 ),
             }
+            println!("report: {}", bk_trainer::run_report::write(&out)?.display());
         }
         Command::Retarget {
             human,
@@ -1288,6 +1299,9 @@ fn main() -> Result<()> {
             json,
         } => calibrate(&data, foot_radius, json)?,
         Command::Crosscheck { mjcf, out } => crosscheck(&mjcf, &out, fmt)?,
+        Command::Report { run } => {
+            println!("report: {}", bk_trainer::run_report::write(&run)?.display());
+        }
         Command::Curve { run, out } => {
             let path = out.unwrap_or_else(|| run.join(format!("curve.{}", fmt.extension())));
             bk_trainer::prior::plot_curve(&run, &path)?;
