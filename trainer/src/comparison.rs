@@ -629,6 +629,139 @@ pub fn figures(
             format!("histogram of {what} over all evaluated kicks, per method"),
         ));
     }
+    // Every method's per-context responses (all seeds, matched rows) and the prior's.
+    let th = Thresholds::default();
+    let table = |p: PathBuf| -> Result<Vec<Response>, AdaptError> {
+        Ok(ResponseTable::read(&p)
+            .map_err(|e| AdaptError::Config(e.to_string()))?
+            .responses())
+    };
+    let mut by_method: Vec<(Method, Vec<Response>)> = Vec::new();
+    for &m in &c.config.methods {
+        by_method.push((m, table(dir.join(format!("responses-{}.csv", m.name())))?));
+    }
+    // fig:five-outcomes: the score and regret distributions of each method.
+    for (name, title, what, f) in [
+        (
+            "five-outcomes-score",
+            "Evaluation score per matched context (fig:five-outcomes a)",
+            "evaluation score J_eval (eq:common-score)",
+            &(|r: &Response| k.j_eval(r)) as &dyn Fn(&Response) -> f64,
+        ),
+        (
+            "five-outcomes-regret",
+            "Response regret per matched context (fig:five-outcomes b)",
+            "response regret R (eq:regret)",
+            &|r: &Response| th.regret(r),
+        ),
+    ] {
+        let groups: Vec<(String, Vec<f64>)> = by_method
+            .iter()
+            .map(|(m, rs)| (m.label().to_string(), rs.iter().map(f).collect()))
+            .collect();
+        let mut fig = Figure::new(title, what, "fraction of contexts per bin")
+            .caption(format!("all seeds' terminal policies; {conditions}"));
+        for s in histogram_series(&groups, 30) {
+            fig = fig.with(s);
+        }
+        let p = file(name);
+        fig.write(&p).map_err(plot)?;
+        out.push((
+            p,
+            format!("fig:five-outcomes: {what}, distribution per method"),
+        ));
+    }
+    // fig:five-paired: RISE against each baseline on the same (seed, context) rows.
+    if let Some((_, rise)) = by_method.iter().find(|(m, _)| *m == Method::Rise) {
+        let others: Vec<&(Method, Vec<Response>)> = by_method
+            .iter()
+            .filter(|(m, _)| *m != Method::Rise)
+            .collect();
+        let groups: Vec<(String, Vec<f64>)> = others
+            .iter()
+            .map(|(m, rs)| {
+                let d = rise
+                    .iter()
+                    .zip(rs)
+                    .map(|(a, b)| k.j_eval(a) - k.j_eval(b))
+                    .collect();
+                (format!("RISE - {}", m.label()), d)
+            })
+            .collect();
+        let mut fig = Figure::new(
+            "Paired score differences, RISE minus each baseline (fig:five-paired a)",
+            "score difference on the same context",
+            "fraction of contexts per bin",
+        )
+        .caption(format!("matched (seed, context) rows; {conditions}"));
+        for s in histogram_series(&groups, 30) {
+            fig = fig.with(s);
+        }
+        let p = file("five-paired-score");
+        fig.write(&p).map_err(plot)?;
+        out.push((
+            p,
+            "fig:five-paired (a): RISE's score minus each baseline's on the same contexts".into(),
+        ));
+        let mut fig = Figure::new(
+            "Patch-precision improvement vs sidespin change, RISE vs each baseline (fig:five-paired b)",
+            "patch error, baseline - RISE (cm)",
+            "sidespin, RISE - baseline (rad/s)",
+        )
+        .caption(format!("matched (seed, context) rows; {conditions}"))
+        .mark(0.0, "");
+        for (i, (m, rs)) in others.iter().enumerate() {
+            let pts = rise
+                .iter()
+                .zip(rs)
+                .map(|(a, b)| (100.0 * (b.e_patch - a.e_patch), a.spin - b.spin))
+                .collect();
+            fig = fig.with(Series::new(m.label(), pts, Style::Dots, i));
+        }
+        let p = file("five-paired-patch-spin");
+        fig.write(&p).map_err(plot)?;
+        out.push((p, "fig:five-paired (b): per context, the patch error RISE saves against the sidespin it adds".into()));
+    }
+    // fig:concept: starvation and repair — the patch bell at the initial and a
+    // widened scale, and where the prior's kicks fall under it.
+    let prior = table(dir.join("prior").join("eval.responses.csv"))?;
+    let errors: Vec<f64> = prior.iter().map(|r| 100.0 * r.e_patch).collect();
+    let curve = |sigma: f64| -> Vec<(f64, f64)> {
+        (0..=250)
+            .map(|i| {
+                let e = i as f64 * 0.1;
+                (e, crate::rise::kernels::bell(e / 100.0, 0.0, sigma))
+            })
+            .collect()
+    };
+    let mut fig = Figure::new(
+        "Starvation and repair: the patch kernel over the prior's kicks (fig:concept)",
+        "patch error (cm)",
+        "kernel value / fraction of the prior's kicks",
+    )
+    .caption(format!(
+        "eq:bell at sigma_patch 0.02 m (initial) and 0.10 m (widened); the prior on {} contexts",
+        prior.len()
+    ))
+    .with(Series::new(
+        "bell, sigma 0.02 m",
+        curve(0.02),
+        Style::Line,
+        0,
+    ))
+    .with(Series::new(
+        "bell, sigma 0.10 m",
+        curve(0.10),
+        Style::Line,
+        1,
+    ));
+    for mut s in histogram_series(&[("prior's patch errors".to_string(), errors)], 25) {
+        s.colour = 5;
+        fig = fig.with(s);
+    }
+    let p = file("concept");
+    fig.write(&p).map_err(plot)?;
+    out.push((p, "fig:concept: where the prior's patch errors sit under the narrow and the widened patch kernel".into()));
     Ok(out)
 }
 
@@ -767,13 +900,13 @@ mod tests {
             .unwrap();
         assert_eq!(again.rows[0].summary, c.rows[0].summary);
         let figs = figures(&dir, &c, crate::plot::Format::Png).unwrap();
-        assert_eq!(figs.len(), 8);
+        assert_eq!(figs.len(), 13);
         for (p, _) in &figs {
             assert_eq!(&std::fs::read(p).unwrap()[1..4], b"PNG");
         }
         // and as SVG, titled
         let svgs = figures(&dir, &c, crate::plot::Format::Svg).unwrap();
-        assert_eq!(svgs.len(), 8);
+        assert_eq!(svgs.len(), 13);
         for (p, _) in &svgs {
             let text = std::fs::read_to_string(p).unwrap();
             assert!(

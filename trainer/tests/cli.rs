@@ -704,7 +704,7 @@ fn prior_export_and_play_end_to_end() {
     assert!(out.status.success());
     // one self-contained report.html per run, which a real browser loads with
     // every figure decoded and no script error
-    for (folder, figures) in [(&run, 1), (&adapt, 1), (&cmp, 8)] {
+    for (folder, figures) in [(&run, 1), (&adapt, 1), (&cmp, 13)] {
         let page = folder.join("report.html");
         let html = std::fs::read_to_string(&page).unwrap();
         assert!(
