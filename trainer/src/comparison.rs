@@ -902,7 +902,19 @@ mod tests {
         let figs = figures(&dir, &c, crate::plot::Format::Png).unwrap();
         assert_eq!(figs.len(), 13);
         for (p, _) in &figs {
-            assert_eq!(&std::fs::read(p).unwrap()[1..4], b"PNG");
+            // a 900 × 560 PNG with text in the title band, the y label's band
+            // and the x axis's band (not a blank canvas)
+            let img = image::open(p).unwrap().to_rgb8();
+            assert_eq!(img.dimensions(), (900, 560), "{}", p.display());
+            let ink = |x: std::ops::Range<u32>, y: std::ops::Range<u32>| {
+                y.flat_map(|j| x.clone().map(move |i| (i, j)))
+                    .filter(|&(i, j)| img.get_pixel(i, j).0 != [255, 255, 255])
+                    .count()
+            };
+            assert!(ink(150..750, 0..30) > 150, "title: {}", p.display());
+            assert!(ink(0..40, 150..400) > 60, "y label: {}", p.display());
+            assert!(ink(200..700, 490..530) > 100, "x label: {}", p.display());
+            assert!(ink(0..400, 536..560) > 100, "caption: {}", p.display());
         }
         // and as SVG, titled
         let svgs = figures(&dir, &c, crate::plot::Format::Svg).unwrap();
