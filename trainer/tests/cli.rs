@@ -762,11 +762,15 @@ fn browser_loads(page: &std::path::Path, figures: usize) {
         return;
     };
     let url = format!("file://{}", page.canonicalize().unwrap().display());
+    // its own profile folder: no HOME needed, nothing left behind
+    let profile = page.with_extension("chromium-profile");
+    let profile_arg = format!("--user-data-dir={}", profile.display());
     let base = [
         "--headless",
         "--no-sandbox",
         "--disable-gpu",
         "--virtual-time-budget=5000",
+        profile_arg.as_str(),
     ];
     let out = std::process::Command::new(chromium)
         .args(base)
