@@ -163,6 +163,41 @@ fn sim_runtime_and_recorder_then_a_bit_exact_replay() {
         .unwrap()
         .id;
     assert_eq!(stats.channel_message_counts[&cmd_channel], 1000);
+    // The robot's frames: a FrameTransforms with every link for each ground-truth
+    // sample once joint angles have arrived, each naming every model body.
+    let tf = summary
+        .channels
+        .values()
+        .find(|c| c.topic == "/tf")
+        .expect("a /tf channel");
+    let frames = stats.channel_message_counts[&tf.id];
+    assert!(frames > 100, "{frames} frame messages");
+    let mut seen = 0;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic == "/tf" {
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            let children: Vec<&str> = v["transforms"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|t| t["child_frame_id"].as_str().unwrap())
+                .collect();
+            let model = bk_trainer::model::Model::builtin_g1();
+            assert_eq!(children.len(), model.bodies.len());
+            assert!(
+                model
+                    .bodies
+                    .iter()
+                    .all(|b| children.contains(&b.name.as_str()))
+            );
+            seen += 1;
+            if seen == 3 {
+                break;
+            }
+        }
+    }
+    assert_eq!(seen, 3);
 
     // The runtime ran the reference: soft start, running, and the kick reached the ball.
     let modes: Vec<u32> = recording.status.iter().map(|s| s.mode).collect();

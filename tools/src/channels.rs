@@ -183,6 +183,72 @@ pub const BASE_POSE_TOPIC: &str = "/viz/base_pose";
 /// See [`BASE_POSE_TOPIC`].
 pub const BALL_SCENE_TOPIC: &str = "/viz/ball";
 
+/// Every link of the G1 as a `foxglove.FrameTransforms` each tick: `world` →
+/// `pelvis` from the base pose, then each link from its parent by the forward
+/// kinematics of the measured joint angles (the frame names are the URDF's
+/// link names, so a URDF layer in Foxglove's 3D panel attaches its meshes to
+/// them).
+pub const FRAMES_TOPIC: &str = "/tf";
+
+/// `foxglove.FrameTransforms`.
+pub fn frame_transforms_schema() -> Value {
+    json!({"title": "foxglove.FrameTransforms", "type": "object", "properties": {
+        "transforms": {"type": "array", "items": {"type": "object", "properties": {
+            "timestamp": time_schema(), "parent_frame_id": {"type": "string"},
+            "child_frame_id": {"type": "string"}, "translation": vec3_schema(),
+            "rotation": {"type": "object", "properties": {
+                "x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}, "w": {"type": "number"}}}
+        }}}
+    }})
+}
+
+/// The robot's frame tree at `ns` as `foxglove.FrameTransforms` JSON: the
+/// pelvis at `base_position` / `base_quat` (w, x, y, z) in `world`, and every
+/// other body of `model` relative to its parent for the joint angles `q`
+/// (joint-table order).
+pub fn frame_transforms_json(
+    model: &bk_trainer::model::Model,
+    base_position: [f32; 3],
+    base_quat: [f32; 4],
+    q: &[f32; bk_shared::joints::NUM_JOINTS],
+    ns: u64,
+) -> Vec<u8> {
+    use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+    let [w, x, y, z] = base_quat.map(f64::from);
+    let base = Isometry3::from_parts(
+        Translation3::new(
+            base_position[0] as f64,
+            base_position[1] as f64,
+            base_position[2] as f64,
+        ),
+        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+    );
+    let table = q.map(f64::from);
+    let q_model = model
+        .q_from_table(&table)
+        .unwrap_or_else(|| vec![0.0; model.dof()]);
+    let poses = model.body_poses(&base, &q_model);
+    let transforms: Vec<Value> = model
+        .bodies
+        .iter()
+        .enumerate()
+        .map(|(i, b)| {
+            let (parent, rel) = match b.parent {
+                Some(p) => (model.bodies[p].name.as_str(), poses[p].inverse() * poses[i]),
+                None => ("world", poses[i]),
+            };
+            let t = rel.translation.vector;
+            let r = rel.rotation;
+            json!({
+                "timestamp": stamp(ns), "parent_frame_id": parent, "child_frame_id": b.name,
+                "translation": {"x": t.x, "y": t.y, "z": t.z},
+                "rotation": {"x": r.i, "y": r.j, "z": r.k, "w": r.w}
+            })
+        })
+        .collect();
+    serde_json::to_vec(&json!({ "transforms": transforms })).expect("serialises")
+}
+
 fn time_schema() -> Value {
     json!({"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}})
 }
@@ -269,6 +335,80 @@ pub fn ball_scene_json(t: &SimTruth, radius: f32, path: &[[f32; 3]]) -> Vec<u8> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_frame_tree_is_complete_and_composes_to_the_forward_kinematics() {
+        use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+        let model = bk_trainer::model::Model::builtin_g1();
+        let mut q = bk_shared::joints::DEFAULT_POSE;
+        q[3] = 0.9; // left knee bent
+        q[16] = 1.1; // left shoulder roll out
+        let (pos, quat) = ([0.1f32, -0.2, 0.78], [0.995f32, 0.0, 0.0998, 0.0]);
+        let v: Value =
+            serde_json::from_slice(&frame_transforms_json(&model, pos, quat, &q, 5_000_000))
+                .unwrap();
+        let tf = v["transforms"].as_array().unwrap();
+        assert_eq!(tf.len(), model.bodies.len());
+        let mut parent = std::collections::HashMap::new();
+        let mut rel = std::collections::HashMap::new();
+        for t in tf {
+            let child = t["child_frame_id"].as_str().unwrap().to_string();
+            let f = |o: &Value, k: &str| o[k].as_f64().unwrap();
+            let (tr, r) = (&t["translation"], &t["rotation"]);
+            let iso = Isometry3::from_parts(
+                Translation3::new(f(tr, "x"), f(tr, "y"), f(tr, "z")),
+                UnitQuaternion::from_quaternion(Quaternion::new(
+                    f(r, "w"),
+                    f(r, "x"),
+                    f(r, "y"),
+                    f(r, "z"),
+                )),
+            );
+            assert_eq!(t["timestamp"]["nsec"], 5_000_000);
+            assert!(
+                parent
+                    .insert(
+                        child.clone(),
+                        t["parent_frame_id"].as_str().unwrap().to_string()
+                    )
+                    .is_none(),
+                "{child} twice"
+            );
+            rel.insert(child, iso);
+        }
+        // every link reaches `world` through its parents, and the composed
+        // transforms are the model's forward kinematics
+        let [w, x, y, z] = quat.map(f64::from);
+        let base = Isometry3::from_parts(
+            Translation3::new(pos[0] as f64, pos[1] as f64, pos[2] as f64),
+            UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+        );
+        let fk = model.body_poses(&base, &model.q_from_table(&q.map(f64::from)).unwrap());
+        for (i, b) in model.bodies.iter().enumerate() {
+            let (mut frame, mut pose, mut hops) = (b.name.clone(), Isometry3::identity(), 0);
+            while frame != "world" {
+                pose = rel[&frame] * pose;
+                frame = parent[&frame].clone();
+                hops += 1;
+                assert!(hops <= model.bodies.len(), "{} loops", b.name);
+            }
+            let d = (pose.translation.vector - fk[i].translation.vector).norm();
+            assert!(d < 1e-5, "{}: {d} m from the forward kinematics", b.name);
+            assert!(pose.rotation.angle_to(&fk[i].rotation) < 1e-5, "{}", b.name);
+        }
+        assert_eq!(parent["pelvis"], "world");
+        let foot = &fk[model
+            .bodies
+            .iter()
+            .position(|b| b.name == "left_ankle_roll_link")
+            .unwrap()];
+        assert!(
+            foot.translation.vector.z < 0.3
+                && (foot.translation.vector - Vector3::new(0.1, -0.2, 0.78)).norm() > 0.4
+        );
+        let schema = frame_transforms_schema();
+        assert_eq!(schema["title"], "foxglove.FrameTransforms");
+    }
 
     #[test]
     fn schemas_describe_the_json_of_every_message() {

@@ -80,6 +80,10 @@ pub struct McapFile {
     writer: mcap::Writer<BufWriter<File>>,
     ids: HashMap<&'static str, (u16, u16)>,
     viz: (u16, u16),
+    /// The `/tf` channel.
+    frames: u16,
+    /// The robot whose frames it writes.
+    model: bk_trainer::model::Model,
     sequence: u32,
     bytes: u64,
     opened_ns: u64,
@@ -147,6 +151,16 @@ impl McapFile {
             )
             .map_err(&e)?;
         let none = BTreeMap::new();
+        let tf = writer
+            .add_schema(
+                "foxglove.FrameTransforms",
+                "jsonschema",
+                &serde_json::to_vec(&channels::frame_transforms_schema()).expect("serialises"),
+            )
+            .map_err(&e)?;
+        let frames = writer
+            .add_channel(tf, channels::FRAMES_TOPIC, "json", &none)
+            .map_err(&e)?;
         let viz = (
             writer
                 .add_channel(pose, channels::BASE_POSE_TOPIC, "json", &none)
@@ -173,6 +187,8 @@ impl McapFile {
             writer,
             ids,
             viz,
+            frames,
+            model: bk_trainer::model::Model::builtin_g1(),
             sequence: 0,
             bytes: 0,
             opened_ns: mono,
@@ -217,14 +233,27 @@ impl McapFile {
         Ok(())
     }
 
-    /// Writes the 3-D views of a ground-truth sample.
+    /// Writes the 3-D views of a ground-truth sample: the pelvis pose, the
+    /// ball and its path, and with the newest measured joint angles `q` every
+    /// link's frame (`/tf`).
     pub fn write_views(
         &mut self,
         truth: &SimTruth,
         path: &[[f32; 3]],
+        q: Option<&[f32; bk_shared::joints::NUM_JOINTS]>,
         log_time_ns: u64,
     ) -> Result<(), RecordError> {
         let t = truth.timestamp_ns;
+        if let Some(q) = q {
+            let tf = channels::frame_transforms_json(
+                &self.model,
+                truth.base_position,
+                truth.base_quat,
+                q,
+                t,
+            );
+            self.put(self.frames, channels::FRAMES_TOPIC, log_time_ns, t, &tf)?;
+        }
         self.put(
             self.viz.0,
             channels::BASE_POSE_TOPIC,
@@ -367,6 +396,7 @@ pub fn record(
     let mut index = 0;
     let mut file = McapFile::create(&rotated_path(output, index), services)?;
     let mut path: Vec<[f32; 3]> = Vec::with_capacity(BALL_PATH);
+    let mut joints: Option<[f32; bk_shared::joints::NUM_JOINTS]> = None;
     let mut failed: Option<RecordError> = None;
     loop {
         // Drain everything that arrived, then look at the stop flag: what was
@@ -380,6 +410,11 @@ pub fn record(
                     return;
                 }
                 let r = file.write(kind, raw, now).and_then(|()| {
+                    if kind == Kind::LowState
+                        && let Ok(s) = LowState::from_bytes(raw)
+                    {
+                        joints = Some(s.joint_pos);
+                    }
                     if kind == Kind::SimTruth
                         && let Ok(t) = SimTruth::from_bytes(raw)
                     {
@@ -387,7 +422,7 @@ pub fn record(
                             path.remove(0);
                         }
                         path.push(t.ball_position);
-                        file.write_views(&t, &path, now)?;
+                        file.write_views(&t, &path, joints.as_ref(), now)?;
                     }
                     Ok(())
                 });
