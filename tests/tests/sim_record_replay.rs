@@ -198,6 +198,13 @@ fn sim_runtime_and_recorder_then_a_bit_exact_replay() {
         }
     }
     assert_eq!(seen, 3);
+    // and the robot's primitives, frame-locked to those frames
+    let robot = summary
+        .channels
+        .values()
+        .find(|c| c.topic == "/viz/robot")
+        .expect("a /viz/robot channel");
+    assert!(stats.channel_message_counts[&robot.id] >= 1);
 
     // The runtime ran the reference: soft start, running, and the kick reached the ball.
     let modes: Vec<u32> = recording.status.iter().map(|s| s.mode).collect();

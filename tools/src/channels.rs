@@ -249,6 +249,43 @@ pub fn frame_transforms_json(
     serde_json::to_vec(&json!({ "transforms": transforms })).expect("serialises")
 }
 
+/// The robot drawn from primitives in its own link frames (`foxglove.SceneUpdate`,
+/// frame-locked: they move with `/tf`): a line from each link's origin to each
+/// child joint and a dot at each joint. Foxglove's URDF layer needs the URDF
+/// and its meshes at a URL or a local path, which a recording does not carry;
+/// this needs nothing but the file.
+pub const ROBOT_SCENE_TOPIC: &str = "/viz/robot";
+
+/// The robot's link primitives at `ns` (see [`ROBOT_SCENE_TOPIC`]).
+pub fn robot_scene_json(model: &bk_trainer::model::Model, ns: u64) -> Vec<u8> {
+    let identity = json!({"position": {"x": 0, "y": 0, "z": 0}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}});
+    let entities: Vec<Value> = model
+        .bodies
+        .iter()
+        .enumerate()
+        .map(|(i, b)| {
+            let mut points = Vec::new();
+            for c in model.bodies.iter().filter(|c| c.parent == Some(i)) {
+                if let Some(j) = &c.joint {
+                    let t = j.origin.translation.vector;
+                    points.push(json!({"x": 0, "y": 0, "z": 0}));
+                    points.push(json!({"x": t.x, "y": t.y, "z": t.z}));
+                }
+            }
+            json!({
+                "timestamp": stamp(ns), "frame_id": b.name, "id": format!("link/{}", b.name),
+                "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": true,
+                "spheres": [{"pose": identity, "size": {"x": 0.05, "y": 0.05, "z": 0.05},
+                             "color": {"r": 0.2, "g": 0.45, "b": 0.85, "a": 1.0}}],
+                // type 2: LINE_LIST (pairs of points)
+                "lines": [{"type": 2, "pose": identity, "thickness": 0.035, "scale_invariant": false,
+                           "points": points, "color": {"r": 0.55, "g": 0.6, "b": 0.68, "a": 1.0}}]
+            })
+        })
+        .collect();
+    serde_json::to_vec(&json!({"deletions": [], "entities": entities})).expect("serialises")
+}
+
 fn time_schema() -> Value {
     json!({"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}})
 }
@@ -408,6 +445,20 @@ mod tests {
         );
         let schema = frame_transforms_schema();
         assert_eq!(schema["title"], "foxglove.FrameTransforms");
+        // the primitives: one frame-locked entity per link, in that link's frame,
+        // a line to every child joint (bodies − 1 in all)
+        let v: Value = serde_json::from_slice(&robot_scene_json(&model, 7)).unwrap();
+        let e = v["entities"].as_array().unwrap();
+        assert_eq!(e.len(), model.bodies.len());
+        let segments: usize = e
+            .iter()
+            .map(|x| x["lines"][0]["points"].as_array().unwrap().len() / 2)
+            .sum();
+        assert_eq!(segments, model.bodies.len() - 1);
+        assert!(
+            e.iter().all(|x| x["frame_locked"] == true
+                && parent.contains_key(x["frame_id"].as_str().unwrap()))
+        );
     }
 
     #[test]

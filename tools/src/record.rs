@@ -80,8 +80,11 @@ pub struct McapFile {
     writer: mcap::Writer<BufWriter<File>>,
     ids: HashMap<&'static str, (u16, u16)>,
     viz: (u16, u16),
-    /// The `/tf` channel.
-    frames: u16,
+    /// The `/tf` channel and the robot's primitives' channel.
+    frames: (u16, u16),
+    /// Frame-transform messages written (the primitives go with the first and
+    /// every 200th, so that a player that seeks finds them).
+    frames_written: u64,
     /// The robot whose frames it writes.
     model: bk_trainer::model::Model,
     sequence: u32,
@@ -158,9 +161,14 @@ impl McapFile {
                 &serde_json::to_vec(&channels::frame_transforms_schema()).expect("serialises"),
             )
             .map_err(&e)?;
-        let frames = writer
-            .add_channel(tf, channels::FRAMES_TOPIC, "json", &none)
-            .map_err(&e)?;
+        let frames = (
+            writer
+                .add_channel(tf, channels::FRAMES_TOPIC, "json", &none)
+                .map_err(&e)?,
+            writer
+                .add_channel(scene, channels::ROBOT_SCENE_TOPIC, "json", &none)
+                .map_err(&e)?,
+        );
         let viz = (
             writer
                 .add_channel(pose, channels::BASE_POSE_TOPIC, "json", &none)
@@ -188,6 +196,7 @@ impl McapFile {
             ids,
             viz,
             frames,
+            frames_written: 0,
             model: bk_trainer::model::Model::builtin_g1(),
             sequence: 0,
             bytes: 0,
@@ -252,7 +261,18 @@ impl McapFile {
                 q,
                 t,
             );
-            self.put(self.frames, channels::FRAMES_TOPIC, log_time_ns, t, &tf)?;
+            self.put(self.frames.0, channels::FRAMES_TOPIC, log_time_ns, t, &tf)?;
+            if self.frames_written % 200 == 0 {
+                let robot = channels::robot_scene_json(&self.model, t);
+                self.put(
+                    self.frames.1,
+                    channels::ROBOT_SCENE_TOPIC,
+                    log_time_ns,
+                    t,
+                    &robot,
+                )?;
+            }
+            self.frames_written += 1;
         }
         self.put(
             self.viz.0,
