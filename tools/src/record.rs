@@ -262,7 +262,7 @@ impl McapFile {
                 t,
             );
             self.put(self.frames.0, channels::FRAMES_TOPIC, log_time_ns, t, &tf)?;
-            if self.frames_written % 200 == 0 {
+            if self.frames_written.is_multiple_of(200) {
                 let robot = channels::robot_scene_json(&self.model, t);
                 self.put(
                     self.frames.1,
