@@ -351,6 +351,45 @@ fn label(r: &MethodRow) -> &'static str {
     r.method.map_or("(prior, start)", Method::label)
 }
 
+/// `fig:response-evolution`'s series for one adaptation run: the bank's mean
+/// patch error, tangential speed, sidespin and ball speed, each over its
+/// evaluation scale (`eq:common-score`'s s_p, s_t, s_ω, s_v), and the mean score
+/// over J_max, at the prior (x = 0) and each accepted checkpoint.
+pub fn response_evolution(state: &AdaptState) -> Vec<crate::plot::Series> {
+    use crate::plot::{Series, Style};
+    let k = EvalConstants::default();
+    let mut means = vec![(state.prior_mean, state.prior_score)];
+    means.extend(state.accepted().map(|r| (r.mean, r.score)));
+    let names = [
+        "patch error / 0.06 m",
+        "tangential speed / 5 m/s",
+        "sidespin / 18 rad/s",
+        "ball speed / 15 m/s",
+        "score / J_max",
+    ];
+    names
+        .iter()
+        .enumerate()
+        .map(|(ch, name)| {
+            let pts = means
+                .iter()
+                .enumerate()
+                .map(|(j, (m, score))| {
+                    let v = match ch {
+                        0 => m.y[0] / k.s_p,
+                        1 => m.y[1] / k.s_t,
+                        2 => m.y[2] / k.s_w,
+                        3 => m.y[3] / k.s_v,
+                        _ => score / k.j_max(),
+                    };
+                    (j as f64, v)
+                })
+                .collect();
+            Series::new(*name, pts, Style::LineDots, ch)
+        })
+        .collect()
+}
+
 /// Writes the comparison's figures into `dir` (each with its title, axes,
 /// legend and a caption naming the run); returns each file with a line saying
 /// what it shows.
@@ -376,16 +415,7 @@ pub fn figures(
     // fig:response-evolution: normalised mean responses over accepted checkpoints.
     if c.config.methods.contains(&Method::Rise) {
         let state = crate::adaptation::load_state(&run_dir(dir, Method::Rise, seed))?;
-        let mut means = vec![(state.prior_mean, state.prior_score)];
-        means.extend(state.accepted().map(|r| (r.mean, r.score)));
-        let names = [
-            "patch error / 0.06 m",
-            "tangential speed / 5 m/s",
-            "sidespin / 18 rad/s",
-            "ball speed / 15 m/s",
-            "score / J_max",
-        ];
-        let mut fig = Figure::new(
+        let fig = Figure::new(
             "Response evolution across accepted RISE checkpoints (fig:response-evolution)",
             "accepted checkpoint (0 = prior)",
             "normalised mean response",
@@ -393,23 +423,9 @@ pub fn figures(
         .caption(format!("RISE seed {seed}; {conditions}"))
         .mark(0.0, "")
         .mark(1.0, "scale (1)");
-        for (ch, name) in names.iter().enumerate() {
-            let pts = means
-                .iter()
-                .enumerate()
-                .map(|(j, (m, score))| {
-                    let v = match ch {
-                        0 => m.y[0] / k.s_p,
-                        1 => m.y[1] / k.s_t,
-                        2 => m.y[2] / k.s_w,
-                        3 => m.y[3] / k.s_v,
-                        _ => score / k.j_max(),
-                    };
-                    (j as f64, v)
-                })
-                .collect();
-            fig = fig.with(Series::new(*name, pts, Style::LineDots, ch));
-        }
+        let fig = response_evolution(&state)
+            .into_iter()
+            .fold(fig, |f, s| f.with(s));
         let p = file("response-evolution");
         fig.write(&p).map_err(plot)?;
         out.push((p, format!("fig:response-evolution, RISE seed {seed}: normalised mean responses and score over accepted checkpoints")));

@@ -8,7 +8,7 @@
 //! `data-images` attribute how many images decoded out of how many, and in
 //! `data-errors` any script error: what a headless browser test reads.
 
-use crate::plot::{Figure, Format, Series, Style};
+use crate::plot::{Figure, Format};
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
@@ -345,17 +345,7 @@ fn adaptation(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
         &rows,
     );
     page.heading("Responses over accepted checkpoints");
-    let k = crate::evaluation::EvalConstants::default();
-    let mut means = vec![(state.prior_mean, state.prior_score)];
-    means.extend(state.accepted().map(|r| (r.mean, r.score)));
-    let names = [
-        "patch error / s_p",
-        "tangential speed / s_t",
-        "sidespin / s_w",
-        "ball speed / s_v",
-        "score / J_max",
-    ];
-    let mut fig = Figure::new(
+    let fig = Figure::new(
         "Normalised mean responses on the bank",
         "accepted checkpoint (0 = prior)",
         "normalised value",
@@ -367,23 +357,9 @@ fn adaptation(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
         c.bank_size
     ))
     .mark(1.0, "");
-    for (ch, name) in names.iter().enumerate() {
-        let pts = means
-            .iter()
-            .enumerate()
-            .map(|(j, (m, s))| {
-                let v = match ch {
-                    0 => m.y[0] / k.s_p,
-                    1 => m.y[1] / k.s_t,
-                    2 => m.y[2] / k.s_w,
-                    3 => m.y[3] / k.s_v,
-                    _ => s / k.j_max(),
-                };
-                (j as f64, v)
-            })
-            .collect();
-        fig = fig.with(Series::new(*name, pts, Style::LineDots, ch));
-    }
+    let fig = crate::comparison::response_evolution(&state)
+        .into_iter()
+        .fold(fig, |f, s| f.with(s));
     page.figure(
         &fig,
         "normalised mean responses and score over the accepted checkpoints",
