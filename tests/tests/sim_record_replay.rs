@@ -205,6 +205,37 @@ fn sim_runtime_and_recorder_then_a_bit_exact_replay() {
         .find(|c| c.topic == "/viz/robot")
         .expect("a /viz/robot channel");
     assert!(stats.channel_message_counts[&robot.id] >= 1);
+    // An independent reader (the reference `mcap` Python package) reads the
+    // file and every JSON message validates against its channel's schema.
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python/validate_mcap.py");
+    let has = std::process::Command::new("python3")
+        .args(["-c", "import mcap, jsonschema"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if has {
+        let out = std::process::Command::new("python3")
+            .arg(&script)
+            .arg(&mcap_path)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{text}{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        for topic in [
+            "/tf ",
+            "/viz/robot ",
+            "/viz/ball ",
+            "/bk/joint_command 1000",
+        ] {
+            assert!(text.contains(topic), "{topic} in {text}");
+        }
+        assert!(text.contains("valid: "), "{text}");
+    } else {
+        println!("SKIPPED: the schema validation (python3 -m pip install mcap jsonschema)");
+    }
 
     // The runtime ran the reference: soft start, running, and the kick reached the ball.
     let modes: Vec<u32> = recording.status.iter().map(|s| s.mode).collect();
