@@ -339,6 +339,55 @@ pub mod fault {
     /// A sensor value out of its plausible range (a joint well beyond its limits,
     /// a quaternion far from unit norm).
     pub const OUT_OF_RANGE: u32 = 1 << 8;
+
+    /// Every fault bit with its name and what it means, lowest bit first.
+    pub const ALL: [(u32, &str, &str); 9] = [
+        (
+            STALE_LOW_STATE,
+            "STALE_LOW_STATE",
+            "no fresh low state within the watchdog (sensor process or bridge gone)",
+        ),
+        (
+            STALE_BALL_STATE,
+            "STALE_BALL_STATE",
+            "no fresh ball state (the policy runs on the last valid one)",
+        ),
+        (
+            BAD_ORIENTATION,
+            "BAD_ORIENTATION",
+            "the base tilted past the safety limit",
+        ),
+        (
+            JOINT_VELOCITY,
+            "JOINT_VELOCITY",
+            "a joint moved faster than its safety limit",
+        ),
+        (
+            NON_FINITE,
+            "NON_FINITE",
+            "a non-finite sensor value or policy output",
+        ),
+        (OVERRUN, "OVERRUN", "a control tick overran its deadline"),
+        (
+            BASE_ANG_VEL,
+            "BASE_ANG_VEL",
+            "the base turned faster than the safety limit",
+        ),
+        (ESTOP, "ESTOP", "an operator stop"),
+        (
+            OUT_OF_RANGE,
+            "OUT_OF_RANGE",
+            "a sensor value out of its plausible range (a joint far past its limits, a quaternion far from unit norm)",
+        ),
+    ];
+
+    /// The faults set in `flags`: each one's name and meaning (unknown bits are
+    /// left out; [`ALL`] lists every known one).
+    pub fn set(flags: u32) -> impl Iterator<Item = (&'static str, &'static str)> {
+        ALL.into_iter()
+            .filter(move |(bit, _, _)| flags & bit != 0)
+            .map(|(_, name, what)| (name, what))
+    }
 }
 
 /// Runtime status, published every tick.
@@ -638,6 +687,24 @@ default_new!(
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn every_fault_bit_has_one_name() {
+        let mut all = 0u32;
+        for (bit, name, what) in fault::ALL {
+            assert_eq!(bit.count_ones(), 1, "{name}");
+            assert_eq!(all & bit, 0, "{name} repeats a bit");
+            assert!(!what.is_empty());
+            all |= bit;
+        }
+        assert_eq!(all, (1 << 9) - 1);
+        let mut names =
+            fault::set(fault::JOINT_VELOCITY | fault::ESTOP | (1 << 20)).map(|(n, _)| n);
+        assert_eq!(names.next(), Some("JOINT_VELOCITY"));
+        assert_eq!(names.next(), Some("ESTOP"));
+        assert_eq!(names.next(), None, "unknown bits are left out");
+    }
+
     use super::*;
 
     #[test]

@@ -131,10 +131,19 @@ impl std::fmt::Display for DemoReport {
             "path: {:.2} m, bow {:.3} m, heading change {:.1} deg",
             self.distance_m, self.bow_m, self.heading_change_deg
         )?;
+        let words: Vec<&str> = bk_shared::ipc::fault::set(self.faults)
+            .map(|(n, _)| n)
+            .collect();
         writeln!(
             f,
-            "runtime: faults {:#x} after it started running, {} at the end",
-            self.faults, self.final_mode
+            "runtime: faults {:#x}{} after it started running, {} at the end",
+            self.faults,
+            if words.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", words.join(", "))
+            },
+            self.final_mode
         )?;
         writeln!(
             f,
@@ -498,6 +507,11 @@ mod tests {
         r.final_mode = "Damping".into();
         assert!(!r.standing());
         assert!(r.to_string().contains("caught by the gantry"), "{r}");
+        r.faults = bk_shared::ipc::fault::JOINT_VELOCITY;
+        assert!(
+            r.to_string().contains("faults 0x8 (JOINT_VELOCITY) after"),
+            "{r}"
+        );
         r.peak_joint_speed = vec![1.0; bk_shared::joints::NUM_JOINTS];
         let text = r.to_string();
         assert!(text.contains("peak joint speed, % of the limit:"), "{text}");

@@ -28,10 +28,41 @@ struct Cli {
     /// Log filter (tracing `EnvFilter` syntax), e.g. `info` or `bk_runtime=debug`.
     #[arg(long, default_value = "info")]
     log: String,
+    /// Print every fault flag (bit, name, meaning) and exit; with a value
+    /// (e.g. `0x48`), name the faults set in it.
+    #[arg(long, value_name = "FLAGS", num_args = 0..=1, default_missing_value = "all")]
+    explain_faults: Option<String>,
+}
+
+/// The faults in `flags` as words: `JOINT_VELOCITY (a joint moved …), …`, or `none`.
+fn faults_in_words(flags: u32) -> String {
+    let words: Vec<String> = bk_shared::ipc::fault::set(flags)
+        .map(|(name, what)| format!("{name} ({what})"))
+        .collect();
+    if words.is_empty() {
+        "none".into()
+    } else {
+        words.join(", ")
+    }
 }
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
+    if let Some(v) = &cli.explain_faults {
+        if v == "all" {
+            for (bit, name, what) in bk_shared::ipc::fault::ALL {
+                println!("{bit:#06x}  {name:<17} {what}");
+            }
+        } else {
+            let hex = v.trim_start_matches("0x").trim_start_matches("0X");
+            let flags = u32::from_str_radix(hex, if hex.len() < v.len() { 16 } else { 10 })
+                .with_context(|| {
+                    format!("--explain-faults {v:?}: expected a number such as 0x48 or 72")
+                })?;
+            println!("{flags:#x}: {}", faults_in_words(flags));
+        }
+        return Ok(());
+    }
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::try_new(&cli.log).context("--log")?)
         .with_writer(std::io::stderr)
@@ -54,10 +85,12 @@ fn main() -> Result<()> {
     };
     let report = bk_runtime::run::run_live_with(prepared, stop, cli.max_ticks, clock)?;
     println!(
-        "stopped after {} ticks in {:?} ({} overruns); wake latency {}; tick work {}",
+        "stopped after {} ticks in {:?} ({} overruns; faults {:#x}: {}); wake latency {}; tick work {}",
         report.ticks,
         report.final_mode,
         report.overruns,
+        report.faults,
+        faults_in_words(report.faults),
         report.wake_latency.summary(),
         report.tick_work.summary()
     );
