@@ -687,6 +687,7 @@ default_new!(
 
 #[cfg(test)]
 mod tests {
+    use super::*;
 
     #[test]
     fn every_fault_bit_has_one_name() {
@@ -704,8 +705,6 @@ mod tests {
         assert_eq!(names.next(), Some("ESTOP"));
         assert_eq!(names.next(), None, "unknown bits are left out");
     }
-
-    use super::*;
 
     #[test]
     fn versions_and_names() {
