@@ -334,6 +334,67 @@ impl Outputs for Outbox {
 
 /// Mode changes the publisher thread saw, for the log (written there, off the
 /// control thread).
+/// The operator's one-line live status: mode, tick, overruns, the worst tick's
+/// work and the faults in words (`bk_shared::ipc::fault`).
+pub fn status_line(status: &RuntimeStatus) -> String {
+    let mode = bk_shared::ipc::RuntimeMode::from_code(status.mode)
+        .map_or_else(|| format!("mode {}", status.mode), |m| format!("{m:?}"));
+    let faults: Vec<&str> = bk_shared::ipc::fault::set(status.fault_flags)
+        .map(|(name, _)| name)
+        .collect();
+    format!(
+        "bk-runtime: {mode:<16} tick {:>8}  overruns {}  worst tick {:.0} µs  faults {}",
+        status.sequence,
+        status.overruns,
+        status.max_tick_ns as f64 / 1e3,
+        if faults.is_empty() {
+            "none".to_string()
+        } else {
+            faults.join(", ")
+        }
+    )
+}
+
+/// Live status on a terminal: [`status_line`] redrawn in place at most every
+/// `every_ns` of the status's time (nothing when stdout is not a terminal).
+struct LiveStatus {
+    terminal: bool,
+    every_ns: u64,
+    last_ns: Option<u64>,
+}
+
+impl LiveStatus {
+    fn new() -> LiveStatus {
+        use std::io::IsTerminal;
+        LiveStatus {
+            terminal: std::io::stdout().is_terminal(),
+            every_ns: 250_000_000,
+            last_ns: None,
+        }
+    }
+
+    fn show(&mut self, status: &RuntimeStatus) {
+        if !self.terminal
+            || self
+                .last_ns
+                .is_some_and(|t| status.timestamp_ns < t + self.every_ns)
+        {
+            return;
+        }
+        self.last_ns = Some(status.timestamp_ns);
+        use std::io::Write;
+        let mut out = std::io::stdout().lock();
+        let _ = write!(out, "\r{}\x1b[K", status_line(status));
+        let _ = out.flush();
+    }
+
+    fn finish(&self) {
+        if self.terminal && self.last_ns.is_some() {
+            println!();
+        }
+    }
+}
+
 fn log_mode_change(last: &mut Option<(u32, u32)>, status: &RuntimeStatus) {
     let now = (status.mode, status.fault_flags);
     if *last != Some(now) {
@@ -377,6 +438,7 @@ pub fn spawn_publisher(
                 }
             };
             let mut last_mode = None;
+            let mut live = LiveStatus::new();
             loop {
                 while let Ok(item) = consumer.pop() {
                     // The record first: a recorder that sees a command has its inputs.
@@ -388,8 +450,10 @@ pub fn spawn_publisher(
                     }
                     thread_stats.published.fetch_add(1, Ordering::Relaxed);
                     log_mode_change(&mut last_mode, &item.status);
+                    live.show(&item.status);
                 }
                 if stop.load(Ordering::Acquire) && consumer.is_empty() {
+                    live.finish();
                     break;
                 }
                 std::thread::park_timeout(std::time::Duration::from_millis(5));
@@ -407,4 +471,37 @@ pub fn spawn_publisher(
         stats: stats.clone(),
     };
     Ok((outbox, handle, stats))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_status_line_names_the_mode_and_the_faults() {
+        let mut s = RuntimeStatus::new();
+        s.mode = bk_shared::ipc::RuntimeMode::Damping as u32;
+        s.sequence = 1234;
+        s.overruns = 2;
+        s.max_tick_ns = 180_400;
+        s.fault_flags = bk_shared::ipc::fault::JOINT_VELOCITY | bk_shared::ipc::fault::BASE_ANG_VEL;
+        let line = status_line(&s);
+        assert!(line.contains("Damping"), "{line}");
+        assert!(
+            line.contains("tick     1234") && line.contains("overruns 2"),
+            "{line}"
+        );
+        assert!(line.contains("worst tick 180 µs"), "{line}");
+        assert!(
+            line.ends_with("faults JOINT_VELOCITY, BASE_ANG_VEL"),
+            "{line}"
+        );
+        s.fault_flags = 0;
+        s.mode = 99;
+        let line = status_line(&s);
+        assert!(
+            line.contains("mode 99") && line.ends_with("faults none"),
+            "{line}"
+        );
+    }
 }
