@@ -332,26 +332,17 @@ impl Outputs for Outbox {
     }
 }
 
-/// Mode changes the publisher thread saw, for the log (written there, off the
-/// control thread).
 /// The operator's one-line live status: mode, tick, overruns, the worst tick's
 /// work and the faults in words (`bk_shared::ipc::fault`).
 pub fn status_line(status: &RuntimeStatus) -> String {
     let mode = bk_shared::ipc::RuntimeMode::from_code(status.mode)
         .map_or_else(|| format!("mode {}", status.mode), |m| format!("{m:?}"));
-    let faults: Vec<&str> = bk_shared::ipc::fault::set(status.fault_flags)
-        .map(|(name, _)| name)
-        .collect();
     format!(
         "bk-runtime: {mode:<16} tick {:>8}  overruns {}  worst tick {:.0} µs  faults {}",
         status.sequence,
         status.overruns,
         status.max_tick_ns as f64 / 1e3,
-        if faults.is_empty() {
-            "none".to_string()
-        } else {
-            faults.join(", ")
-        }
+        bk_shared::ipc::fault::Words::names(status.fault_flags)
     )
 }
 
@@ -395,6 +386,8 @@ impl LiveStatus {
     }
 }
 
+/// Mode changes the publisher thread saw, for the log (written there, off the
+/// control thread).
 fn log_mode_change(last: &mut Option<(u32, u32)>, status: &RuntimeStatus) {
     let now = (status.mode, status.fault_flags);
     if *last != Some(now) {

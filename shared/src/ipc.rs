@@ -388,6 +388,55 @@ pub mod fault {
             .filter(move |(bit, _, _)| flags & bit != 0)
             .map(|(_, name, what)| (name, what))
     }
+
+    /// The faults in a flag word as text, without allocating: their names
+    /// (`JOINT_VELOCITY, BASE_ANG_VEL`), with `described` each followed by its
+    /// meaning in brackets; `none` when no known bit is set.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub struct Words {
+        /// The flags.
+        pub flags: u32,
+        /// Each name followed by its meaning.
+        pub described: bool,
+    }
+
+    impl Words {
+        /// The names of the faults in `flags`.
+        pub const fn names(flags: u32) -> Words {
+            Words {
+                flags,
+                described: false,
+            }
+        }
+
+        /// The names and meanings of the faults in `flags`.
+        pub const fn described(flags: u32) -> Words {
+            Words {
+                flags,
+                described: true,
+            }
+        }
+    }
+
+    impl core::fmt::Display for Words {
+        fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+            let mut any = false;
+            for (name, what) in set(self.flags) {
+                if any {
+                    f.write_str(", ")?;
+                }
+                any = true;
+                f.write_str(name)?;
+                if self.described {
+                    write!(f, " ({what})")?;
+                }
+            }
+            if !any {
+                f.write_str("none")?;
+            }
+            Ok(())
+        }
+    }
 }
 
 /// Runtime status, published every tick.
@@ -704,6 +753,18 @@ mod tests {
         assert_eq!(names.next(), Some("JOINT_VELOCITY"));
         assert_eq!(names.next(), Some("ESTOP"));
         assert_eq!(names.next(), None, "unknown bits are left out");
+        extern crate std;
+        use std::string::ToString;
+        let both = fault::JOINT_VELOCITY | fault::BASE_ANG_VEL;
+        assert_eq!(
+            fault::Words::names(both).to_string(),
+            "JOINT_VELOCITY, BASE_ANG_VEL"
+        );
+        assert_eq!(
+            fault::Words::described(fault::ESTOP).to_string(),
+            "ESTOP (an operator stop)"
+        );
+        assert_eq!(fault::Words::names(1 << 20).to_string(), "none");
     }
 
     #[test]

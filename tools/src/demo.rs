@@ -131,18 +131,13 @@ impl std::fmt::Display for DemoReport {
             "path: {:.2} m, bow {:.3} m, heading change {:.1} deg",
             self.distance_m, self.bow_m, self.heading_change_deg
         )?;
-        let words: Vec<&str> = bk_shared::ipc::fault::set(self.faults)
-            .map(|(n, _)| n)
-            .collect();
+        write!(f, "runtime: faults {:#x}", self.faults)?;
+        if bk_shared::ipc::fault::set(self.faults).next().is_some() {
+            write!(f, " ({})", bk_shared::ipc::fault::Words::names(self.faults))?;
+        }
         writeln!(
             f,
-            "runtime: faults {:#x}{} after it started running, {} at the end",
-            self.faults,
-            if words.is_empty() {
-                String::new()
-            } else {
-                format!(" ({})", words.join(", "))
-            },
+            " after it started running, {} at the end",
             self.final_mode
         )?;
         writeln!(

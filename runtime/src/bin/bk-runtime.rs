@@ -34,18 +34,6 @@ struct Cli {
     explain_faults: Option<String>,
 }
 
-/// The faults in `flags` as words: `JOINT_VELOCITY (a joint moved …), …`, or `none`.
-fn faults_in_words(flags: u32) -> String {
-    let words: Vec<String> = bk_shared::ipc::fault::set(flags)
-        .map(|(name, what)| format!("{name} ({what})"))
-        .collect();
-    if words.is_empty() {
-        "none".into()
-    } else {
-        words.join(", ")
-    }
-}
-
 fn main() -> Result<()> {
     let cli = Cli::parse();
     if let Some(v) = &cli.explain_faults {
@@ -59,7 +47,10 @@ fn main() -> Result<()> {
                 .with_context(|| {
                     format!("--explain-faults {v:?}: expected a number such as 0x48 or 72")
                 })?;
-            println!("{flags:#x}: {}", faults_in_words(flags));
+            println!(
+                "{flags:#x}: {}",
+                bk_shared::ipc::fault::Words::described(flags)
+            );
         }
         return Ok(());
     }
@@ -90,7 +81,7 @@ fn main() -> Result<()> {
         report.final_mode,
         report.overruns,
         report.faults,
-        faults_in_words(report.faults),
+        bk_shared::ipc::fault::Words::described(report.faults),
         report.wake_latency.summary(),
         report.tick_work.summary()
     );
