@@ -148,12 +148,7 @@ pub fn train(
     let log_path = dir.join("log.csv");
     let task = default_task();
     let mut ppo = if resume && checkpoint.exists() {
-        let saved: PriorConfig =
-            serde_json::from_slice(&std::fs::read(&config_path).map_err(io(&config_path))?)
-                .map_err(|e| PriorError::Mismatch {
-                    path: config_path.clone(),
-                    what: e.to_string(),
-                })?;
+        let saved = read_config(dir)?;
         if saved.ppo != cfg.ppo
             || saved.context_range != cfg.context_range
             || saved.randomisation != cfg.randomisation
@@ -267,9 +262,56 @@ pub fn read_log(path: &Path) -> Result<Vec<Vec<f64>>, PriorError> {
         .collect())
 }
 
+/// A run's settings, `dir/config.json`.
+pub fn read_config(dir: &Path) -> Result<PriorConfig, PriorError> {
+    let path = dir.join("config.json");
+    let bytes = std::fs::read(&path).map_err(io(&path))?;
+    serde_json::from_slice(&bytes).map_err(|e| PriorError::Mismatch {
+        path,
+        what: e.to_string(),
+    })
+}
+
 /// Iterations per point of [`plot_curve`]: environments reset together, so a
 /// single iteration sees few episodes or many.
 pub const CURVE_WINDOW: usize = 10;
+
+/// [`CURVE_WINDOW`] consecutive rows of a run's log (`log.csv`, [`read_log`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Window {
+    /// The first and the last iteration in it.
+    pub iterations: (f64, f64),
+    /// Mean reward per step over its iterations.
+    pub mean_reward: f64,
+    /// Episodes that ended in it.
+    pub episodes: f64,
+    /// Right foot first and falls, % of those episodes (`None` without any).
+    pub right_pct: Option<f64>,
+    /// See `right_pct`.
+    pub falls_pct: Option<f64>,
+}
+
+/// The log in windows of [`CURVE_WINDOW`] rows (complete rows only), the
+/// rates weighted by the episodes that ended in each iteration.
+pub fn windows(log: &[Vec<f64>]) -> Vec<Window> {
+    // columns: 0 iteration, 1 mean reward, 4 episodes ended, 5 right foot first %, 7 falls %
+    log.chunks(CURVE_WINDOW)
+        .filter(|w| w.iter().all(|r| r.len() > 7))
+        .map(|w| {
+            let episodes: f64 = w.iter().map(|r| r[4]).sum();
+            let rate = |c: usize| {
+                (episodes > 0.0).then(|| w.iter().map(|r| r[4] * r[c]).sum::<f64>() / episodes)
+            };
+            Window {
+                iterations: (w[0][0], w[w.len() - 1][0]),
+                mean_reward: w.iter().map(|r| r[1]).sum::<f64>() / w.len() as f64,
+                episodes,
+                right_pct: rate(5),
+                falls_pct: rate(7),
+            }
+        })
+        .collect()
+}
 
 /// The training curve of the run in `dir` (its `log.csv` and `config.json`)
 /// as three panels — mean reward, right foot first, falls — each point a
@@ -277,24 +319,12 @@ pub const CURVE_WINDOW: usize = 10;
 /// that ended in it; written to `path` (PNG, or SVG for `.svg`).
 pub fn plot_curve(dir: &Path, path: &Path) -> Result<(), PriorError> {
     use crate::plot::{Figure, Series, Style, write_panels};
-    let log = read_log(&dir.join("log.csv"))?;
-    let cfg_path = dir.join("config.json");
-    let text = std::fs::read_to_string(&cfg_path).map_err(io(&cfg_path))?;
-    let cfg: PriorConfig = serde_json::from_str(&text).map_err(|e| PriorError::Mismatch {
-        path: cfg_path.clone(),
-        what: format!("unreadable: {e}"),
-    })?;
-    // columns: 1 mean reward, 4 episodes ended, 5 right foot first %, 7 falls %
-    let series = |col: usize, weighted: bool| -> Vec<(f64, f64)> {
-        log.chunks(CURVE_WINDOW)
-            .filter_map(|w| {
-                let weight = |r: &Vec<f64>| if weighted { r[4] } else { 1.0 };
-                let total: f64 = w.iter().map(weight).sum();
-                (total > 0.0 && w.iter().all(|r| r.len() > 7)).then(|| {
-                    let x = w[w.len() - 1][0];
-                    (x, w.iter().map(|r| weight(r) * r[col]).sum::<f64>() / total)
-                })
-            })
+    let windows = windows(&read_log(&dir.join("log.csv"))?);
+    let cfg = read_config(dir)?;
+    let series = |f: &dyn Fn(&Window) -> Option<f64>| -> Vec<(f64, f64)> {
+        windows
+            .iter()
+            .filter_map(|w| f(w).map(|v| (w.iterations.1, v)))
             .collect()
     };
     let panel = |title: &str, y: &str, pts, colour| {
@@ -315,9 +345,14 @@ pub fn plot_curve(dir: &Path, path: &Path) -> Result<(), PriorError> {
             cfg.init.as_ref().map(|i| format!(", from {i}")).unwrap_or_default()
         ),
         &[
-            panel("mean reward per step", "reward", series(1, false), 0),
-            panel("right foot first", "% of episodes", series(5, true), 1),
-            panel("falls", "% of episodes", series(7, true), 3),
+            panel(
+                "mean reward per step",
+                "reward",
+                series(&|w| Some(w.mean_reward)),
+                0,
+            ),
+            panel("right foot first", "% of episodes", series(&|w| w.right_pct), 1),
+            panel("falls", "% of episodes", series(&|w| w.falls_pct), 3),
         ],
         900,
         230,

@@ -209,9 +209,7 @@ fn pretty(v: &serde_json::Value) -> String {
 
 /// A prior run: settings, the last windows of the log, the curve, the command.
 fn prior(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
-    let cfg_path = dir.join("config.json");
-    let cfg: crate::prior::PriorConfig = read_json(&cfg_path)?;
-    let raw: serde_json::Value = read_json(&cfg_path)?;
+    let cfg = crate::prior::read_config(dir).map_err(|e| bad(&dir.join("config.json"), e))?;
     let log =
         crate::prior::read_log(&dir.join("log.csv")).map_err(|e| bad(&dir.join("log.csv"), e))?;
     let mut page = Page::new(&format!("Prior training: {}", dir.display()), dir);
@@ -222,27 +220,16 @@ fn prior(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
         log.len(),
         crate::prior::CURVE_WINDOW
     ));
-    let rows: Vec<Vec<String>> = log
-        .chunks(crate::prior::CURVE_WINDOW)
-        .filter(|w| w.iter().all(|r| r.len() > 7))
+    let pct = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.1}"));
+    let rows: Vec<Vec<String>> = crate::prior::windows(&log)
+        .iter()
         .map(|w| {
-            let eps: f64 = w.iter().map(|r| r[4]).sum();
-            let rate = |c: usize| {
-                if eps > 0.0 {
-                    format!("{:.1}", w.iter().map(|r| r[4] * r[c]).sum::<f64>() / eps)
-                } else {
-                    "-".into()
-                }
-            };
             vec![
-                format!("{}–{}", w[0][0], w[w.len() - 1][0]),
-                format!(
-                    "{:.4}",
-                    w.iter().map(|r| r[1]).sum::<f64>() / w.len() as f64
-                ),
-                format!("{eps}"),
-                rate(5),
-                rate(7),
+                format!("{}–{}", w.iterations.0, w.iterations.1),
+                format!("{:.4}", w.mean_reward),
+                format!("{}", w.episodes),
+                pct(w.right_pct),
+                pct(w.falls_pct),
             ]
         })
         .collect();
@@ -266,8 +253,8 @@ fn prior(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
     )?;
     page.heading("Reproduce");
     let p = &cfg.ppo;
-    let mut cmd = format!(
-        "bk-train prior --out {} --iterations {} --checkpoint-every {} --seed {} --envs {} --steps-per-env {} --minibatches {} --entropy-coef {}",
+    let settings = format!(
+        "bk-train prior --out {} --iterations {} --checkpoint-every {} --seed {} --envs {} --steps-per-env {} --minibatches {} --entropy-coef {} --randomisation RANDOMISATION.json",
         dir.display(),
         cfg.iterations,
         cfg.checkpoint_every,
@@ -277,19 +264,20 @@ fn prior(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
         p.minibatches,
         p.entropy_coef
     );
+    let mut start = settings.clone();
     if let Some(i) = &cfg.init {
-        let _ = write!(cmd, " --init {i}");
+        let _ = write!(start, " --init {i}");
     }
     if let Some(s) = cfg.init_action_std {
-        let _ = write!(cmd, " --init-action-std {s}");
+        let _ = write!(start, " --init-action-std {s}");
     }
-    cmd.push_str(" --randomisation RANDOMISATION.json   # the config's \"randomisation\" object");
     page.pre(&format!(
-        "{cmd}\nbk-train prior --out {} --resume   # continue it",
-        dir.display()
+        "{start}\n{settings} --resume   # continue it (the same settings)\n# RANDOMISATION.json: the config's \"randomisation\" object"
     ));
     page.heading("Settings (config.json)");
-    page.pre(&pretty(&raw));
+    page.pre(&pretty(
+        &serde_json::to_value(&cfg).map_err(|e| bad(&dir.join("config.json"), e))?,
+    ));
     page.finish(out)
 }
 
@@ -365,17 +353,19 @@ fn adaptation(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
         "normalised mean responses and score over the accepted checkpoints",
     )?;
     page.heading("Reproduce");
-    page.pre(&format!(
-        "bk-train adapt --method {} --out {} --seed {} --inner {} --budget {} --bank {} --prior PRIOR.bkppo --randomisation RANDOMISATION.json\nbk-train adapt --out {} --resume   # continue it",
+    let cmd = format!(
+        "bk-train adapt --method {} --out {} --seed {} --inner {} --budget {} --bank {} --prior PRIOR.bkppo --randomisation RANDOMISATION.json",
         c.method.name(),
         dir.display(),
         c.seed,
         c.inner_iterations,
         c.budget_iterations,
         c.bank_size,
-        dir.display()
+    );
+    page.pre(&format!(
+        "{cmd}\n{cmd} --resume   # continue it (the same settings)\n# RANDOMISATION.json: the settings' \"randomisation\" object"
     ));
-    page.heading("Settings (config.json)");
+    page.heading("Settings (state.json's config)");
     let raw: serde_json::Value =
         serde_json::to_value(c).map_err(|e| bad(&dir.join("state.json"), e))?;
     page.pre(&pretty(&raw));
@@ -408,8 +398,9 @@ fn comparison(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
         cfg.template.bank_size
     ));
     page.heading("Settings");
-    let raw: serde_json::Value = read_json(&path)?;
-    page.pre(&pretty(&raw["config"]));
+    page.pre(&pretty(
+        &serde_json::to_value(&c.config).map_err(|e| bad(&path, e))?,
+    ));
     page.finish(out)
 }
 
