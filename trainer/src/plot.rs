@@ -196,12 +196,6 @@ impl Figure {
         self
     }
 
-    /// With this size in pixels.
-    pub fn sized(mut self, w: u32, h: u32) -> Figure {
-        self.size = (w, h);
-        self
-    }
-
     /// Writes the figure to `path` (SVG for `.svg`, else PNG).
     pub fn write(&self, path: &Path) -> Result<(), PlotError> {
         let (w, h) = self.size;
@@ -432,11 +426,6 @@ fn chart(area: &DrawingArea<DynBackend<'_>, Shift>, fig: &Figure) -> Result<(), 
     Ok(())
 }
 
-/// A ball path (`[t, x, y, z]` samples) as top-view points `(x, y)`.
-pub fn top_view_points(path: &[[f64; 4]]) -> Vec<(f64, f64)> {
-    path.iter().map(|p| (p[1], p[2])).collect()
-}
-
 /// One legend entry of a [`top_view`]: its name, palette colour and the
 /// `[t, x, y, z]` paths drawn in it.
 pub type PathGroup<'a> = (&'a str, usize, &'a [Vec<[f64; 4]>]);
@@ -466,7 +455,7 @@ pub fn top_view(
     ));
     for (name, colour, paths) in groups {
         for (i, p) in paths.iter().enumerate() {
-            let pts = top_view_points(p);
+            let pts: Vec<(f64, f64)> = p.iter().map(|s| (s[1], s[2])).collect();
             let end = pts.last().copied();
             let label = if i == 0 { *name } else { "" };
             fig = fig.with(Series::new(label, pts, Style::Line, *colour));

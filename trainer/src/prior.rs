@@ -330,11 +330,7 @@ pub fn plot_curve(dir: &Path, path: &Path) -> Result<(), PriorError> {
     let panel = |title: &str, y: &str, pts, colour| {
         Figure::new(title, "PPO iteration", y).with(Series::new("", pts, Style::LineDots, colour))
     };
-    let randomised = if cfg.randomisation == crate::sim::Randomisation::off() {
-        "off"
-    } else {
-        "on"
-    };
+    let randomised = cfg.randomisation.label();
     write_panels(
         &format!("Prior training: {}", dir.display()),
         &format!(

@@ -799,7 +799,7 @@ fn crosscheck(
         let n = c.rapier.q.len().min(c.mujoco.q.len());
         use bk_trainer::plot::{Figure, Series, Style};
         let caption = format!(
-            "explicit PD at the table's gains, physics {} ms, ticks {} ms; {}",
+            "explicit PD at the table's gains, physics {:.1} ms, ticks {:.1} ms; {}",
             c.scenario.physics_dt * 1e3,
             dt * 1e3,
             mjcf.display()
@@ -1170,11 +1170,7 @@ fn play_cmd(
                 flights.len(),
                 episodes.len(),
                 if at_rest { ", from rest" } else { "" },
-                if randomisation == &bk_trainer::sim::Randomisation::off() {
-                    "off"
-                } else {
-                    "on"
-                }
+                randomisation.label()
             ),
             &[("ball path", 0, &flights[..])],
             path,

@@ -69,12 +69,13 @@ impl ResponseTable {
                 "1" => true,
                 other => return Err(rec.error(format!("correct_foot = {other:?} must be 0 or 1"))),
             };
+            // the file holds the spin channel (sidespin) only
+            let spin = rec.number(4)?;
             let response = Response {
                 e_patch: rec.number(2)?,
                 v_tan: rec.number(3)?,
-                spin: rec.number(4)?,
-                // the file holds the spin channel (sidespin) only
-                spin_total: rec.number(4)?,
+                spin,
+                spin_total: spin,
                 v_ball: rec.number(5)?,
                 alignment: rec.number(6)?,
                 correct_foot,

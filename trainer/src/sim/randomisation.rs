@@ -126,6 +126,15 @@ impl Randomisation {
         }
     }
 
+    /// `off` for the nominal robot ([`Randomisation::off`]), `on` for any ranges.
+    pub fn label(&self) -> &'static str {
+        if *self == Randomisation::off() {
+            "off"
+        } else {
+            "on"
+        }
+    }
+
     /// Draws one episode's variation for a robot of `links` bodies, a ball
     /// `ball` and episodes of `steps` policy steps.
     pub fn sample(
@@ -349,6 +358,8 @@ mod tests {
 
     #[test]
     fn off_is_the_nominal_robot() {
+        assert_eq!(Randomisation::off().label(), "off");
+        assert_eq!(Randomisation::default().label(), "on");
         let ball = BallSetup::default();
         let v = Variation::nominal(24, &ball);
         assert_eq!(v.ground_friction, 1.0);
