@@ -132,7 +132,12 @@ fn signal(child: &Child, sig: &str) {
         .status();
 }
 
-fn finish(mut child: Child, what: &str, limit: Duration) -> String {
+fn finish(child: Child, what: &str, limit: Duration) -> String {
+    finish_both(child, what, limit).0
+}
+
+/// [`finish`], with what the child wrote on stderr as well.
+fn finish_both(mut child: Child, what: &str, limit: Duration) -> (String, String) {
     let t0 = Instant::now();
     loop {
         if let Some(status) = child.try_wait().unwrap() {
@@ -140,8 +145,12 @@ fn finish(mut child: Child, what: &str, limit: Duration) -> String {
             if let Some(mut o) = child.stdout.take() {
                 std::io::Read::read_to_string(&mut o, &mut out).unwrap();
             }
-            assert!(status.success(), "{what} failed: {status}\n{out}");
-            return out;
+            let mut err = String::new();
+            if let Some(mut e) = child.stderr.take() {
+                std::io::Read::read_to_string(&mut e, &mut err).unwrap();
+            }
+            assert!(status.success(), "{what} failed: {status}\n{out}\n{err}");
+            return (out, err);
         }
         if t0.elapsed() > limit {
             let _ = child.kill();
@@ -592,8 +601,10 @@ fn dds_sim_to_sim(engine: &str, tag: &str, domain: u32, must_run: bool) -> Value
             "lo",
             "--start-at",
             "3.0",
+            "--after-release",
+            "3.0",
             "--seconds",
-            "6.0",
+            "25.0",
             "--json",
         ]);
     if let Some(mjcf) = bk_tests::shared_file("robots/g1/mjcf/g1_29dof_anneal_23dof.xml") {
@@ -619,11 +630,11 @@ fn dds_sim_to_sim(engine: &str, tag: &str, domain: u32, must_run: bool) -> Value
     );
     let out = finish(robot, "bk-g1-sim", Duration::from_secs(90));
     signal(&bridge, "-INT");
-    finish(bridge, "bk-g1-bridge", Duration::from_secs(20));
+    let (bridge_out, bridge_err) = finish_both(bridge, "bk-g1-bridge", Duration::from_secs(20));
     signal(&runtime, "-INT");
     let rt = stderr_of(runtime);
     let v: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"));
-    println!("{engine}: {v}\n{rt}");
+    println!("{engine}: {v}\nbk-g1-bridge: {bridge_out}{bridge_err}\nbk-runtime: {rt}");
     let (r, c) = (&v["report"], &v["counters"]);
     assert_eq!(c["crc_failures"], 0);
     assert_eq!(c["mode_machine_mismatches"], 0);
@@ -654,9 +665,11 @@ fn the_shipped_kick_runs_through_the_bridge_against_a_simulated_g1() {
     let _serial = one_at_a_time();
     let v = dds_sim_to_sim("rapier", "s2s", 10, true);
     let r = &v["report"];
-    // The right foot reaches the ball. (Alone on this VM: foot 9.2 m/s, ball
-    // 10.2 m/s; with the whole suite beside it the real-time chain runs late,
-    // the runtime faults earlier and the kick is weaker: 3.4 and 3.9 m/s seen.)
+    // The right foot reaches the ball. (Alone on this VM: foot 3.0–3.4 m/s,
+    // BASE_ANG_VEL 0.42 s after the release; on a loaded host the chain runs
+    // late: stale low states before the kick, the simulated operator's resets
+    // (`operator_resets`) and a foot at 3.4–3.8 m/s seen with two cores
+    // busy beside it.)
     assert_eq!(r["first_foot"], "right");
     assert!(r["foot_speed"].as_f64().unwrap() > 2.0, "{r}");
     let ball = speed(&r["ball_velocity"]);

@@ -6,14 +6,18 @@
 //! (or our rapier G1) exactly as they would against the robot. Like
 //! Unitree's unitree_mujoco, headless.
 //!
-//! The start is `bk-demo`'s: the robot on a gantry while the runtime soft-starts
-//! and holds; at `start_at_s` the peer's wireless remote presses A (the runtime
-//! runs the kick) and the gantry lets go, setting the robot down on both feet
-//! with the ball where training puts it. The kick's figures come from the same
-//! [`KickObserver`] as `bk-sim2sim`'s, fed with the runtime's status.
+//! The start is `bk-demo`'s, played by an [`Operator`] on the wireless
+//! remote: the robot on a gantry while the runtime soft-starts and holds; from
+//! `start_at_s` on, once the runtime holds, the remote's start combination
+//! (A) is pressed, and when the runtime reports `Running` the gantry lets go,
+//! setting the robot down on both feet with the ball where training puts it.
+//! A runtime that damped before that (a stale input while the host was busy)
+//! gets the remote's reset, as an operator would do, a few times at most. The
+//! kick's figures come from the same [`KickObserver`] as `bk-sim2sim`'s, fed
+//! with the runtime's status.
 
 use crate::sim2sim::{KickObserver, Plant, PlantState, Sim2SimError, Sim2SimReport, ball_state};
-use bk_firmware_config::DeploymentConfig;
+use bk_firmware_config::{DeploymentConfig, RemoteMapping};
 use bk_g1_bridge::dds::{DdsError, Frame, RobotSide, participant};
 use bk_runtime::clock::monotonic_ns;
 use bk_runtime::ipc::{IpcError, create_node, publisher, subscriber_with_buffer};
@@ -29,10 +33,95 @@ pub struct DdsG1Options {
     pub domain: u32,
     /// Network interface (`None`: all).
     pub interface: Option<String>,
-    /// Seconds until the remote's A and the gantry's release.
+    /// Seconds before the operator presses start (once the runtime holds).
     pub start_at_s: f64,
-    /// Seconds in all.
+    /// Seconds the run goes on after the gantry's release.
+    pub after_release_s: f64,
+    /// Seconds in all, at most.
     pub seconds: f64,
+}
+
+/// How long the operator holds a button combination, ticks (0.2 s).
+const PRESS_TICKS: u64 = 40;
+
+/// Resets the operator gives a runtime that damped before the kick.
+const MAX_RESETS: u32 = 3;
+
+/// What the operator does this tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OperatorStep {
+    /// The remote's key word.
+    pub keys: u16,
+    /// Let go of the gantry now.
+    pub release: bool,
+}
+
+/// The operator at the remote, as `bk-demo`'s gantry start: waits for the
+/// runtime to hold, presses start, lets the robot go when the runtime runs;
+/// resets a runtime that damped before the release (at most [`MAX_RESETS`]
+/// times), then waits for it to hold again.
+#[derive(Clone, Debug)]
+pub struct Operator {
+    start_tick: u64,
+    start_keys: u16,
+    reset_keys: u16,
+    pressing: Option<(u16, u64)>,
+    released: Option<u64>,
+    resets: u32,
+}
+
+impl Operator {
+    /// Presses `start_keys` from `start_tick` on; `reset_keys` resets.
+    pub fn new(start_tick: u64, start_keys: u16, reset_keys: u16) -> Operator {
+        Operator {
+            start_tick,
+            start_keys,
+            reset_keys,
+            pressing: None,
+            released: None,
+            resets: 0,
+        }
+    }
+
+    /// The tick the gantry let go at.
+    pub fn released(&self) -> Option<u64> {
+        self.released
+    }
+
+    /// Resets given so far.
+    pub fn resets(&self) -> u32 {
+        self.resets
+    }
+
+    /// This tick's keys and whether to release, from the runtime's newest mode.
+    pub fn step(&mut self, tick: u64, mode: u32) -> OperatorStep {
+        let mut release = false;
+        if self.released.is_none() && tick >= self.start_tick {
+            if mode == RuntimeMode::Running as u32 {
+                self.released = Some(tick);
+                self.pressing = None;
+                release = true;
+            } else if self
+                .pressing
+                .is_none_or(|(_, until)| tick >= until + PRESS_TICKS)
+            {
+                // A press, then as long with nothing pressed: the bridge
+                // acts when a combination becomes held.
+                self.pressing = None;
+                if mode == RuntimeMode::Hold as u32 {
+                    self.pressing = Some((self.start_keys, tick + PRESS_TICKS));
+                } else if mode == RuntimeMode::Damping as u32 && self.resets < MAX_RESETS {
+                    self.resets += 1;
+                    self.pressing = Some((self.reset_keys, tick + PRESS_TICKS));
+                }
+            }
+        }
+        let keys = match self.pressing {
+            Some((k, until)) if tick < until => k,
+            _ => 0,
+        };
+        OperatorStep { keys, release }
+    }
 }
 
 /// Why the run failed.
@@ -60,6 +149,8 @@ pub struct DdsCounters {
     pub crc_failures: u64,
     /// Of which with another `mode_machine` than this robot's (5).
     pub mode_machine_mismatches: u64,
+    /// Operator resets of a runtime that damped before the kick.
+    pub operator_resets: u32,
     /// Ticks later than 1 ms past their deadline (the plant too slow).
     pub late_ticks: u64,
 }
@@ -131,7 +222,13 @@ pub fn run(
     let ball = publisher::<BallState>(&node, &cfg.services.ball_state)?;
     let status = subscriber_with_buffer::<RuntimeStatus>(&node, &cfg.services.status, 16)?;
     let ticks = (o.seconds / 0.005).round() as u64;
-    let start_tick = (o.start_at_s / 0.005).round() as u64;
+    let after_release = (o.after_release_s / 0.005).round() as u64;
+    let remote = cfg.g1_bridge.as_ref().map(|b| &b.remote);
+    let mut operator = Operator::new(
+        (o.start_at_s / 0.005).round() as u64,
+        remote.map_or(Button::A.mask(), |r| RemoteMapping::mask(&r.start)),
+        remote.map_or(Button::Start.mask(), |r| RemoteMapping::mask(&r.reset)),
+    );
     let mut obs = KickObserver::new(format!("{} over DDS", plant.name()), ticks);
     let mut counters = DdsCounters::default();
     let mut cmd = JointCommand::new(); // passive until the runtime speaks
@@ -140,7 +237,10 @@ pub fn run(
     let period = 5_000_000u64;
     let t0 = monotonic_ns();
     let mut tick = 0;
-    while tick < ticks && !stop.load(Ordering::Relaxed) {
+    while tick < ticks
+        && operator.released().is_none_or(|r| tick < r + after_release)
+        && !stop.load(Ordering::Relaxed)
+    {
         tick += 1;
         let deadline = t0 + tick * period;
         let now = monotonic_ns();
@@ -167,7 +267,8 @@ pub fn run(
             mode = s.payload().mode;
             flags = s.payload().fault_flags;
         }
-        if tick == start_tick {
+        let op = operator.step(tick, mode);
+        if op.release {
             plant.release(obs.ball_from_pelvis())?;
             obs.release(tick);
         }
@@ -175,19 +276,15 @@ pub fn run(
         plant.step(&cmd)?;
         let s = plant.state();
         obs.stepped(tick, &s);
-        let keys = if tick >= start_tick && tick < start_tick + 40 {
-            Button::A.mask()
-        } else {
-            0
-        };
         if dds
-            .send(Frame(low_state(&s, tick, keys).to_cdr().to_vec()))
+            .send(Frame(low_state(&s, tick, op.keys).to_cdr().to_vec()))
             .is_ok()
         {
             counters.states_sent += 1;
         }
         let _ = ball.send_copy(ball_state(&s, tick, monotonic_ns()));
     }
+    counters.operator_resets = operator.resets();
     Ok((obs.finish(&plant.state(), tick), counters))
 }
 
@@ -195,6 +292,57 @@ pub fn run(
 mod tests {
     use super::*;
     use bk_shared::joints::NUM_JOINTS;
+
+    #[test]
+    fn the_operator_starts_a_holding_runtime_and_releases_it_running() {
+        let (a, reset) = (Button::A.mask(), Button::Start.mask());
+        let hold = RuntimeMode::Hold as u32;
+        let mut op = Operator::new(10, a, reset);
+        // Before start_at nothing, even while holding.
+        assert_eq!(
+            op.step(5, hold),
+            OperatorStep {
+                keys: 0,
+                release: false
+            }
+        );
+        // Holding at start_at: A for 0.2 s, then again while it still holds.
+        assert_eq!(op.step(10, hold).keys, a);
+        assert_eq!(op.step(49, hold).keys, a);
+        assert_eq!(op.step(50, hold).keys, 0, "let go before pressing again");
+        assert_eq!(op.step(89, hold).keys, 0);
+        assert_eq!(op.step(90, hold).keys, a, "pressed again: still holding");
+        // Running: released once, no keys; nothing more afterwards.
+        let s = op.step(100, RuntimeMode::Running as u32);
+        assert!(s.release);
+        assert_eq!(op.released(), Some(100));
+        assert!(!op.step(101, RuntimeMode::Running as u32).release);
+        assert_eq!(
+            op.step(102, RuntimeMode::Damping as u32).keys,
+            0,
+            "no reset after the kick"
+        );
+        assert_eq!(op.resets(), 0);
+    }
+
+    #[test]
+    fn the_operator_resets_a_runtime_that_damped_before_the_kick_a_few_times() {
+        let (a, reset) = (Button::A.mask(), Button::Start.mask());
+        let damping = RuntimeMode::Damping as u32;
+        let mut op = Operator::new(0, a, reset);
+        assert_eq!(op.step(1, damping).keys, reset);
+        assert_eq!(op.step(40, damping).keys, reset, "held 0.2 s");
+        // Soft start again: nothing pressed until it holds.
+        assert_eq!(op.step(41, RuntimeMode::SoftStart as u32).keys, 0);
+        assert_eq!(op.step(100, RuntimeMode::Hold as u32).keys, a);
+        // Each reset takes a press of its own; after MAX_RESETS none.
+        for t in [200, 300] {
+            assert_eq!(op.step(t, damping).keys, reset);
+        }
+        assert_eq!(op.resets(), MAX_RESETS);
+        assert_eq!(op.step(400, damping).keys, 0);
+        assert_eq!(op.released(), None);
+    }
 
     #[test]
     fn state_and_command_map_through_the_motor_slots() {

@@ -8,7 +8,9 @@ use std::path::PathBuf;
 /// Headless simulated G1 speaking the robot's DDS interface (rt/lowstate with
 /// Unitree's CRC, rt/lowcmd checked) and publishing ball perception on the
 /// runtime's iceoryx2 service, for `bk-g1-bridge` + `bk-runtime` sim-to-sim.
-/// Gantry start: at --start-at the remote presses A and the robot is let go.
+/// Gantry start: from --start-at on, once the runtime holds, the remote presses
+/// start (A) and the robot is let go when the runtime runs; a runtime that
+/// damped before that gets the remote's reset (up to 3 times).
 /// Prints the kick's figures (JSON with --json).
 #[derive(Parser)]
 #[command(version)]
@@ -31,11 +33,14 @@ struct Cli {
     /// Network interface (default: all).
     #[arg(long)]
     interface: Option<String>,
-    /// Seconds until the remote's A and the gantry's release.
+    /// Seconds before the remote presses start (once the runtime holds).
     #[arg(long, default_value_t = 3.0)]
     start_at: f64,
-    /// Seconds in all.
-    #[arg(long, default_value_t = 9.0)]
+    /// Seconds the run goes on after the gantry's release.
+    #[arg(long, default_value_t = 6.0)]
+    after_release: f64,
+    /// Seconds in all, at most.
+    #[arg(long, default_value_t = 30.0)]
     seconds: f64,
     /// Print JSON.
     #[arg(long)]
@@ -53,8 +58,8 @@ fn main() -> Result<()> {
         .init();
     let config = bk_firmware_config::DeploymentConfig::load(&cli.config)?;
     anyhow::ensure!(
-        cli.start_at > 0.0 && cli.seconds > cli.start_at,
-        "need 0 < --start-at < --seconds"
+        cli.start_at > 0.0 && cli.seconds > cli.start_at && cli.after_release > 0.0,
+        "need 0 < --start-at < --seconds and --after-release > 0"
     );
     let mut plant: Box<dyn Plant> = match cli.engine.as_str() {
         "rapier" => Box::new(Rapier::new()),
@@ -65,6 +70,7 @@ fn main() -> Result<()> {
         domain: cli.domain,
         interface: cli.interface,
         start_at_s: cli.start_at,
+        after_release_s: cli.after_release,
         seconds: cli.seconds,
     };
     let (report, counters) = run(&config, plant.as_mut(), &o, &stop)?;
