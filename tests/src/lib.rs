@@ -71,3 +71,58 @@ pub fn python_module_available(module: &str, install: &str) -> bool {
     }
     ok
 }
+
+/// Sends `signal` (`"-INT"`, `"-KILL"`, …) to a child process with kill(1).
+pub fn signal(child: &std::process::Child, signal: &str) {
+    let _ = std::process::Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status();
+}
+
+/// Waits (at most `limit`, then kills it and panics) for a child whose stdout
+/// and stderr are piped; returns its exit status, stdout and stderr. Both
+/// pipes are drained while it runs, so a chatty child never blocks.
+pub fn wait_output(
+    mut child: std::process::Child,
+    what: &str,
+    limit: std::time::Duration,
+) -> (std::process::ExitStatus, String, String) {
+    use std::io::Read;
+    let drain = |r: Option<Box<dyn Read + Send>>| {
+        std::thread::spawn(move || {
+            let mut s = String::new();
+            if let Some(mut r) = r {
+                let _ = r.read_to_string(&mut s);
+            }
+            s
+        })
+    };
+    let out = drain(
+        child
+            .stdout
+            .take()
+            .map(|o| Box::new(o) as Box<dyn Read + Send>),
+    );
+    let err = drain(
+        child
+            .stderr
+            .take()
+            .map(|e| Box::new(e) as Box<dyn Read + Send>),
+    );
+    let t0 = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("child status") {
+            break s;
+        }
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            panic!("{what} did not stop within {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    (
+        status,
+        out.join().unwrap_or_default(),
+        err.join().unwrap_or_default(),
+    )
+}

@@ -299,12 +299,18 @@ fn sim_runtime_and_recorder_then_a_bit_exact_replay() {
     );
     assert!(hil_out.contains("(bit-exact)"), "{hil_out}");
 
-    // A truncated copy is a clear error, not a panic.
+    // A copy cut in half reads up to the cut, which it names; one cut inside
+    // its first chunk is a clear error, not a panic.
     let cut = dir.join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let r = bk_tools::log::read(std::slice::from_ref(&cut)).unwrap();
+    let c = r.cut.expect("cut");
+    assert!(c.path.ends_with("cut.mcap") && c.messages > 0, "{c}");
+    assert!(r.records.len() < 1000, "{}", r.records.len());
+    std::fs::write(&cut, &bytes[..200]).unwrap();
     let e = bk_tools::log::read(&[cut]).unwrap_err().to_string();
     assert!(
-        e.contains("cut.mcap") && e.contains("unreadable after"),
+        e.contains("cut.mcap") && e.contains("unreadable after 0 messages"),
         "{e}"
     );
     let _ = std::fs::remove_dir_all(&dir);

@@ -65,6 +65,32 @@ pub struct Rotation {
     pub seconds: Option<f64>,
 }
 
+/// How much a recorder killed without warning (SIGKILL, power cut of the
+/// process) may lose: MCAP keeps the messages of the open chunk in memory, so
+/// the chunk is closed and written out every `flush_every` and whenever it
+/// reaches `chunk_bytes` (uncompressed). What a kill loses is the open
+/// chunk: at most `flush_every` of messages, and at most `chunk_bytes` of them.
+/// The file so far is then a cut MCAP file: `bk-replay` replays its readable
+/// prefix, and [`crate::log::recover`] (`bk-record --recover`) rewrites it
+/// complete.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Durability {
+    /// Close and write out the open chunk at least this often.
+    pub flush_every: Duration,
+    /// Close a chunk once it holds this many bytes (uncompressed).
+    pub chunk_bytes: u64,
+}
+
+impl Default for Durability {
+    /// 0.5 s, 1 MiB (mcap's default chunk size).
+    fn default() -> Durability {
+        Durability {
+            flush_every: Duration::from_millis(500),
+            chunk_bytes: mcap::WriteOptions::DEFAULT_CHUNK_SIZE,
+        }
+    }
+}
+
 /// What one file holds.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FileSummary {
@@ -90,6 +116,8 @@ pub struct McapFile {
     sequence: u32,
     bytes: u64,
     opened_ns: u64,
+    flushed_ns: u64,
+    durability: Durability,
     messages: BTreeMap<String, u64>,
 }
 
@@ -102,7 +130,11 @@ fn mcap_err(path: &Path) -> impl Fn(mcap::McapError) -> RecordError + '_ {
 
 impl McapFile {
     /// Creates `path` with every channel declared.
-    pub fn create(path: &Path, services: &ServiceNames) -> Result<McapFile, RecordError> {
+    pub fn create(
+        path: &Path,
+        services: &ServiceNames,
+        durability: Durability,
+    ) -> Result<McapFile, RecordError> {
         let file = File::create(path).map_err(|source| RecordError::Create {
             path: path.to_path_buf(),
             source,
@@ -110,6 +142,7 @@ impl McapFile {
         let e = mcap_err(path);
         let mut writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(durability.chunk_bytes))
             .profile("")
             .library(concat!("bk-record ", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
@@ -201,8 +234,22 @@ impl McapFile {
             sequence: 0,
             bytes: 0,
             opened_ns: mono,
+            flushed_ns: mono,
+            durability,
             messages: BTreeMap::new(),
         })
+    }
+
+    /// Closes the open chunk and writes it out if [`Durability::flush_every`]
+    /// has passed since the last time (`now_ns` monotonic): what a kill would
+    /// lose is bounded from here on.
+    pub fn flush_if_due(&mut self, now_ns: u64) -> Result<(), RecordError> {
+        let every = self.durability.flush_every.as_nanos() as u64;
+        if now_ns.saturating_sub(self.flushed_ns) >= every {
+            self.writer.flush().map_err(mcap_err(&self.path))?;
+            self.flushed_ns = now_ns;
+        }
+        Ok(())
     }
 
     fn put(
@@ -348,6 +395,7 @@ pub fn record(
     services: &ServiceNames,
     output: &Path,
     rotation: Rotation,
+    durability: Durability,
     stop: &AtomicBool,
     mut on_event: impl FnMut(Event),
 ) -> Result<Vec<FileSummary>, RecordError> {
@@ -414,7 +462,7 @@ pub fn record(
     on_event(Event::Subscribed);
     let mut done = Vec::new();
     let mut index = 0;
-    let mut file = McapFile::create(&rotated_path(output, index), services)?;
+    let mut file = McapFile::create(&rotated_path(output, index), services, durability)?;
     let mut path: Vec<[f32; 3]> = Vec::with_capacity(BALL_PATH);
     let mut joints: Option<[f32; bk_shared::joints::NUM_JOINTS]> = None;
     let mut failed: Option<RecordError> = None;
@@ -458,13 +506,14 @@ pub fn record(
         if stopping {
             break;
         }
+        file.flush_if_due(now)?;
         let by_size = rotation.bytes.is_some_and(|b| file.bytes >= b);
         let by_time = rotation
             .seconds
             .is_some_and(|s| (now.saturating_sub(file.opened_ns)) as f64 * 1e-9 >= s);
         if by_size || by_time {
             index += 1;
-            let next = McapFile::create(&rotated_path(output, index), services)?;
+            let next = McapFile::create(&rotated_path(output, index), services, durability)?;
             done.push(std::mem::replace(&mut file, next).finish()?);
         }
         std::thread::sleep(Duration::from_millis(1));

@@ -5,7 +5,7 @@
 use bk_firmware_config::ServiceNames;
 use bk_runtime::ipc::{create_node, publisher};
 use bk_shared::ipc::{JointCommand, LowState, TickRecord};
-use bk_tools::record::{Event, Rotation, record, rotated_path};
+use bk_tools::record::{Durability, Event, Rotation, record, rotated_path};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -27,6 +27,7 @@ fn every_message_is_recorded_and_rotation_splits_files() {
                 bytes: Some(64 * 1024),
                 seconds: None,
             },
+            Durability::default(),
             &stop2,
             |e| {
                 if e == Event::Subscribed {

@@ -1,11 +1,16 @@
 //! `bk-record`: every service of a deployment into an MCAP file.
 use anyhow::{Context, Result};
-use bk_tools::record::{Event, RECORDING_LINE, Rotation, record};
+use bk_tools::record::{Durability, Event, RECORDING_LINE, Rotation, record};
 use clap::Parser;
 use std::path::PathBuf;
 
 /// Records every service (low state, ball, commands, status, operator, tick
 /// records, simulator truth) into MCAP: JSON for Foxglove, raw bytes for bk-replay.
+///
+/// Killed without warning (SIGKILL, a crash), a recording loses at most its
+/// open chunk: the last --flush-ms of messages, and at most --chunk-kib of them.
+/// The cut file still replays (bk-replay reads up to the cut) and
+/// `bk-record --recover CUT OUT` rewrites it as a complete, indexed MCAP file.
 #[derive(Parser)]
 #[command(version)]
 struct Cli {
@@ -21,6 +26,16 @@ struct Cli {
     /// Start a new file after this many seconds.
     #[arg(long)]
     rotate_s: Option<f64>,
+    /// Write the open chunk out at least this often, ms: what a kill can lose.
+    #[arg(long, default_value_t = 500, value_parser = clap::value_parser!(u64).range(10..=60_000))]
+    flush_ms: u64,
+    /// Close a chunk at this size (uncompressed), KiB.
+    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u64).range(16..=1_048_576))]
+    chunk_kib: u64,
+    /// Rewrite a cut recording IN (a recorder killed before it finished) as a
+    /// complete MCAP file OUT with summary and indexes, then exit.
+    #[arg(long, num_args = 2, value_names = ["IN", "OUT"])]
+    recover: Option<Vec<PathBuf>>,
 }
 
 fn main() -> Result<()> {
@@ -28,18 +43,46 @@ fn main() -> Result<()> {
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
         .init();
+    if let Some([input, output]) = cli.recover.as_deref() {
+        let r = bk_tools::log::recover(input, output)?;
+        match &r.cut {
+            Some(cut) => println!("{cut}"),
+            None => println!("{}: complete, nothing was cut", input.display()),
+        }
+        println!(
+            "{}: {} messages on {} channels ({} schemas, {} metadata records), last log time {} ns, with summary and indexes",
+            output.display(),
+            r.messages,
+            r.channels,
+            r.schemas,
+            r.metadata,
+            r.last_log_time_ns
+        );
+        return Ok(());
+    }
     let config = bk_firmware_config::DeploymentConfig::load(&cli.config)?;
+    let durability = Durability {
+        flush_every: std::time::Duration::from_millis(cli.flush_ms),
+        chunk_bytes: cli.chunk_kib << 10,
+    };
     let stop = bk_tools::stop_on_signals().context("signal handler")?;
     let rotation = Rotation {
         bytes: cli.rotate_mib.map(|m| m << 20),
         seconds: cli.rotate_s,
     };
-    let files = record(&config.services, &cli.output, rotation, &stop, |e| {
-        // Printed once subscribed: a caller waiting for this line misses nothing.
-        if e == Event::Subscribed {
-            eprintln!("{RECORDING_LINE} {} (Ctrl-C to stop)", cli.output.display());
-        }
-    })?;
+    let files = record(
+        &config.services,
+        &cli.output,
+        rotation,
+        durability,
+        &stop,
+        |e| {
+            // Printed once subscribed: a caller waiting for this line misses nothing.
+            if e == Event::Subscribed {
+                eprintln!("{RECORDING_LINE} {} (Ctrl-C to stop)", cli.output.display());
+            }
+        },
+    )?;
     for f in files {
         let total: u64 = f.messages.values().sum();
         println!("{}: {total} messages", f.path.display());

@@ -37,6 +37,15 @@ struct Cli {
 fn main() -> Result<()> {
     let cli = Cli::parse();
     let recording = bk_tools::log::read(&cli.files)?;
+    if let Some(cut) = &recording.cut {
+        eprintln!("bk-replay: {cut}");
+        eprintln!(
+            "bk-replay: replaying the readable prefix: {} tick records, {} commands, up to log time {} ns",
+            recording.records.len(),
+            recording.commands.len(),
+            cut.last_log_time_ns
+        );
+    }
     if cli.hil {
         let prepared = bk_runtime::run::prepare(&cli.config, cli.policy.as_deref())
             .context("loading the run's configuration and policy")?;

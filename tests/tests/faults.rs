@@ -1,0 +1,193 @@
+//! Faults end to end, with the real processes over iceoryx2 (issue 18): a
+//! recorder killed mid-run, a simulator (the driver) killed and restarted, a
+//! runtime killed and restarted. Each prints the figures the README quotes.
+
+use bk_firmware_config::G1_SIM_TOML;
+use bk_runtime::clock::monotonic_ns;
+use bk_tests::{signal, wait_output, workspace_bin as bin};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+/// A run folder with the simulator's configuration under this test's own
+/// service names, the runtime playing the embedded kick reference.
+fn setup(tag: &str) -> (PathBuf, PathBuf) {
+    let dir = std::env::temp_dir().join(format!("bk-faults-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("reference.bkp"),
+        bk_tools::demo::reference_policy_bytes(),
+    )
+    .unwrap();
+    let prefix = format!("bk_faults_{tag}_{}", std::process::id());
+    let config = dir.join("sim.toml");
+    std::fs::write(
+        &config,
+        G1_SIM_TOML
+            .replace("bk/sim/", &format!("{prefix}/"))
+            .replace("../../policies/banana_kick.bkp", "reference.bkp"),
+    )
+    .unwrap();
+    (dir, config)
+}
+
+fn spawn(program: &str, args: &[&str]) -> Child {
+    Command::new(bin(program))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{program}: {e}"))
+}
+
+fn ok(child: Child, what: &str, limit_s: u64) -> (String, String) {
+    let (status, out, err) = wait_output(child, what, Duration::from_secs(limit_s));
+    assert!(status.success(), "{what} failed: {status}\n{out}\n{err}");
+    (out, err)
+}
+
+fn replay(files: &[&Path], config: &Path) -> (bool, String, String) {
+    let out = Command::new(bin("bk-replay"))
+        .args(files)
+        .arg("--config")
+        .arg(config)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// `N` of "… N identical …" in bk-replay's line.
+fn identical(text: &str) -> u64 {
+    text.split(" identical")
+        .next()
+        .and_then(|t| t.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no count of identical commands in {text:?}"))
+}
+
+/// bk-record killed with SIGKILL while sim + runtime run in real time: the cut
+/// file replays up to the cut, bit-exact; `bk-record --recover` makes it a
+/// complete MCAP file (summary, indexes) that our reader, the mcap crate's
+/// indexed reader and the reference Python reader open, and that replays the
+/// same; at most the last --flush-ms of messages was lost.
+#[test]
+fn a_recorder_killed_mid_run_leaves_a_recording_that_replays_and_recovers() {
+    let (dir, config) = setup("reckill");
+    let cfg = config.to_str().unwrap();
+    let cut = dir.join("cut.mcap");
+    let flush_ms = 200;
+    let mut recorder = Command::new(bin("bk-record"))
+        .args(["--config", cfg, "--output", cut.to_str().unwrap()])
+        .args(["--flush-ms", &flush_ms.to_string()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rec_err =
+        bk_tools::record::await_recording(recorder.stderr.take().unwrap(), Duration::from_secs(30))
+            .unwrap();
+    let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
+    std::thread::sleep(Duration::from_millis(300));
+    let runtime = spawn(
+        "bk-runtime",
+        &["--config", cfg, "--max-ticks", "1400", "--log", "warn"],
+    );
+    std::thread::sleep(Duration::from_secs(3));
+    let killed_ns = monotonic_ns();
+    signal(&recorder, "-KILL");
+    let status = recorder.wait().unwrap();
+    let _ = rec_err.join();
+    assert!(!status.success(), "killed: {status}");
+    ok(runtime, "bk-runtime", 60);
+    signal(&sim, "-INT");
+    ok(sim, "bk-sim", 20);
+
+    // The cut file: our reader reads up to the cut and says where it is.
+    let r = bk_tools::log::read(std::slice::from_ref(&cut)).unwrap();
+    let c = r.cut.as_ref().expect("the file is cut");
+    println!(
+        "cut after {} messages of {} bytes: {} tick records, last log time {:.3} s before the kill; {}",
+        c.messages,
+        c.size,
+        r.records.len(),
+        (killed_ns as f64 - c.last_log_time_ns as f64) * 1e-9,
+        c.reason
+    );
+    assert!(r.records.len() > 100, "{} records", r.records.len());
+    // Loss bound: the last message on file is at most --flush-ms (plus the
+    // recorder's 1 ms poll and a loaded host's scheduling) older than the kill.
+    let lost_s = (killed_ns.saturating_sub(c.last_log_time_ns)) as f64 * 1e-9;
+    assert!(
+        lost_s < flush_ms as f64 * 1e-3 + 1.0,
+        "{lost_s} s lost (flush every {flush_ms} ms)"
+    );
+    // bk-replay replays that prefix bit-exactly and says the file was cut.
+    let (done, out, err) = replay(&[&cut], &config);
+    assert!(done, "{out}{err}");
+    assert!(err.contains("cut or damaged after"), "{err}");
+    assert!(err.contains("replaying the readable prefix"), "{err}");
+    let n = identical(&out);
+    assert!(n > 100, "{out}");
+    assert!(out.contains("(bit-exact)"), "{out}");
+
+    // --recover: a complete file with summary and indexes.
+    let fixed = dir.join("recovered.mcap");
+    let (out, _) = ok(
+        spawn(
+            "bk-record",
+            &["--recover", cut.to_str().unwrap(), fixed.to_str().unwrap()],
+        ),
+        "bk-record --recover",
+        60,
+    );
+    println!("{out}");
+    assert!(out.contains("with summary and indexes"), "{out}");
+    let bytes = std::fs::read(&fixed).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+    let stats = summary.stats.expect("statistics");
+    assert_eq!(stats.message_count, c.messages, "every readable message");
+    assert!(!summary.chunk_indexes.is_empty());
+    let again = bk_tools::log::read(std::slice::from_ref(&fixed)).unwrap();
+    assert!(again.cut.is_none(), "{:?}", again.cut);
+    assert_eq!(again.records.len(), r.records.len());
+    assert_eq!(again.counts, r.counts);
+    let (done, out, err) = replay(&[&fixed], &config);
+    assert!(done && !err.contains("cut"), "{out}{err}");
+    assert_eq!(identical(&out), n);
+    // The reference reader opens it too, every JSON message valid.
+    if bk_tests::python_module_available("mcap", "pip install mcap==1.2.2 jsonschema==4.26.0")
+        && bk_tests::python_module_available("jsonschema", "pip install jsonschema==4.26.0")
+    {
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("python/validate_mcap.py");
+        let out = Command::new("python3")
+            .arg(&script)
+            .arg(&fixed)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{text}{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(text.contains("valid: "), "{text}");
+    }
+    // Recovering onto its own input is refused.
+    let (status, _, err) = wait_output(
+        spawn(
+            "bk-record",
+            &["--recover", cut.to_str().unwrap(), cut.to_str().unwrap()],
+        ),
+        "bk-record --recover (same file)",
+        Duration::from_secs(20),
+    );
+    assert!(
+        !status.success() && err.contains("must not replace its input"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
