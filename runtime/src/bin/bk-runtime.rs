@@ -35,6 +35,7 @@ struct Cli {
 }
 
 fn main() -> Result<()> {
+    bk_cli::quiet_user_errors();
     let cli = Cli::parse();
     if let Some(v) = &cli.explain_faults {
         if v == "all" {

@@ -31,6 +31,7 @@ struct Cli {
 }
 
 fn main() -> Result<()> {
+    bk_cli::quiet_user_errors();
     let cli = Cli::parse();
     let exe = std::env::current_exe().context("locating bk-demo")?;
     let bin_dir = exe.parent().context("bk-demo's folder")?.to_path_buf();

@@ -35,6 +35,7 @@ struct Cli {
 }
 
 fn main() -> Result<()> {
+    bk_cli::quiet_user_errors();
     let cli = Cli::parse();
     let recording = bk_tools::log::read(&cli.files)?;
     if let Some(cut) = &recording.cut {

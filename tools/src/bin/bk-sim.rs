@@ -46,6 +46,7 @@ fn parse_floats<const N: usize>(s: &str) -> Result<[f32; N], String> {
 }
 
 fn main() -> Result<()> {
+    bk_cli::quiet_user_errors();
     let cli = Cli::parse();
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)

@@ -46,6 +46,7 @@ struct Args {
 }
 
 fn main() -> Result<()> {
+    bk_cli::quiet_user_errors();
     let a = Args::parse();
     let cfg = match &a.config {
         Some(path) => DeploymentConfig::load(path)?,

@@ -1181,6 +1181,7 @@ fn play_cmd(
 }
 
 fn main() -> Result<()> {
+    bk_cli::quiet_user_errors();
     let cli = Cli::parse();
     let fmt =
         bk_trainer::plot::Format::parse(&cli.format).context("--format: expected png or svg")?;
