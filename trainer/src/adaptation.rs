@@ -403,9 +403,7 @@ impl AdaptState {
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), AdaptError> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes).map_err(io(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(io(path))
+    crate::durable::write_atomic(path, bytes).map_err(io(path))
 }
 
 /// `responses` as the responses CSV (`bk-train score`'s input): one row per
@@ -431,7 +429,7 @@ fn initial_state(
     ppo.save(&start).map_err(io(&start))?;
     let responses = bank_responses(&export(&ppo, task)?, task, bank)?;
     let p = dir.join("prior.responses.csv");
-    std::fs::write(&p, responses_csv(cfg.seed, &responses)).map_err(io(&p))?;
+    write_atomic(&p, responses_csv(cfg.seed, &responses).as_bytes())?;
     let fixed = cfg.rise.fixed;
     let teacher = match cfg.method {
         Method::Rise | Method::RiseNoRanking | Method::RiseNoFeedback => {
@@ -573,12 +571,11 @@ pub fn run(
         s
     } else {
         let cfg_path = dir.join("config.json");
-        std::fs::write(
+        write_atomic(
             &cfg_path,
-            serde_json::to_vec_pretty(cfg).expect("plain data"),
-        )
-        .map_err(io(&cfg_path))?;
-        std::fs::write(&log_path, format!("{LOG_HEADER}\n")).map_err(io(&log_path))?;
+            &serde_json::to_vec_pretty(cfg).expect("plain data"),
+        )?;
+        write_atomic(&log_path, format!("{LOG_HEADER}\n").as_bytes())?;
         let s = initial_state(dir, cfg, &task, &bank, prior)?;
         save_state(dir, &s)?;
         s
@@ -589,7 +586,7 @@ pub fn run(
         let keep: Vec<&str> = std::iter::once(LOG_HEADER)
             .chain(text.lines().skip(1).take(state.log_rows as usize))
             .collect();
-        std::fs::write(&log_path, keep.join("\n") + "\n").map_err(io(&log_path))?;
+        write_atomic(&log_path, (keep.join("\n") + "\n").as_bytes())?;
     }
     let mut log = std::fs::OpenOptions::new()
         .append(true)
@@ -655,7 +652,7 @@ pub fn run(
         let responses = bank_responses(&export(&ppo, &task)?, &task, &bank)?;
         let eval_s = t1.elapsed().as_secs_f64();
         let rpath = dir.join(format!("round-{round:03}.responses.csv"));
-        std::fs::write(&rpath, responses_csv(cfg.seed, &responses)).map_err(io(&rpath))?;
+        write_atomic(&rpath, responses_csv(cfg.seed, &responses).as_bytes())?;
         let accepted = state.teacher_evaluate(&responses, &name)?;
         state.iterations_used += cfg.inner_iterations;
         state.log_rows += cfg.inner_iterations;

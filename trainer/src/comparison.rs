@@ -216,8 +216,9 @@ fn cached_evaluation(
     let (responses, flights) = terminal_evaluation(bytes, task, contexts)?;
     let secs = t0.elapsed().as_secs_f64();
     std::fs::create_dir_all(dir).map_err(io(dir))?;
-    std::fs::write(&rp, responses_csv(seed, &responses)).map_err(io(&rp))?;
-    std::fs::write(&fp, flights_csv(&flights)).map_err(io(&fp))?;
+    crate::durable::write_atomic(&rp, responses_csv(seed, &responses).as_bytes())
+        .map_err(io(&rp))?;
+    crate::durable::write_atomic(&fp, flights_csv(&flights).as_bytes()).map_err(io(&fp))?;
     Ok((responses, flights, Some(secs)))
 }
 
@@ -298,7 +299,8 @@ pub fn compare(
             .map(|((s, c), r)| (s, c, *r))
             .collect();
         let p = dir.join(format!("responses-{}.csv", method.name()));
-        std::fs::write(&p, ResponseTable::to_csv(&rows)).map_err(io(&p))?;
+        crate::durable::write_atomic(&p, ResponseTable::to_csv(&rows).as_bytes())
+            .map_err(io(&p))?;
         per_method.push((method, responses, flights, runs));
     }
     let (c, th, boot) = (
@@ -343,7 +345,8 @@ pub fn compare(
         rows,
     };
     let p = dir.join("comparison.json");
-    std::fs::write(&p, serde_json::to_vec_pretty(&out).expect("plain data")).map_err(io(&p))?;
+    crate::durable::write_atomic(&p, &serde_json::to_vec_pretty(&out).expect("plain data"))
+        .map_err(io(&p))?;
     Ok(Some(out))
 }
 

@@ -16,6 +16,7 @@ pub mod comparison;
 pub mod contact;
 pub mod csv;
 pub mod curriculum;
+pub mod durable;
 pub mod evaluation;
 pub mod flight;
 pub mod imitation;

@@ -9,6 +9,7 @@
 //! seed and the iteration count, so the result has the same bytes as an
 //! uninterrupted run.
 
+use crate::durable::write_atomic;
 use crate::imitation::{ImitationEnv, Tally, default_task};
 use crate::ppo::{IterationStats, Ppo, PpoConfig};
 use crate::sim::KickTask;
@@ -161,8 +162,8 @@ pub fn train(
         Ppo::load(&checkpoint)?
     } else {
         let json = serde_json::to_vec_pretty(cfg).expect("serialises");
-        std::fs::write(&config_path, json).map_err(io(&config_path))?;
-        std::fs::write(&log_path, format!("{LOG_HEADER}\n")).map_err(io(&log_path))?;
+        write_atomic(&config_path, &json).map_err(io(&config_path))?;
+        write_atomic(&log_path, format!("{LOG_HEADER}\n").as_bytes()).map_err(io(&log_path))?;
         match &cfg.init {
             Some(path) => {
                 let mut ppo = Ppo::load(Path::new(path))?;
@@ -221,10 +222,10 @@ pub fn train(
 
 fn truncate_log(path: &Path, iterations: u64) -> std::io::Result<()> {
     let Ok(text) = std::fs::read_to_string(path) else {
-        return std::fs::write(path, format!("{LOG_HEADER}\n"));
+        return write_atomic(path, format!("{LOG_HEADER}\n").as_bytes());
     };
     let keep: Vec<&str> = text.lines().take(1 + iterations as usize).collect();
-    std::fs::write(path, keep.join("\n") + "\n")
+    write_atomic(path, (keep.join("\n") + "\n").as_bytes())
 }
 
 /// The policy file of a learner: its actor, normaliser, the kick window's

@@ -503,7 +503,7 @@ impl Ppo {
         stats
     }
 
-    /// Writes a checkpoint atomically (a temporary file renamed over `path`).
+    /// Writes a checkpoint atomically ([`crate::durable::write_atomic`]).
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
         let header = Checkpoint {
             config: self.config.clone(),
@@ -528,9 +528,7 @@ impl Ppo {
                 bytes.extend_from_slice(&x.to_le_bytes());
             }
         }
-        let tmp = path.with_extension("tmp");
-        std::fs::write(&tmp, &bytes)?;
-        std::fs::rename(&tmp, path)
+        crate::durable::write_atomic(path, &bytes)
     }
 
     /// Reads a checkpoint written by [`Ppo::save`].

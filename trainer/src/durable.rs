@@ -1,0 +1,55 @@
+//! Files a killed or starved trainer never leaves half-written.
+//!
+//! A run folder is what `--resume` continues from, so every file in it that a
+//! resume reads (checkpoints, `state.json`, the logs it truncates, cached
+//! responses) is replaced whole or not at all: written beside its place as
+//! `NAME.part`, synced, then renamed over it. A SIGKILL at any moment leaves
+//! either the old file or the new one; a full disk fails the write of the
+//! `.part` file (which is removed) and leaves the good file where it was.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Where [`write_atomic`] writes before the rename.
+pub fn part_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".part");
+    path.with_file_name(name)
+}
+
+/// Replaces `path` with `bytes` atomically: the file has its old contents or
+/// the new ones, never a part of them, whatever happens during the call.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let part = part_path(path);
+    let written = (|| {
+        let mut f = std::fs::File::create(&part)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&part);
+        return Err(e);
+    }
+    std::fs::rename(&part, path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_file_is_replaced_whole_and_a_failed_write_keeps_the_old_one() {
+        let dir = std::env::temp_dir().join(format!("bk-durable-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("state.json");
+        write_atomic(&p, b"old").unwrap();
+        write_atomic(&p, b"new contents").unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"new contents");
+        assert!(!part_path(&p).exists());
+        assert_eq!(part_path(&p), dir.join("state.json.part"));
+        // A write that cannot happen (the folder is gone) leaves nothing behind.
+        let gone = dir.join("no/such/folder/checkpoint.bkppo");
+        assert!(write_atomic(&gone, b"x").is_err());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
