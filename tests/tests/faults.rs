@@ -191,3 +191,159 @@ fn a_recorder_killed_mid_run_leaves_a_recording_that_replays_and_recovers() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Runs `script` (sh) in a private mount namespace with a `size_kib` tmpfs
+/// mounted at `mount` (a full disk on demand); `None`, printed, where this
+/// user may not make one (unshare -m needs root; CI runs as root).
+fn on_a_small_disk(mount: &Path, size_kib: u64, script: &str) -> Option<std::process::Output> {
+    std::fs::create_dir_all(mount).unwrap();
+    let probe = Command::new("unshare")
+        .args(["-m", "true"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !probe {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must allow unshare -m (it runs as root)"
+        );
+        println!("SKIPPED: unshare -m is not allowed here (needs root)");
+        return None;
+    }
+    let full = format!(
+        "mount -t tmpfs -o size={size_kib}k tmpfs '{}' && {script}",
+        mount.display()
+    );
+    Some(
+        Command::new("unshare")
+            .args(["-m", "--propagation", "private", "sh", "-c", &full])
+            .env("RUST_BACKTRACE", "1")
+            .output()
+            .unwrap(),
+    )
+}
+
+/// `bk-train prior` on a disk that fills after its first checkpoint: a clear
+/// error naming the file and the device's complaint, the good checkpoint
+/// left in place (no partial one beside or over it), and the run resumes to
+/// the end once there is room.
+#[test]
+fn a_trainer_on_a_full_disk_stops_clearly_and_keeps_its_good_checkpoint() {
+    let dir = std::env::temp_dir().join(format!("bk-faults-trainfull-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let disk = dir.join("disk");
+    let kept = dir.join("kept");
+    std::fs::create_dir_all(&kept).unwrap();
+    // A checkpoint of the default networks is 5.3 MB: room for one and a half.
+    let script = format!(
+        "'{train}' prior --out '{disk}/run' --iterations 6 --checkpoint-every 1 --envs 8 \
+         --steps-per-env 12 --minibatches 2 2>'{kept}/stderr.txt'; echo $? > '{kept}/rc'; \
+         cp -r '{disk}/run' '{kept}/'",
+        train = bin("bk-train").display(),
+        disk = disk.display(),
+        kept = kept.display()
+    );
+    let Some(out) = on_a_small_disk(&disk, 8 * 1024, &script) else {
+        return;
+    };
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let rc = std::fs::read_to_string(kept.join("rc")).unwrap();
+    let err = std::fs::read_to_string(kept.join("stderr.txt")).unwrap();
+    println!("exit {rc}{err}");
+    assert_ne!(rc.trim(), "0", "{err}");
+    assert!(err.contains("No space left on device"), "{err}");
+    assert!(err.contains("/run/"), "names the file: {err}");
+    assert!(!err.to_lowercase().contains("backtrace"), "{err}");
+    let run = kept.join("run");
+    let files: Vec<String> = std::fs::read_dir(&run)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        !files.iter().any(|f| f.ends_with(".part")),
+        "no partial file left: {files:?}"
+    );
+    let ck = bk_trainer::ppo::Ppo::load(&run.join("checkpoint.bkppo")).unwrap();
+    assert!(ck.iteration >= 1, "the good checkpoint: {}", ck.iteration);
+    println!("kept checkpoint at iteration {}", ck.iteration);
+    // With room again it resumes to the end.
+    let out = Command::new(bin("bk-train"))
+        .args(["prior", "--out", run.to_str().unwrap(), "--iterations", "6"])
+        .args(["--checkpoint-every", "1", "--envs", "8", "--steps-per-env", "12"])
+        .args(["--minibatches", "2", "--resume"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let log = std::fs::read_to_string(run.join("log.csv")).unwrap();
+    assert_eq!(log.lines().count(), 7, "{log}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `bk-record` writing onto a disk that fills while sim + runtime run: it
+/// stops with a clear error naming the file and the device's complaint, and
+/// what it wrote until then reads back and replays bit-exactly.
+#[test]
+fn a_recorder_on_a_full_disk_stops_clearly_and_its_recording_so_far_replays() {
+    let (dir, config) = setup("recfull");
+    let disk = dir.join("disk");
+    let kept = dir.join("kept");
+    std::fs::create_dir_all(&kept).unwrap();
+    let cfg = config.to_str().unwrap();
+    // The recorder (on a 1 MiB disk) first; the stack starts once it is up.
+    let script = format!(
+        "'{rec}' --config '{cfg}' --output '{disk}/run.mcap' --flush-ms 100 \
+         >'{kept}/stdout.txt' 2>'{kept}/stderr.txt'; echo $? > '{kept}/rc'; \
+         cp '{disk}/run.mcap' '{kept}/'",
+        rec = bin("bk-record").display(),
+        disk = disk.display(),
+        kept = kept.display()
+    );
+    let recorder = std::thread::spawn({
+        let disk = disk.clone();
+        move || on_a_small_disk(&disk, 1024, &script)
+    });
+    let started = (0..300).any(|_| {
+        std::thread::sleep(Duration::from_millis(100));
+        std::fs::read_to_string(kept.join("stderr.txt"))
+            .is_ok_and(|t| t.contains(bk_tools::record::RECORDING_LINE))
+            || recorder.is_finished()
+    });
+    assert!(started, "bk-record did not start");
+    if recorder.is_finished() && !kept.join("rc").exists() {
+        assert!(recorder.join().unwrap().is_none(), "the namespace failed");
+        return; // skipped (printed)
+    }
+    let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
+    std::thread::sleep(Duration::from_millis(300));
+    let runtime = spawn(
+        "bk-runtime",
+        &["--config", cfg, "--max-ticks", "2400", "--log", "warn"],
+    );
+    let out = recorder.join().unwrap().expect("ran");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    signal(&runtime, "-INT");
+    let _ = wait_output(runtime, "bk-runtime", Duration::from_secs(30));
+    signal(&sim, "-INT");
+    let _ = wait_output(sim, "bk-sim", Duration::from_secs(30));
+    let rc = std::fs::read_to_string(kept.join("rc")).unwrap();
+    let err = std::fs::read_to_string(kept.join("stderr.txt")).unwrap();
+    println!("bk-record exit {rc}{err}");
+    assert_ne!(rc.trim(), "0");
+    assert!(
+        err.contains("run.mcap") && err.contains("No space left on device"),
+        "{err}"
+    );
+    assert!(!err.to_lowercase().contains("backtrace"), "{err}");
+    let file = kept.join("run.mcap");
+    let r = bk_tools::log::read(std::slice::from_ref(&file)).unwrap();
+    println!(
+        "on file: {} tick records, {} commands; cut: {}",
+        r.records.len(),
+        r.commands.len(),
+        r.cut.as_ref().map_or("none".into(), |c| c.to_string())
+    );
+    assert!(r.cut.is_some() && r.records.len() > 50, "{}", r.records.len());
+    let (done, out, err) = replay(&[&file], &config);
+    assert!(done, "{out}{err}");
+    assert!(identical(&out) > 50 && out.contains("(bit-exact)"), "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
