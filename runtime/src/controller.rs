@@ -104,6 +104,39 @@ impl ControllerConfig {
     }
 }
 
+/// How far a low state's timestamp may run ahead of the tick clock between
+/// two states taken (100 ms: a producer's late sample followed by a prompt one
+/// is far less); more is a clock leap and the state is refused.
+pub const TIME_LEAP_SLACK_NS: u64 = 100_000_000;
+
+/// Low states the controller refused, by reason (each count saturates).
+/// Refused states never reach the policy or the safety checks and do not
+/// refresh the low-state watchdog: a producer that keeps sending them goes
+/// stale and the runtime damps (`STALE_LOW_STATE`); an operator reset then
+/// takes the next state as the new reference (a restarted producer).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RejectedStates {
+    /// The same sequence number as the last state taken.
+    pub duplicated: u32,
+    /// An older sequence number than the last state taken.
+    pub reordered: u32,
+    /// A newer sequence number with an older timestamp.
+    pub time_backwards: u32,
+    /// A timestamp ahead of the last one by more than the tick clock advanced
+    /// plus [`TIME_LEAP_SLACK_NS`].
+    pub time_leaps: u32,
+}
+
+impl RejectedStates {
+    /// All refused states (saturating).
+    pub fn total(&self) -> u32 {
+        self.duplicated
+            .saturating_add(self.reordered)
+            .saturating_add(self.time_backwards)
+            .saturating_add(self.time_leaps)
+    }
+}
+
 /// What arrived since the last tick (each the newest of its kind, if any).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TickInputs {
@@ -127,6 +160,11 @@ pub struct Controller {
     tick: u64,
     low: LowState,
     low_tick: Option<u64>,
+    /// Sequence number and timestamp of the last low state taken, and the
+    /// tick time it was taken at (cleared by a reset: a restarted producer
+    /// counts from anew).
+    low_last: Option<(u64, u64, u64)>,
+    rejected: RejectedStates,
     ball: BallState,
     ball_tick: Option<u64>,
     ramp_from: [f32; NUM_JOINTS],
@@ -158,6 +196,8 @@ impl Controller {
             tick: 0,
             low: LowState::new(),
             low_tick: None,
+            low_last: None,
+            rejected: RejectedStates::default(),
             ball: BallState::new(),
             ball_tick: None,
             ramp_from: DEFAULT_POSE,
@@ -230,8 +270,10 @@ impl Controller {
     /// One control tick. Allocation-free.
     pub fn tick(&mut self, inputs: &TickInputs) -> (&JointCommand, &RuntimeStatus) {
         self.tick += 1;
-        self.ingest(inputs);
+        // The operator first: a reset makes this tick's low state the new
+        // reference (a restarted producer numbers its states from anew).
         self.operator(inputs.operator);
+        self.ingest(inputs);
         if self.mode != RuntimeMode::Damping {
             let found = self.check_inputs();
             if found != 0 {
@@ -244,9 +286,12 @@ impl Controller {
     }
 
     fn ingest(&mut self, inputs: &TickInputs) {
-        if let Some(s) = inputs.low_state.filter(|s| s.version == LowState::VERSION) {
+        if let Some(s) = inputs.low_state.filter(|s| s.version == LowState::VERSION)
+            && self.take_low_state(&s, inputs.now_ns)
+        {
             self.low = s;
             self.low_tick = Some(self.tick);
+            self.low_last = Some((s.sequence, s.timestamp_ns, inputs.now_ns));
         }
         if let Some(b) = inputs
             .ball_state
@@ -257,12 +302,43 @@ impl Controller {
         }
     }
 
+    /// Whether a low state is newer than the last one taken, by its sequence
+    /// number and its timestamp; counts the ones it refuses. A timestamp may
+    /// run ahead of the tick clock by [`TIME_LEAP_SLACK_NS`] between two
+    /// states (a producer's late sample, then a prompt one), no more.
+    fn take_low_state(&mut self, s: &LowState, now_ns: u64) -> bool {
+        let Some((seq, ts, at)) = self.low_last else {
+            return true;
+        };
+        let r = &mut self.rejected;
+        let count = |c: &mut u32| *c = c.saturating_add(1);
+        if s.sequence == seq {
+            count(&mut r.duplicated);
+        } else if s.sequence < seq {
+            count(&mut r.reordered);
+        } else if s.timestamp_ns < ts {
+            count(&mut r.time_backwards);
+        } else if s.timestamp_ns - ts > now_ns.saturating_sub(at) + TIME_LEAP_SLACK_NS {
+            count(&mut r.time_leaps);
+        } else {
+            return true;
+        }
+        self.status.rejected_low_states = r.total();
+        false
+    }
+
+    /// Low states refused so far, by reason.
+    pub fn rejected_states(&self) -> RejectedStates {
+        self.rejected
+    }
+
     fn operator(&mut self, action: Option<OperatorAction>) {
         match action {
             Some(OperatorAction::Stop) => self.enter_damping(fault::ESTOP),
             Some(OperatorAction::Reset) if self.mode == RuntimeMode::Damping => {
                 self.faults = 0;
                 self.auto_started = false;
+                self.low_last = None;
                 self.mode = RuntimeMode::WaitingForState;
             }
             Some(OperatorAction::Start) if self.mode == RuntimeMode::Hold => self.start_running(),

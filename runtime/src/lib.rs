@@ -25,5 +25,5 @@ pub mod realtime;
 pub mod replay;
 pub mod run;
 
-pub use controller::{Controller, ControllerConfig, TickInputs};
+pub use controller::{Controller, ControllerConfig, RejectedStates, TickInputs};
 pub use policy::{FrozenPolicy, PolicyLoadError};

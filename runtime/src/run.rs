@@ -228,6 +228,8 @@ pub struct RunReport {
     pub final_mode: RuntimeMode,
     /// Fault bits at the end.
     pub faults: u32,
+    /// Low states the controller refused, by reason.
+    pub rejected: crate::controller::RejectedStates,
 }
 
 /// When the loop stops.
@@ -297,6 +299,7 @@ pub fn run_loop(
     report.overruns = schedule.overruns();
     report.final_mode = controller.mode();
     report.faults = controller.faults();
+    report.rejected = controller.rejected_states();
 }
 
 impl RunReport {
@@ -309,6 +312,7 @@ impl RunReport {
             tick_work: LatencyHistogram::default(),
             final_mode: RuntimeMode::Init,
             faults: 0,
+            rejected: crate::controller::RejectedStates::default(),
         }
     }
 }
@@ -410,6 +414,7 @@ pub fn run_live_with(
         dropped = stats.dropped.load(Ordering::Relaxed),
         send_errors = stats.send_errors.load(Ordering::Relaxed),
         receive_errors = inputs.receive_errors,
+        rejected_low_states = ?report.rejected,
         "control loop stopped; wake latency {}; tick work {}",
         report.wake_latency.summary(),
         report.tick_work.summary()

@@ -237,6 +237,103 @@ fn stale_low_state_faults_into_damping() {
     assert_eq!(st.mode, RuntimeMode::Damping as u32);
 }
 
+/// Tick `k`'s inputs with a low state of sequence `seq` stamped `ts_ns`.
+fn stamped(k: u64, seq: u64, ts_ns: u64) -> TickInputs {
+    let mut i = inputs(k);
+    let mut s = standing(seq);
+    s.timestamp_ns = ts_ns;
+    i.low_state = Some(s);
+    i
+}
+
+#[test]
+fn clock_and_sequence_trouble_is_refused_counted_and_never_unsafe() {
+    const MS: u64 = 1_000_000;
+    let mut c = controller(true, 400);
+    let mut k = 0;
+    while c.mode() != RuntimeMode::Running {
+        k += 1;
+        let (cmd, _) = c.tick(&stamped(k, k, k * 5 * MS));
+        assert_sane(cmd);
+        assert!(k < 100);
+    }
+    assert_eq!(
+        c.rejected_states().total(),
+        0,
+        "a clean stream refuses nothing"
+    );
+    // One of each glitch between good states: each refused and counted, and
+    // the run goes on (the next good state is taken).
+    let mut last = k; // the last sequence number taken
+    for n in 0..4u32 {
+        k += 1;
+        let now = k * 5 * MS;
+        let (seq, ts) = match n {
+            0 => (last, now),                   // duplicated sequence number
+            1 => (last - 3, now),               // reordered (an older one)
+            2 => (last + 1, now - 50 * MS),     // newer number, time backwards
+            _ => (last + 1, now + 10_000 * MS), // a 10 s leap ahead
+        };
+        let (cmd, st) = c.tick(&stamped(k, seq, ts));
+        assert_sane(cmd);
+        assert_eq!(st.rejected_low_states, n + 1);
+        assert_eq!(st.mode, RuntimeMode::Running as u32, "glitch {n}");
+        k += 1;
+        last += 2;
+        let (cmd, st) = c.tick(&stamped(k, last, k * 5 * MS));
+        assert_sane(cmd);
+        assert_eq!(
+            (st.fault_flags, st.rejected_low_states),
+            (0, n + 1),
+            "after glitch {n}"
+        );
+    }
+    let r = c.rejected_states();
+    assert_eq!(
+        (r.duplicated, r.reordered, r.time_backwards, r.time_leaps),
+        (1, 1, 1, 1)
+    );
+    // A late sample and a prompt one (a timestamp 90 ms ahead of the tick
+    // clock's advance) is within the slack.
+    k += 1;
+    let (_, st) = c.tick(&stamped(k, last + 1, k * 5 * MS + 90 * MS));
+    assert_eq!(st.rejected_low_states, 4);
+    // A producer restarted behind the runtime's back: its numbers and clock
+    // begin again. Every state refused, the watchdog goes stale, damping.
+    let restarted = k;
+    let mut damped_at = None;
+    for j in 1..=20 {
+        k += 1;
+        let (cmd, st) = c.tick(&stamped(k, j, j * 5 * MS));
+        assert_sane(cmd);
+        if st.mode == RuntimeMode::Damping as u32 && damped_at.is_none() {
+            damped_at = Some(k - restarted);
+            assert_ne!(st.fault_flags & fault::STALE_LOW_STATE, 0);
+        }
+    }
+    let ticks = damped_at.expect("damped");
+    assert_eq!(
+        ticks,
+        c.config().low_state_stale_ticks + 1,
+        "within the watchdog"
+    );
+    // An operator reset takes the new producer as the reference: soft start
+    // from its state, hold, run again (auto start), without a restart.
+    k += 1;
+    let mut i = stamped(k, 21, 21 * 5 * MS);
+    i.operator = Some(OperatorAction::Reset);
+    c.tick(&i);
+    let mut seq = 21;
+    while c.mode() != RuntimeMode::Running {
+        k += 1;
+        seq += 1;
+        let (cmd, _) = c.tick(&stamped(k, seq, seq * 5 * MS));
+        assert_sane(cmd);
+        assert!(seq < 200, "{:?}", c.mode());
+    }
+    assert_eq!(c.faults(), 0);
+}
+
 #[test]
 fn stale_ball_while_running_faults() {
     let mut c = controller(true, 200);
@@ -438,6 +535,15 @@ fn commands_stay_finite_and_in_limits_whatever_the_inputs() {
             3 => Some(OperatorAction::Start),
             _ => None,
         };
+        // Sequence numbers and timestamps in trouble too: repeated, older,
+        // from a restarted producer, leaping ahead.
+        match next() % 16 {
+            0 => s.sequence = k.saturating_sub(next() % 5),
+            1 => s.sequence = next() % 50,
+            2 => s.timestamp_ns = next() % (k * 5_000_000 + 1),
+            3 => s.timestamp_ns = k * 5_000_000 + next() % 100_000_000_000,
+            _ => s.timestamp_ns = k * 5_000_000,
+        }
         let i = TickInputs {
             now_ns: k * 5_000_000,
             low_state: (next() % 10 != 0).then_some(s),

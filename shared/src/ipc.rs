@@ -465,8 +465,11 @@ pub struct RuntimeStatus {
     pub overruns: u64,
     /// [`fault`] bits raised so far.
     pub fault_flags: u32,
-    /// Reserved, 0.
-    pub reserved: u32,
+    /// Low states refused since start (saturating): a sequence
+    /// number not newer than the last one taken (duplicated or reordered), or
+    /// a timestamp that runs backwards or leaps ahead of the ticks between.
+    /// Refused states do not refresh the low-state watchdog.
+    pub rejected_low_states: u32,
 }
 
 /// Bits of [`TickRecord::flags`].
@@ -674,7 +677,7 @@ impl RuntimeStatus {
             max_tick_ns: 0,
             overruns: 0,
             fault_flags: 0,
-            reserved: 0,
+            rejected_low_states: 0,
         }
     }
 }

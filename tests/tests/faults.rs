@@ -245,7 +245,11 @@ fn a_trainer_on_a_full_disk_stops_clearly_and_keeps_its_good_checkpoint() {
     let Some(out) = on_a_small_disk(&disk, 8 * 1024, &script) else {
         return;
     };
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let rc = std::fs::read_to_string(kept.join("rc")).unwrap();
     let err = std::fs::read_to_string(kept.join("stderr.txt")).unwrap();
     println!("exit {rc}{err}");
@@ -268,11 +272,22 @@ fn a_trainer_on_a_full_disk_stops_clearly_and_keeps_its_good_checkpoint() {
     // With room again it resumes to the end.
     let out = Command::new(bin("bk-train"))
         .args(["prior", "--out", run.to_str().unwrap(), "--iterations", "6"])
-        .args(["--checkpoint-every", "1", "--envs", "8", "--steps-per-env", "12"])
+        .args([
+            "--checkpoint-every",
+            "1",
+            "--envs",
+            "8",
+            "--steps-per-env",
+            "12",
+        ])
         .args(["--minibatches", "2", "--resume"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let log = std::fs::read_to_string(run.join("log.csv")).unwrap();
     assert_eq!(log.lines().count(), 7, "{log}");
     let _ = std::fs::remove_dir_all(&dir);
@@ -319,7 +334,11 @@ fn a_recorder_on_a_full_disk_stops_clearly_and_its_recording_so_far_replays() {
         &["--config", cfg, "--max-ticks", "2400", "--log", "warn"],
     );
     let out = recorder.join().unwrap().expect("ran");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     signal(&runtime, "-INT");
     let _ = wait_output(runtime, "bk-runtime", Duration::from_secs(30));
     signal(&sim, "-INT");
@@ -341,7 +360,11 @@ fn a_recorder_on_a_full_disk_stops_clearly_and_its_recording_so_far_replays() {
         r.commands.len(),
         r.cut.as_ref().map_or("none".into(), |c| c.to_string())
     );
-    assert!(r.cut.is_some() && r.records.len() > 50, "{}", r.records.len());
+    assert!(
+        r.cut.is_some() && r.records.len() > 50,
+        "{}",
+        r.records.len()
+    );
     let (done, out, err) = replay(&[&file], &config);
     assert!(done, "{out}{err}");
     assert!(identical(&out) > 50 && out.contains("(bit-exact)"), "{out}");
