@@ -370,3 +370,262 @@ fn a_recorder_on_a_full_disk_stops_clearly_and_its_recording_so_far_replays() {
     assert!(identical(&out) > 50 && out.contains("(bit-exact)"), "{out}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The runtime's status, as a live operator console sees it.
+struct Console {
+    _node: iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+    status: iceoryx2::port::subscriber::Subscriber<
+        iceoryx2::prelude::ipc::Service,
+        bk_shared::ipc::RuntimeStatus,
+        (),
+    >,
+    operator: iceoryx2::port::publisher::Publisher<
+        iceoryx2::prelude::ipc::Service,
+        bk_shared::ipc::OperatorCommand,
+        (),
+    >,
+    last: bk_shared::ipc::RuntimeStatus,
+}
+
+impl Console {
+    fn open(config: &Path) -> Console {
+        let cfg = bk_firmware_config::DeploymentConfig::load(config).unwrap();
+        let node =
+            bk_runtime::ipc::create_node(&format!("bk_faults_console_{}", std::process::id()))
+                .unwrap();
+        let status = bk_runtime::ipc::subscriber_with_buffer::<bk_shared::ipc::RuntimeStatus>(
+            &node,
+            &cfg.services.status,
+            64,
+        )
+        .unwrap();
+        let operator = bk_runtime::ipc::publisher(&node, &cfg.services.operator).unwrap();
+        Console {
+            _node: node,
+            status,
+            operator,
+            last: bk_shared::ipc::RuntimeStatus::new(),
+        }
+    }
+
+    /// Waits (at most `limit_s`) until the runtime reports `mode`.
+    fn wait_for(
+        &mut self,
+        mode: bk_shared::ipc::RuntimeMode,
+        limit_s: u64,
+    ) -> bk_shared::ipc::RuntimeStatus {
+        let t0 = std::time::Instant::now();
+        loop {
+            while let Ok(Some(s)) = self.status.receive() {
+                self.last = *s.payload();
+                if self.last.mode == mode as u32 {
+                    return self.last;
+                }
+            }
+            assert!(
+                t0.elapsed() < Duration::from_secs(limit_s),
+                "no {mode:?} within {limit_s} s (last: mode {}, faults {:#x})",
+                self.last.mode,
+                self.last.fault_flags
+            );
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+
+    fn press(&self, action: bk_shared::ipc::OperatorAction) {
+        let mut c = bk_shared::ipc::OperatorCommand::new(action);
+        c.timestamp_ns = monotonic_ns();
+        self.operator.send_copy(c).unwrap();
+    }
+}
+
+/// Every recorded command is finite and inside the joint table's limits.
+fn every_command_in_limits(r: &bk_tools::log::Recording) {
+    for c in &r.commands {
+        for (j, spec) in bk_shared::joints::JOINTS.iter().enumerate() {
+            assert!(
+                c.q[j].is_finite() && c.q[j] >= spec.lower && c.q[j] <= spec.upper,
+                "tick {}: q[{j}] = {}",
+                c.sequence,
+                c.q[j]
+            );
+            assert!(
+                c.tau_ff[j].is_finite() && c.tau_ff[j].abs() <= spec.effort_limit,
+                "tick {}: tau[{j}] = {}",
+                c.sequence,
+                c.tau_ff[j]
+            );
+            assert!(c.kp[j].is_finite() && c.kd[j].is_finite() && c.dq[j].is_finite());
+        }
+    }
+}
+
+/// The simulator (the robot's driver side) killed with SIGKILL while the
+/// runtime runs the kick reference, and restarted: the runtime damps within
+/// its low-state watchdog and says the low state went stale; the restarted
+/// producer's states (numbered from anew) are refused until an operator
+/// reset, after which it soft-starts and runs again without a restart. Every
+/// command in limits throughout, and the whole run, faults included, replays
+/// bit-exactly.
+#[test]
+fn a_simulator_killed_and_restarted_damps_the_runtime_which_runs_again_after_a_reset() {
+    use bk_shared::ipc::{OperatorAction, RuntimeMode, fault, tick_flags};
+    let (dir, config) = setup("simkill");
+    let cfg = config.to_str().unwrap();
+    let mcap = dir.join("run.mcap");
+    let mut recorder = Command::new(bin("bk-record"))
+        .args(["--config", cfg, "--output", mcap.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rec_err =
+        bk_tools::record::await_recording(recorder.stderr.take().unwrap(), Duration::from_secs(30))
+            .unwrap();
+    let mut console = Console::open(&config);
+    let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
+    std::thread::sleep(Duration::from_millis(300));
+    let runtime = spawn("bk-runtime", &["--config", cfg, "--log", "warn"]);
+    console.wait_for(RuntimeMode::Running, 30);
+    std::thread::sleep(Duration::from_millis(200));
+    signal(&sim, "-KILL");
+    let _ = wait_output(sim, "bk-sim (killed)", Duration::from_secs(10));
+    let damped = console.wait_for(RuntimeMode::Damping, 10);
+    assert_ne!(
+        damped.fault_flags & fault::STALE_LOW_STATE,
+        0,
+        "{:#x}",
+        damped.fault_flags
+    );
+    // The producer returns: its states are refused, the runtime stays damped.
+    let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
+    std::thread::sleep(Duration::from_millis(800));
+    while let Ok(Some(s)) = console.status.receive() {
+        console.last = *s.payload();
+    }
+    assert_eq!(console.last.mode, RuntimeMode::Damping as u32);
+    assert!(
+        console.last.rejected_low_states > 0,
+        "the new producer's states refused"
+    );
+    // An operator reset: soft start from the new producer, hold, run.
+    console.press(OperatorAction::Reset);
+    let running = console.wait_for(RuntimeMode::Running, 30);
+    assert_eq!(running.fault_flags, 0);
+    std::thread::sleep(Duration::from_millis(300));
+    signal(&runtime, "-INT");
+    let (_, _, rt_err) = wait_output(runtime, "bk-runtime", Duration::from_secs(30));
+    signal(&sim, "-INT");
+    let _ = wait_output(sim, "bk-sim", Duration::from_secs(30));
+    std::thread::sleep(Duration::from_millis(200));
+    signal(&recorder, "-INT");
+    ok_child(recorder);
+    let _ = rec_err.join();
+    println!("{rt_err}");
+
+    let r = bk_tools::log::read(std::slice::from_ref(&mcap)).unwrap();
+    assert!(r.cut.is_none());
+    every_command_in_limits(&r);
+    // Ticks from the last state of the killed simulator to damping, and from
+    // the reset to running again.
+    let mode_at = |tick: u64| r.status.iter().find(|s| s.sequence == tick).map(|s| s.mode);
+    let first_damping = r
+        .status
+        .iter()
+        .find(|s| s.mode == RuntimeMode::Damping as u32)
+        .unwrap()
+        .sequence;
+    let last_state = r
+        .records
+        .iter()
+        .filter(|x| x.sequence < first_damping && x.flags & tick_flags::LOW_STATE != 0)
+        .map(|x| x.sequence)
+        .max()
+        .unwrap();
+    let reset = r
+        .records
+        .iter()
+        .find(|x| {
+            x.flags & tick_flags::OPERATOR != 0 && x.operator_action == OperatorAction::Reset as u32
+        })
+        .unwrap()
+        .sequence;
+    let running_again = r
+        .status
+        .iter()
+        .find(|s| s.sequence > reset && s.mode == RuntimeMode::Running as u32)
+        .unwrap()
+        .sequence;
+    let stale = bk_runtime::ControllerConfig::from_deployment(
+        &bk_firmware_config::DeploymentConfig::load(&config).unwrap(),
+    )
+    .low_state_stale_ticks;
+    println!(
+        "simulator killed: damping {} ticks after its last state (watchdog {stale} ticks); reset to running {} ticks; {} commands, all in limits",
+        first_damping - last_state,
+        running_again - reset,
+        r.commands.len()
+    );
+    assert_eq!(first_damping - last_state, stale + 1, "within the watchdog");
+    assert_eq!(
+        mode_at(first_damping - 1),
+        Some(RuntimeMode::Running as u32)
+    );
+    // The whole run, the fault and the reset included, replays bit-exactly.
+    let (done, out, err) = replay(&[&mcap], &config);
+    assert!(done && out.contains("(bit-exact)"), "{out}{err}");
+    assert_eq!(identical(&out), r.commands.len() as u64, "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn ok_child(child: Child) -> (String, String) {
+    ok(child, "child", 30)
+}
+
+/// The runtime killed with SIGKILL, five times: each time the simulated
+/// drivers fall back to damping by themselves within their 50 ms timeout,
+/// and a new runtime starts cleanly and drives them again (the killed one's
+/// iceoryx2 node and ports are cleaned up as dead, or the fifth would find
+/// every publisher slot taken).
+#[test]
+fn a_runtime_killed_leaves_the_drivers_damping_and_a_new_one_starts_cleanly() {
+    use bk_shared::ipc::RuntimeMode;
+    let (dir, config) = setup("rtkill");
+    let cfg = config.to_str().unwrap();
+    let mut console = Console::open(&config);
+    let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
+    std::thread::sleep(Duration::from_millis(300));
+    let kills = 5;
+    for k in 0..=kills {
+        let runtime = spawn("bk-runtime", &["--config", cfg, "--log", "warn"]);
+        console.wait_for(RuntimeMode::SoftStart, 30);
+        std::thread::sleep(Duration::from_millis(200));
+        if k == kills {
+            console.wait_for(RuntimeMode::Running, 30);
+            signal(&runtime, "-INT");
+            ok(runtime, "bk-runtime (last)", 30);
+            break;
+        }
+        signal(&runtime, "-KILL");
+        let (status, _, _) = wait_output(runtime, "bk-runtime (killed)", Duration::from_secs(10));
+        assert!(!status.success());
+        std::thread::sleep(Duration::from_millis(150));
+    }
+    signal(&sim, "-INT");
+    let (out, err) = ok(sim, "bk-sim", 30);
+    println!("{out}");
+    let timeouts = err.matches("the drivers damp by themselves").count();
+    let resumed = err.matches("commands resumed").count();
+    // The last runtime's clean stop ends in its own damping and shutdown,
+    // then the commands stop too: one more timeout after it.
+    assert!(
+        timeouts >= kills && timeouts <= kills + 1,
+        "{timeouts} timeouts:\n{err}"
+    );
+    assert!(resumed >= kills, "{resumed} resumptions:\n{err}");
+    assert!(
+        out.contains(&format!("{timeouts} command timeouts")),
+        "{out}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

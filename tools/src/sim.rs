@@ -346,14 +346,50 @@ pub struct SimReport {
     pub truth: SimTruth,
     /// Torque-mode commands applied.
     pub torque_commands: u64,
+    /// Times the commands stopped for longer than the driver's timeout and
+    /// it fell back to damping by itself.
+    pub command_timeouts: u64,
 }
 
-/// Runs the simulator behind `services` until `stop` or `max_steps`.
+/// The simulated drivers' own watchdog, as the robot's: no new joint command
+/// for `after` (real time only) and every motor falls back to damping with
+/// `kd` until commands resume (a runtime killed, or hung).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CommandTimeout {
+    /// How long without a new command, ns.
+    pub after_ns: u64,
+    /// The damping gain then, N·m·s/rad.
+    pub kd: f32,
+}
+
+impl Default for CommandTimeout {
+    /// 50 ms (the G1 bridge's default) and kd 8 (unitree_rl_gym's damping exit).
+    fn default() -> CommandTimeout {
+        CommandTimeout {
+            after_ns: 50_000_000,
+            kd: 8.0,
+        }
+    }
+}
+
+impl CommandTimeout {
+    /// The command the drivers apply when it has run out.
+    pub fn damping(&self) -> JointCommand {
+        let mut c = JointCommand::new();
+        c.mode = CommandMode::Damping as u32;
+        c.kd = [self.kd; NUM_JOINTS];
+        c
+    }
+}
+
+/// Runs the simulator behind `services` until `stop` or `max_steps`; in real
+/// time the drivers damp by themselves after `timeout` without a command.
 pub fn run(
     services: &ServiceNames,
     setup: &SimSetup,
     pace: Pace,
     max_steps: Option<u64>,
+    timeout: CommandTimeout,
     stop: &AtomicBool,
 ) -> Result<SimReport, IpcError> {
     let node = create_node(&format!("bk_sim_{}", std::process::id()))?;
@@ -371,6 +407,9 @@ pub fn run(
     let mut applied = 0u64;
     let mut last_seq = 0u64;
     let mut warned = false;
+    let mut last_command_ns = None;
+    let mut timed_out = false;
+    let mut command_timeouts = 0;
     // Real time: stamp with CLOCK_MONOTONIC; lock-step: with simulated time.
     let publish = |sim: &SimG1, k: u64| {
         let now = match pace {
@@ -438,6 +477,27 @@ pub fn run(
                 }
             }
         }
+        if pace == Pace::RealTime {
+            let now = monotonic_ns();
+            if newest.is_some() {
+                last_command_ns = Some(now);
+                if timed_out {
+                    timed_out = false;
+                    tracing::info!("commands resumed at step {}", sim.world.steps);
+                }
+            } else if !timed_out
+                && last_command_ns.is_some_and(|t| now.saturating_sub(t) > timeout.after_ns)
+            {
+                timed_out = true;
+                command_timeouts += 1;
+                sim.apply(&timeout.damping());
+                tracing::warn!(
+                    "no command for {} ms: the drivers damp by themselves (step {})",
+                    timeout.after_ns / 1_000_000,
+                    sim.world.steps
+                );
+            }
+        }
         if let Some(c) = newest {
             last_seq = c.sequence;
             sim.apply(&c);
@@ -464,6 +524,7 @@ pub fn run(
         overruns: schedule.overruns(),
         truth: sim.truth(monotonic_ns()),
         torque_commands: sim.torque_commands,
+        command_timeouts,
     })
 }
 

@@ -1,6 +1,6 @@
 //! `bk-sim`: the simulated G1 and ball behind the robot's iceoryx2 services.
 use anyhow::{Context, Result};
-use bk_tools::sim::{Pace, SimSetup, run};
+use bk_tools::sim::{CommandTimeout, Pace, SimSetup, run};
 use clap::Parser;
 use std::path::PathBuf;
 
@@ -33,6 +33,10 @@ struct Cli {
     /// Stop after this many physics steps.
     #[arg(long)]
     max_steps: Option<u64>,
+    /// The drivers' watchdog (real time): no new command for this long and
+    /// every motor damps by itself until commands resume, ms.
+    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(5..=60_000))]
+    command_timeout_ms: u64,
 }
 
 /// `N` comma-separated numbers.
@@ -65,10 +69,26 @@ fn main() -> Result<()> {
     } else {
         Pace::RealTime
     };
-    let r = run(&config.services, &setup, pace, cli.max_steps, &stop)?;
+    let timeout = CommandTimeout {
+        after_ns: cli.command_timeout_ms * 1_000_000,
+        ..CommandTimeout::default()
+    };
+    let r = run(
+        &config.services,
+        &setup,
+        pace,
+        cli.max_steps,
+        timeout,
+        &stop,
+    )?;
     println!(
-        "bk-sim: {} steps, {} commands, {} overruns; ball at {:?}, {:?} m/s",
-        r.steps, r.commands, r.overruns, r.truth.ball_position, r.truth.ball_velocity
+        "bk-sim: {} steps, {} commands, {} overruns, {} command timeouts; ball at {:?}, {:?} m/s",
+        r.steps,
+        r.commands,
+        r.overruns,
+        r.command_timeouts,
+        r.truth.ball_position,
+        r.truth.ball_velocity
     );
     Ok(())
 }
