@@ -3,6 +3,8 @@
 
 use std::path::PathBuf;
 
+pub mod fuzz;
+
 /// The project data folder `shared/` beside the repository (robots, motions,
 /// paper), or `$BK_SHARED_DIR` if set. `None`, with the reason printed, when it
 /// is absent: tests that need it then skip (in CI it is present).

@@ -6,7 +6,7 @@
 
 use crate::channels::{Kind, RAW_ENCODING};
 use bk_shared::ipc::{JointCommand, Message, RuntimeStatus, SimTruth, TickRecord};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
 /// Why a recording cannot be read.
@@ -211,6 +211,375 @@ pub fn read(paths: &[PathBuf]) -> Result<Recording, LogError> {
     Ok(out)
 }
 
+/// The largest record a recording may hold, a chunk uncompressed included
+/// (128 MiB; `bk-record` closes its chunks at 1 MiB, at most 64 MiB): a
+/// damaged or hostile length field is refused instead of allocated.
+pub const RECORD_LIMIT: usize = 128 << 20;
+
+/// The records of an MCAP file in memory, in file order, chunks' records in
+/// place of the chunks, each record at most [`RECORD_LIMIT`] and every length
+/// prefix inside it checked against the record ([`check_lengths`]) before the
+/// mcap crate parses it (its string reader allocates what a prefix says).
+/// Chunks are opened here, not by the crate: their declared size is checked
+/// against the limit and what they hold is walked record by record.
+struct Records<'a> {
+    reader: mcap::sans_io::LinearReader,
+    buf: &'a [u8],
+    pending: std::collections::VecDeque<Result<mcap::records::Record<'static>, String>>,
+}
+
+impl<'a> Records<'a> {
+    fn new(buf: &'a [u8]) -> Records<'a> {
+        Records {
+            // A record in the file is no longer than the file.
+            reader: mcap::sans_io::LinearReader::new_with_options(
+                mcap::sans_io::LinearReaderOptions::default()
+                    .with_record_length_limit(buf.len().min(RECORD_LIMIT))
+                    .with_emit_chunks(true),
+            ),
+            buf,
+            pending: std::collections::VecDeque::new(),
+        }
+    }
+}
+
+/// One record from its opcode and body, lengths checked first.
+fn parse(opcode: u8, data: &[u8]) -> Result<mcap::records::Record<'static>, String> {
+    check_lengths(opcode, data)?;
+    mcap::parse_record(opcode, data)
+        .map(|r| r.into_owned())
+        .map_err(|e| e.to_string())
+}
+
+/// The records a chunk holds: its body decompressed (none or zstd, at most
+/// [`RECORD_LIMIT`]) and walked (opcode, 8-byte length, body) to its end.
+fn open_chunk(
+    header: &mcap::records::ChunkHeader,
+    data: &[u8],
+) -> Vec<Result<mcap::records::Record<'static>, String>> {
+    let size = header.uncompressed_size;
+    if size > RECORD_LIMIT as u64 {
+        return vec![Err(format!(
+            "a chunk declares {size} bytes uncompressed, more than the {RECORD_LIMIT} a record may hold"
+        ))];
+    }
+    let plain = match header.compression.as_str() {
+        "" => std::borrow::Cow::Borrowed(data),
+        "zstd" => match zstd::bulk::decompress(data, size as usize) {
+            Ok(v) if v.len() as u64 == size => std::borrow::Cow::Owned(v),
+            Ok(v) => {
+                return vec![Err(format!(
+                    "a chunk decompresses to {} bytes, its header says {size}",
+                    v.len()
+                ))];
+            }
+            Err(e) => return vec![Err(format!("a zstd chunk does not decompress: {e}"))],
+        },
+        other => {
+            return vec![Err(format!(
+                "chunk compression {other:?} is not read here (none, zstd)"
+            ))];
+        }
+    };
+    let mut out = Vec::new();
+    let mut b: &[u8] = &plain;
+    while !b.is_empty() {
+        if b.len() < 9 {
+            out.push(Err(
+                "a chunk ends inside a record's opcode and length".into()
+            ));
+            break;
+        }
+        let opcode = b[0];
+        let len = u64::from_le_bytes(b[1..9].try_into().expect("8 bytes"));
+        if len > (b.len() - 9) as u64 {
+            out.push(Err(format!(
+                "a record of {len} bytes in a chunk with {} left",
+                b.len() - 9
+            )));
+            break;
+        }
+        let (body, rest) = b[9..].split_at(len as usize);
+        let r = parse(opcode, body);
+        let failed = r.is_err();
+        out.push(r);
+        if failed {
+            break;
+        }
+        b = rest;
+    }
+    out
+}
+
+impl Iterator for Records<'_> {
+    type Item = Result<mcap::records::Record<'static>, String>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        use mcap::sans_io::LinearReadEvent;
+        if let Some(r) = self.pending.pop_front() {
+            return Some(r);
+        }
+        loop {
+            match self.reader.next_event()? {
+                Ok(LinearReadEvent::ReadRequest(need)) => {
+                    let n = need.min(self.buf.len());
+                    self.reader.insert(n).copy_from_slice(&self.buf[..n]);
+                    self.reader.notify_read(n);
+                    self.buf = &self.buf[n..];
+                }
+                Ok(LinearReadEvent::Record { opcode, data }) => {
+                    return Some(match parse(opcode, data) {
+                        Ok(mcap::records::Record::Chunk { header, data }) => {
+                            self.pending.extend(open_chunk(&header, &data));
+                            match self.pending.pop_front() {
+                                Some(r) => r,
+                                None => continue,
+                            }
+                        }
+                        other => other,
+                    });
+                }
+                Err(e) => return Some(Err(e.to_string())),
+            }
+        }
+    }
+}
+
+/// Checks that every length prefix of a record (strings, byte arrays, maps
+/// and arrays, as the MCAP specification lays each record out) fits inside
+/// the record. Fixed-size fields are the parser's to check.
+fn check_lengths(opcode: u8, data: &[u8]) -> Result<(), String> {
+    struct Cur<'a> {
+        b: &'a [u8],
+        at: usize,
+        what: &'static str,
+    }
+    impl Cur<'_> {
+        fn skip(&mut self, n: u64) -> Result<(), String> {
+            let left = (self.b.len() - self.at) as u64;
+            if n > left {
+                return Err(format!(
+                    "{} record: a field of {n} bytes where {left} are left",
+                    self.what
+                ));
+            }
+            self.at += n as usize;
+            Ok(())
+        }
+        fn int(&mut self, n: usize) -> Result<u64, String> {
+            let mut v = [0u8; 8];
+            let end = self.at + n;
+            let Some(b) = self.b.get(self.at..end) else {
+                return Err(format!("{} record ends inside a field", self.what));
+            };
+            v[..n].copy_from_slice(b);
+            self.at = end;
+            Ok(u64::from_le_bytes(v))
+        }
+        fn fixed(&mut self, n: usize) -> Result<(), String> {
+            self.int(n.min(8)).map(|_| ())
+        }
+        fn prefixed32(&mut self) -> Result<(), String> {
+            let n = self.int(4)?;
+            self.skip(n)
+        }
+        fn prefixed64(&mut self) -> Result<(), String> {
+            let n = self.int(8)?;
+            self.skip(n)
+        }
+        fn string_map(&mut self) -> Result<(), String> {
+            let n = self.int(4)?;
+            let end = self.at as u64 + n;
+            self.skip(n)?;
+            self.at -= n as usize;
+            while (self.at as u64) < end {
+                self.prefixed32()?;
+                self.prefixed32()?;
+            }
+            if self.at as u64 != end {
+                return Err(format!("{} record: a map overruns its length", self.what));
+            }
+            Ok(())
+        }
+    }
+    let what = match opcode {
+        0x01 => "header",
+        0x03 => "schema",
+        0x04 => "channel",
+        0x06 => "chunk",
+        0x07 => "message index",
+        0x08 => "chunk index",
+        0x09 => "attachment",
+        0x0A => "attachment index",
+        0x0B => "statistics",
+        0x0C => "metadata",
+        0x0D => "metadata index",
+        _ => return Ok(()),
+    };
+    let mut c = Cur {
+        b: data,
+        at: 0,
+        what,
+    };
+    match opcode {
+        0x01 => {
+            c.prefixed32()?;
+            c.prefixed32()
+        }
+        0x03 => {
+            c.fixed(2)?;
+            c.prefixed32()?;
+            c.prefixed32()?;
+            c.prefixed32()
+        }
+        0x04 => {
+            c.fixed(2)?;
+            c.fixed(2)?;
+            c.prefixed32()?;
+            c.prefixed32()?;
+            c.string_map()
+        }
+        0x06 => {
+            for _ in 0..3 {
+                c.fixed(8)?;
+            }
+            c.fixed(4)?;
+            c.prefixed32()?;
+            c.prefixed64()
+        }
+        0x07 => {
+            c.fixed(2)?;
+            c.prefixed32()
+        }
+        0x08 => {
+            for _ in 0..4 {
+                c.fixed(8)?;
+            }
+            c.prefixed32()?;
+            c.fixed(8)?;
+            c.prefixed32()
+        }
+        0x09 => {
+            c.fixed(8)?;
+            c.fixed(8)?;
+            c.prefixed32()?;
+            c.prefixed32()?;
+            c.prefixed64()
+        }
+        0x0A => {
+            for _ in 0..5 {
+                c.fixed(8)?;
+            }
+            c.prefixed32()?;
+            c.prefixed32()
+        }
+        0x0B => {
+            c.fixed(8)?;
+            c.fixed(2)?;
+            for _ in 0..4 {
+                c.fixed(4)?;
+            }
+            c.fixed(8)?;
+            c.fixed(8)?;
+            c.prefixed32()
+        }
+        0x0C => {
+            c.prefixed32()?;
+            c.string_map()
+        }
+        _ => {
+            c.fixed(8)?;
+            c.fixed(8)?;
+            c.prefixed32()
+        }
+    }
+}
+
+/// One message of a recording, with its channel's topic, encoding and schema name.
+struct Msg {
+    topic: std::rc::Rc<str>,
+    encoding: std::rc::Rc<str>,
+    schema: std::rc::Rc<str>,
+    log_time: u64,
+    data: Vec<u8>,
+}
+
+/// A channel's topic, message encoding and schema name.
+type ChannelNames = (std::rc::Rc<str>, std::rc::Rc<str>, std::rc::Rc<str>);
+
+/// The messages of an MCAP file in memory, in file order, up to its data
+/// section's end (what follows repeats the schemas and channels).
+struct Messages<'a> {
+    records: Records<'a>,
+    schemas: HashMap<u16, std::rc::Rc<str>>,
+    /// Channel id → (topic, message encoding, schema name).
+    channels: HashMap<u16, ChannelNames>,
+}
+
+impl<'a> Messages<'a> {
+    fn new(buf: &'a [u8]) -> Messages<'a> {
+        Messages {
+            records: Records::new(buf),
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+        }
+    }
+}
+
+impl Iterator for Messages<'_> {
+    type Item = Result<Msg, String>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        use mcap::records::Record;
+        loop {
+            let r = match self.records.next()? {
+                Ok(r) => r,
+                Err(e) => return Some(Err(e)),
+            };
+            match r {
+                Record::Schema { header, .. } => {
+                    self.schemas.insert(header.id, header.name.into());
+                }
+                Record::Channel(c) => {
+                    let schema = if c.schema_id == 0 {
+                        "".into()
+                    } else {
+                        match self.schemas.get(&c.schema_id) {
+                            Some(s) => s.clone(),
+                            None => {
+                                return Some(Err(format!(
+                                    "channel {} ({}) names schema {}, which is not in the file before it",
+                                    c.id, c.topic, c.schema_id
+                                )));
+                            }
+                        }
+                    };
+                    self.channels
+                        .insert(c.id, (c.topic.into(), c.message_encoding.into(), schema));
+                }
+                Record::Message { header, data } => {
+                    let Some((topic, encoding, schema)) = self.channels.get(&header.channel_id)
+                    else {
+                        return Some(Err(format!(
+                            "message {} on channel {}, which is not in the file before it",
+                            header.sequence, header.channel_id
+                        )));
+                    };
+                    return Some(Ok(Msg {
+                        topic: topic.clone(),
+                        encoding: encoding.clone(),
+                        schema: schema.clone(),
+                        log_time: header.log_time,
+                        data: data.into_owned(),
+                    }));
+                }
+                Record::DataEnd(_) => return None,
+                _ => {}
+            }
+        }
+    }
+}
+
 /// The bytes of a recording's file, checked to start as MCAP.
 fn read_bytes(path: &Path) -> Result<Vec<u8>, LogError> {
     let bytes = std::fs::read(path).map_err(|source| LogError::Io {
@@ -229,6 +598,27 @@ fn read_bytes(path: &Path) -> Result<Vec<u8>, LogError> {
 /// in `out` and the place is returned. Nothing readable at all is an error.
 fn read_file(path: &Path, out: &mut Recording) -> Result<Option<Cut>, LogError> {
     let bytes = read_bytes(path)?;
+    read_file_bytes(path, &bytes, out)
+}
+
+/// Reads one recording file already in memory (`path` names it in errors),
+/// as [`read`] reads each file: up to a cut, or an error.
+pub fn read_from_bytes(path: &Path, bytes: &[u8]) -> Result<Recording, LogError> {
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(LogError::NotMcap {
+            path: path.to_path_buf(),
+        });
+    }
+    let mut out = Recording::default();
+    out.cut = read_file_bytes(path, bytes, &mut out)?;
+    Ok(out)
+}
+
+fn read_file_bytes(
+    path: &Path,
+    bytes: &[u8],
+    out: &mut Recording,
+) -> Result<Option<Cut>, LogError> {
     let cut = |messages: u64, last: &str, last_log_time_ns: u64, reason: String| Cut {
         path: path.to_path_buf(),
         messages,
@@ -245,8 +635,7 @@ fn read_file(path: &Path, out: &mut Recording) -> Result<Option<Cut>, LogError> 
         last: c.last,
         reason: c.reason,
     };
-    let stream = mcap::MessageStream::new(&bytes)
-        .map_err(|e| unreadable(cut(0, "none", 0, e.to_string())))?;
+    let stream = Messages::new(bytes);
     let mut last = String::from("none");
     let mut last_log_time = 0;
     let mut per_topic: BTreeMap<String, u64> = BTreeMap::new();
@@ -254,10 +643,10 @@ fn read_file(path: &Path, out: &mut Recording) -> Result<Option<Cut>, LogError> 
     for (n, m) in stream.enumerate() {
         let m = match m {
             Ok(m) => m,
-            Err(e) if n == 0 => return Err(unreadable(cut(0, &last, 0, e.to_string()))),
-            Err(e) => return Ok(Some(cut(n as u64, &last, last_log_time, e.to_string()))),
+            Err(e) if n == 0 => return Err(unreadable(cut(0, &last, 0, e))),
+            Err(e) => return Ok(Some(cut(n as u64, &last, last_log_time, e))),
         };
-        let topic = m.channel.topic.as_str();
+        let topic = &*m.topic;
         let index = {
             let c = per_topic.entry(topic.to_string()).or_default();
             *c += 1;
@@ -266,10 +655,10 @@ fn read_file(path: &Path, out: &mut Recording) -> Result<Option<Cut>, LogError> 
         *out.counts.entry(topic.to_string()).or_default() += 1;
         last = format!("{topic} at {} ns", m.log_time);
         last_log_time = m.log_time;
-        if m.channel.message_encoding != RAW_ENCODING {
+        if &*m.encoding != RAW_ENCODING {
             continue;
         }
-        let schema = m.channel.schema.as_ref().map_or("", |s| s.name.as_str());
+        let schema = &*m.schema;
         let Some(kind) = Kind::from_type_name(schema) else {
             return Err(LogError::UnknownSchema {
                 path: path.to_path_buf(),
@@ -396,13 +785,12 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, RecoverError> {
         reason,
         files_after: 0,
     };
-    let records = mcap::read::ChunkFlattener::new(&bytes).map_err(mcap_e)?;
-    for rec in records {
+    for rec in Records::new(&bytes) {
         use mcap::records::Record;
         let rec = match rec {
             Ok(rec) => rec,
             Err(e) => {
-                r.cut = Some(damage(&r, &last, e.to_string()));
+                r.cut = Some(damage(&r, &last, e));
                 break;
             }
         };

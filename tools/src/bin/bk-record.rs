@@ -29,8 +29,9 @@ struct Cli {
     /// Write the open chunk out at least this often, ms: what a kill can lose.
     #[arg(long, default_value_t = 500, value_parser = clap::value_parser!(u64).range(10..=60_000))]
     flush_ms: u64,
-    /// Close a chunk at this size (uncompressed), KiB.
-    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u64).range(16..=1_048_576))]
+    /// Close a chunk at this size (uncompressed), KiB (readers refuse records
+    /// over 128 MiB).
+    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u64).range(16..=65_536))]
     chunk_kib: u64,
     /// Rewrite a cut recording IN (a recorder killed before it finished) as a
     /// complete MCAP file OUT with summary and indexes, then exit.

@@ -533,26 +533,40 @@ impl Ppo {
 
     /// Reads a checkpoint written by [`Ppo::save`].
     pub fn load(path: &Path) -> Result<Ppo, CheckpointError> {
+        let bytes = std::fs::read(path).map_err(|e| CheckpointError {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        Ppo::from_bytes(&bytes, path)
+    }
+
+    /// Reads a checkpoint already in memory (`path` names it in errors).
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Ppo, CheckpointError> {
         let err = |reason: String| CheckpointError {
             path: path.display().to_string(),
             reason,
         };
-        let bytes = std::fs::read(path).map_err(|e| err(e.to_string()))?;
         if bytes.len() < 16 || &bytes[..8] != CHECKPOINT_MAGIC {
             return Err(err("not a bk-train checkpoint (bad magic)".into()));
         }
-        let hl = u64::from_le_bytes(bytes[8..16].try_into().expect("8 bytes")) as usize;
-        let json = bytes
-            .get(16..16 + hl)
-            .ok_or_else(|| err(format!("truncated: header of {hl} bytes")))?;
+        let hl = u64::from_le_bytes(bytes[8..16].try_into().expect("8 bytes"));
+        let json = usize::try_from(hl)
+            .ok()
+            .and_then(|hl| bytes.get(16..16usize.checked_add(hl)?))
+            .ok_or_else(|| {
+                err(format!(
+                    "truncated: a header of {hl} bytes announced, {} in the file",
+                    bytes.len() - 16
+                ))
+            })?;
         let h: Checkpoint =
             serde_json::from_slice(json).map_err(|e| err(format!("header: {e}")))?;
-        let body = &bytes[16 + hl..];
-        if body.len() != 12 * h.n_params {
+        let body = &bytes[16 + json.len()..];
+        if Some(body.len()) != h.n_params.checked_mul(12) {
             return Err(err(format!(
-                "truncated: {} bytes of parameters and moments, expected {}",
+                "truncated: {} bytes of parameters and moments, expected 12 × {}",
                 body.len(),
-                12 * h.n_params
+                h.n_params
             )));
         }
         let floats: Vec<f32> = body
