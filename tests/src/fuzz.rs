@@ -100,6 +100,26 @@ pub struct Target {
     pub path: &'static str,
     /// Reads one input: `Ok` when accepted, `Err(message)` when rejected.
     pub run: fn(&[u8], &Path) -> Result<(), String>,
+    /// Applied to every mutated input before it is read (a checksum made to
+    /// match again, so that the reader's checks behind it are reached).
+    pub fixup: fn(&mut Vec<u8>),
+}
+
+fn as_is(_: &mut Vec<u8>) {}
+
+/// The policy file's trailing CRC-32, recomputed over what precedes it.
+fn fix_policy_crc(b: &mut Vec<u8>) {
+    if b.len() >= 4 {
+        let n = b.len();
+        let crc = bk_shared::crc::crc32(&b[..n - 4]);
+        b[n - 4..].copy_from_slice(&crc.to_le_bytes());
+    }
+}
+
+fn read_policy(b: &[u8], _: &Path) -> Result<(), String> {
+    bk_runtime::FrozenPolicy::from_bytes(b)
+        .map(|_| ())
+        .map_err(|e| format!("fuzz/policy.bkp: {e}"))
 }
 
 fn text(b: &[u8]) -> std::borrow::Cow<'_, str> {
@@ -114,11 +134,16 @@ pub fn targets() -> Vec<Target> {
             what: "frozen policy file (bk-runtime's loader)",
             shape: Shape::Binary,
             path: "fuzz/policy.bkp",
-            run: |b, _| {
-                bk_runtime::FrozenPolicy::from_bytes(b)
-                    .map(|_| ())
-                    .map_err(|e| format!("fuzz/policy.bkp: {e}"))
-            },
+            run: read_policy,
+            fixup: as_is,
+        },
+        Target {
+            name: "policy-body",
+            what: "frozen policy file, checksum made to match",
+            shape: Shape::Binary,
+            path: "fuzz/policy.bkp",
+            run: read_policy,
+            fixup: fix_policy_crc,
         },
         Target {
             name: "checkpoint",
@@ -130,6 +155,7 @@ pub fn targets() -> Vec<Target> {
                     .map(|_| ())
                     .map_err(|e| e.to_string())
             },
+            fixup: as_is,
         },
         Target {
             name: "config",
@@ -141,6 +167,7 @@ pub fn targets() -> Vec<Target> {
                     .map(|_| ())
                     .map_err(|e| e.to_string())
             },
+            fixup: as_is,
         },
         Target {
             name: "recording",
@@ -152,6 +179,7 @@ pub fn targets() -> Vec<Target> {
                     .map(|_| ())
                     .map_err(|e| e.to_string())
             },
+            fixup: as_is,
         },
         Target {
             name: "responses",
@@ -166,6 +194,7 @@ pub fn targets() -> Vec<Target> {
                 .map(|_| ())
                 .map_err(|e| e.to_string())
             },
+            fixup: as_is,
         },
         Target {
             name: "motion",
@@ -177,6 +206,7 @@ pub fn targets() -> Vec<Target> {
                     .map(|_| ())
                     .map_err(|e| e.to_string())
             },
+            fixup: as_is,
         },
         Target {
             name: "urdf",
@@ -193,6 +223,7 @@ pub fn targets() -> Vec<Target> {
                     .map(|_| ())
                     .map_err(|e| format!("{}: {e}", p.display()))
             },
+            fixup: as_is,
         },
         Target {
             name: "lowstate",
@@ -204,6 +235,7 @@ pub fn targets() -> Vec<Target> {
                     .map(|_| ())
                     .map_err(|e| format!("{e:?}"))
             },
+            fixup: as_is,
         },
         Target {
             name: "lowcmd",
@@ -215,6 +247,7 @@ pub fn targets() -> Vec<Target> {
                     .map(|_| ())
                     .map_err(|e| format!("{e:?}"))
             },
+            fixup: as_is,
         },
     ]
 }
@@ -222,9 +255,10 @@ pub fn targets() -> Vec<Target> {
 /// The committed seed corpus, `tests/fuzz/corpus/<target>/`, plus the URDFs of
 /// the project data folder for `urdf` (third-party files, not committed).
 pub fn corpus(target: &str) -> Vec<(PathBuf, Vec<u8>)> {
+    let folder = target.split('-').next().unwrap_or(target);
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("fuzz/corpus")
-        .join(target);
+        .join(folder);
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .map(|d| d.flatten().map(|e| e.path()).collect())
         .unwrap_or_default();
@@ -488,7 +522,8 @@ pub fn campaign(
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
     for it in first..first + iterations {
-        let b = input(target.shape, seeds, seed, it);
+        let mut b = input(target.shape, seeds, seed, it);
+        (target.fixup)(&mut b);
         let base = CountingAlloc::reset_peak();
         let t = Instant::now();
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| (target.run)(&b, path)));

@@ -16,7 +16,7 @@ static ALLOC: CountingAlloc = CountingAlloc;
 #[derive(Parser)]
 #[command(version)]
 struct Cli {
-    /// Targets, comma-separated (default: all): policy, checkpoint, config,
+    /// Targets, comma-separated (default: all): policy, policy-body, checkpoint, config,
     /// recording, responses, motion, urdf, lowstate, lowcmd.
     #[arg(long, value_delimiter = ',')]
     target: Vec<String>,
@@ -85,7 +85,8 @@ fn main() -> Result<()> {
             .with_context(|| format!("--reproduce {n}: not an iteration"))?;
         let seeds: Vec<Vec<u8>> = fuzz::corpus(t.name).into_iter().map(|(_, b)| b).collect();
         anyhow::ensure!(!seeds.is_empty(), "{}: no seed files", t.name);
-        let input = fuzz::input(t.shape, &seeds, cli.seed, n);
+        let mut input = fuzz::input(t.shape, &seeds, cli.seed, n);
+        (t.fixup)(&mut input);
         std::fs::write(out, &input).with_context(|| format!("writing {out}"))?;
         println!(
             "{out}: iteration {n} of {} under seed {} ({} bytes)",
