@@ -108,6 +108,7 @@ pub struct Target {
 fn as_is(_: &mut Vec<u8>) {}
 
 /// The policy file's trailing CRC-32, recomputed over what precedes it.
+#[allow(clippy::ptr_arg)] // the fixup signature: some may grow the input
 fn fix_policy_crc(b: &mut Vec<u8>) {
     if b.len() >= 4 {
         let n = b.len();
