@@ -165,6 +165,7 @@ fn main() {
             low_state: Some(low),
             ball_state: Some(ball),
             operator: None,
+            many_sources: 0,
         };
         let s = Instant::now();
         black_box(controller.tick(black_box(&inputs)));

@@ -148,6 +148,9 @@ pub struct TickInputs {
     pub ball_state: Option<BallState>,
     /// Newest operator action.
     pub operator: Option<OperatorAction>,
+    /// Input services with more than one publisher now
+    /// (`tick_flags::MANY_*_SOURCES` bits; 0: one source each, as it must be).
+    pub many_sources: u32,
 }
 
 /// The controller: policy, mode machine, safety checks and every buffer.
@@ -275,7 +278,10 @@ impl Controller {
         self.operator(inputs.operator);
         self.ingest(inputs);
         if self.mode != RuntimeMode::Damping {
-            let found = self.check_inputs();
+            let mut found = self.check_inputs();
+            if inputs.many_sources != 0 {
+                found |= fault::SECOND_SOURCE;
+            }
             if found != 0 {
                 self.enter_damping(found);
             }

@@ -14,7 +14,7 @@
 use bk_firmware_config::ServiceNames;
 use bk_shared::ipc::{
     BallState, JointCommand, LowState, Message, OperatorAction, OperatorCommand, RuntimeStatus,
-    TickRecord,
+    TickRecord, tick_flags,
 };
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -240,6 +240,12 @@ pub struct LiveInputs {
     low: Subscriber<ipc::Service, LowState, ()>,
     ball: Subscriber<ipc::Service, BallState, ()>,
     operator: Subscriber<ipc::Service, OperatorCommand, ()>,
+    /// The three services, whose publishers are counted every tick.
+    services: (
+        PubSubFactory<LowState>,
+        PubSubFactory<BallState>,
+        PubSubFactory<OperatorCommand>,
+    ),
     /// Receive errors so far.
     pub receive_errors: u64,
 }
@@ -248,10 +254,16 @@ impl LiveInputs {
     /// Opens the input services.
     pub fn open(services: &ServiceNames, node_name: &str) -> Result<LiveInputs, IpcError> {
         let node = create_node(node_name)?;
+        let factories = (
+            open_service::<LowState>(&node, &services.low_state)?,
+            open_service::<BallState>(&node, &services.ball_state)?,
+            open_service::<OperatorCommand>(&node, &services.operator)?,
+        );
         Ok(LiveInputs {
             low: subscriber(&node, &services.low_state)?,
             ball: subscriber(&node, &services.ball_state)?,
             operator: subscriber(&node, &services.operator)?,
+            services: factories,
             _node: node,
             receive_errors: 0,
         })
@@ -280,14 +292,33 @@ impl Inputs for LiveInputs {
         let operator = newest(&self.operator, &mut self.receive_errors)
             .and_then(|c| OperatorAction::from_code(c.action))
             .filter(|a| *a != OperatorAction::None);
+        // Who may move the robot: one process per input service. Counting the
+        // publishers reads the service's shared state (no allocation, no call).
+        use iceoryx2::service::port_factory::PortFactory;
+        let many = |n: usize, bit: u32| if n > 1 { bit } else { 0 };
+        let many_sources = many(
+            self.services.0.dynamic_config().number_of_publishers(),
+            tick_flags::MANY_LOW_STATE_SOURCES,
+        ) | many(
+            self.services.1.dynamic_config().number_of_publishers(),
+            tick_flags::MANY_BALL_STATE_SOURCES,
+        ) | many(
+            self.services.2.dynamic_config().number_of_publishers(),
+            tick_flags::MANY_OPERATOR_SOURCES,
+        );
         TickInputs {
             now_ns,
             low_state,
             ball_state,
             operator,
+            many_sources,
         }
     }
 }
+
+/// A publish-subscribe service of `T` (to count its ports).
+type PubSubFactory<T> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
 
 /// One tick's outputs, as they travel to the publisher thread.
 #[derive(Clone, Copy, Debug)]

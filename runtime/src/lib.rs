@@ -17,6 +17,7 @@
 //!   command check), bit-exact.
 #![deny(missing_docs)]
 
+pub mod alloc_watch;
 pub mod clock;
 pub mod controller;
 pub mod ipc;

@@ -47,6 +47,7 @@ pub fn record_of(
     if stopping {
         r.flags |= tick_flags::STOPPING;
     }
+    r.flags |= inputs.many_sources & tick_flags::MANY_SOURCES;
     r
 }
 
@@ -59,6 +60,7 @@ pub fn inputs_of(r: &TickRecord) -> TickInputs {
         operator: (r.flags & tick_flags::OPERATOR != 0)
             .then(|| OperatorAction::from_code(r.operator_action))
             .flatten(),
+        many_sources: r.flags & tick_flags::MANY_SOURCES,
     }
 }
 
@@ -452,6 +454,11 @@ mod tests {
             low_state: Some(low),
             ball_state: k.is_multiple_of(2).then_some(ball),
             operator: (k == 3).then_some(OperatorAction::Start),
+            many_sources: if k == 5 {
+                tick_flags::MANY_BALL_STATE_SOURCES
+            } else {
+                0
+            },
         }
     }
 

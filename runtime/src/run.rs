@@ -262,6 +262,7 @@ pub fn run_loop(
     loop {
         let deadline = schedule.next_deadline();
         clock.sleep_until_ns(deadline);
+        let tick_scope = crate::alloc_watch::TickScope::enter();
         let woke = clock.now_ns();
         report.wake_latency.record(woke.saturating_sub(deadline));
         let polled = inputs.poll(woke);
@@ -282,6 +283,7 @@ pub fn run_loop(
         let done = clock.now_ns();
         let work = done.saturating_sub(woke);
         prev_work = work;
+        drop(tick_scope);
         report.tick_work.record(work);
         schedule.complete(done);
         controller.record_timing(work.min(u32::MAX as u64) as u32, schedule.overruns());
@@ -415,6 +417,7 @@ pub fn run_live_with(
         send_errors = stats.send_errors.load(Ordering::Relaxed),
         receive_errors = inputs.receive_errors,
         rejected_low_states = ?report.rejected,
+        tick_allocations = crate::alloc_watch::tick_allocations(),
         "control loop stopped; wake latency {}; tick work {}",
         report.wake_latency.summary(),
         report.tick_work.summary()

@@ -69,6 +69,7 @@ fn inputs(k: u64) -> TickInputs {
         low_state: Some(standing(k)),
         ball_state: Some(ball(k)),
         operator: None,
+        many_sources: 0,
     }
 }
 
@@ -218,6 +219,7 @@ fn stale_low_state_faults_into_damping() {
             low_state: None,
             ball_state: Some(ball(k + j)),
             operator: None,
+            many_sources: 0,
         };
         let (_, st) = c.tick(&i);
         assert_eq!(
@@ -332,6 +334,28 @@ fn clock_and_sequence_trouble_is_refused_counted_and_never_unsafe() {
         assert!(seq < 200, "{:?}", c.mode());
     }
     assert_eq!(c.faults(), 0);
+}
+
+#[test]
+fn a_second_source_on_an_input_service_damps() {
+    use bk_shared::ipc::tick_flags;
+    for bit in [
+        tick_flags::MANY_LOW_STATE_SOURCES,
+        tick_flags::MANY_BALL_STATE_SOURCES,
+        tick_flags::MANY_OPERATOR_SOURCES,
+    ] {
+        let mut c = controller(true, 200);
+        let k = run_until_running(&mut c);
+        let mut i = inputs(k + 1);
+        i.many_sources = bit;
+        let (cmd, st) = c.tick(&i);
+        assert_sane(cmd);
+        assert_eq!(st.mode, RuntimeMode::Damping as u32);
+        assert_eq!(st.fault_flags, fault::SECOND_SOURCE);
+        // One source again: still damping until a reset.
+        let (_, st) = c.tick(&inputs(k + 2));
+        assert_eq!(st.mode, RuntimeMode::Damping as u32);
+    }
 }
 
 #[test]
@@ -549,6 +573,7 @@ fn commands_stay_finite_and_in_limits_whatever_the_inputs() {
             low_state: (next() % 10 != 0).then_some(s),
             ball_state: Some(ball(k)),
             operator,
+            many_sources: 0,
         };
         let (cmd, _) = c.tick(&i);
         assert_sane(cmd);

@@ -97,6 +97,7 @@ impl Inputs for FakeInputs {
             low_state: Some(low),
             ball_state: Some(ball),
             operator: None,
+            many_sources: 0,
         }
     }
 }

@@ -90,6 +90,7 @@ impl Inputs for Scripted {
                 700 => Some(OperatorAction::Stop),
                 _ => None,
             },
+            many_sources: 0,
         }
     }
 }

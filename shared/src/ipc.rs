@@ -339,9 +339,12 @@ pub mod fault {
     /// A sensor value out of its plausible range (a joint well beyond its limits,
     /// a quaternion far from unit norm).
     pub const OUT_OF_RANGE: u32 = 1 << 8;
+    /// More than one process publishes on an input service (low state, ball
+    /// state or operator): the runtime does not mix two sources.
+    pub const SECOND_SOURCE: u32 = 1 << 9;
 
     /// Every fault bit with its name and what it means, lowest bit first.
-    pub const ALL: [(u32, &str, &str); 9] = [
+    pub const ALL: [(u32, &str, &str); 10] = [
         (
             STALE_LOW_STATE,
             "STALE_LOW_STATE",
@@ -378,6 +381,11 @@ pub mod fault {
             OUT_OF_RANGE,
             "OUT_OF_RANGE",
             "a sensor value out of its plausible range (a joint far past its limits, a quaternion far from unit norm)",
+        ),
+        (
+            SECOND_SOURCE,
+            "SECOND_SOURCE",
+            "a second process publishes on an input service (low state, ball state or operator)",
         ),
     ];
 
@@ -482,6 +490,15 @@ pub mod tick_flags {
     pub const OPERATOR: u32 = 1 << 2;
     /// A stop was requested before this tick: shutdown damping runs from here.
     pub const STOPPING: u32 = 1 << 3;
+    /// More than one publisher on the low-state service this tick.
+    pub const MANY_LOW_STATE_SOURCES: u32 = 1 << 4;
+    /// More than one publisher on the ball-state service this tick.
+    pub const MANY_BALL_STATE_SOURCES: u32 = 1 << 5;
+    /// More than one publisher on the operator service this tick.
+    pub const MANY_OPERATOR_SOURCES: u32 = 1 << 6;
+    /// Any of the three.
+    pub const MANY_SOURCES: u32 =
+        MANY_LOW_STATE_SOURCES | MANY_BALL_STATE_SOURCES | MANY_OPERATOR_SOURCES;
 }
 
 /// What one control tick consumed: its deadline, wake time, the inputs it

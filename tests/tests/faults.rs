@@ -629,3 +629,29 @@ fn a_runtime_killed_leaves_the_drivers_damping_and_a_new_one_starts_cleanly() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Who may move the robot: a second process publishing on an input service
+/// (here `bk-ball` beside the simulator's ball state) damps the runtime with
+/// SECOND_SOURCE instead of mixing two sources; the fault replays.
+#[test]
+fn a_second_publisher_on_an_input_damps_the_runtime() {
+    use bk_shared::ipc::{RuntimeMode, fault};
+    let (dir, config) = setup("second");
+    let cfg = config.to_str().unwrap();
+    let mut console = Console::open(&config);
+    let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
+    std::thread::sleep(Duration::from_millis(300));
+    let runtime = spawn("bk-runtime", &["--config", cfg, "--log", "warn"]);
+    console.wait_for(RuntimeMode::Running, 30);
+    let intruder = spawn("bk-ball", &["--config", cfg]);
+    let damped = console.wait_for(RuntimeMode::Damping, 20);
+    assert_eq!(damped.fault_flags, fault::SECOND_SOURCE, "{:#x}", damped.fault_flags);
+    signal(&intruder, "-INT");
+    let _ = wait_output(intruder, "bk-ball", Duration::from_secs(20));
+    signal(&runtime, "-INT");
+    let (out, _) = ok(runtime, "bk-runtime", 30);
+    assert!(out.contains("SECOND_SOURCE"), "{out}");
+    signal(&sim, "-INT");
+    let _ = wait_output(sim, "bk-sim", Duration::from_secs(20));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -43,6 +43,7 @@ fn main() -> anyhow::Result<()> {
             low_state: Some(low_state(&s, tick, now)),
             ball_state: Some(ball_state(&s, tick, now)),
             operator: None,
+            many_sources: 0,
         });
         let cmd = *cmd;
         let (mode, flags) = (st.mode, st.fault_flags);

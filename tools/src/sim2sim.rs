@@ -753,6 +753,7 @@ pub fn run_traced(
             low_state: Some(low_state(&s, tick, now)),
             ball_state: Some(ball_state(&s, tick, now)),
             operator: None,
+            many_sources: 0,
         });
         let cmd = *cmd;
         let (mode, flags) = (st.mode, st.fault_flags);

@@ -5,6 +5,11 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
+/// Counts the control thread's allocations inside ticks (the stop line's
+/// `tick_allocations`; the tests prove 0, this measures a real run).
+#[global_allocator]
+static ALLOC: bk_runtime::alloc_watch::WatchingAlloc = bk_runtime::alloc_watch::WatchingAlloc;
+
 /// Banana Kick runtime: 200 Hz PD / 50 Hz frozen policy over iceoryx2, with a safety layer.
 #[derive(Parser)]
 #[command(version)]
@@ -77,14 +82,26 @@ fn main() -> Result<()> {
     };
     let report = bk_runtime::run::run_live_with(prepared, stop, cli.max_ticks, clock)?;
     println!(
-        "stopped after {} ticks in {:?} ({} overruns; faults {:#x}: {}); wake latency {}; tick work {}",
+        "stopped after {} ticks in {:?} ({} overruns; faults {:#x}: {}); wake latency {}; tick work {}; {} allocations in ticks; low states refused: {}",
         report.ticks,
         report.final_mode,
         report.overruns,
         report.faults,
         bk_shared::ipc::fault::Words::described(report.faults),
         report.wake_latency.summary(),
-        report.tick_work.summary()
+        report.tick_work.summary(),
+        bk_runtime::alloc_watch::tick_allocations(),
+        {
+            let r = report.rejected;
+            format!(
+                "{} ({} duplicated, {} reordered, {} backwards in time, {} leaps ahead)",
+                r.total(),
+                r.duplicated,
+                r.reordered,
+                r.time_backwards,
+                r.time_leaps
+            )
+        }
     );
     Ok(())
 }
