@@ -645,7 +645,12 @@ fn a_second_publisher_on_an_input_damps_the_runtime() {
     console.wait_for(RuntimeMode::Running, 30);
     let intruder = spawn("bk-ball", &["--config", cfg]);
     let damped = console.wait_for(RuntimeMode::Damping, 20);
-    assert_eq!(damped.fault_flags, fault::SECOND_SOURCE, "{:#x}", damped.fault_flags);
+    assert_eq!(
+        damped.fault_flags,
+        fault::SECOND_SOURCE,
+        "{:#x}",
+        damped.fault_flags
+    );
     signal(&intruder, "-INT");
     let _ = wait_output(intruder, "bk-ball", Duration::from_secs(20));
     signal(&runtime, "-INT");

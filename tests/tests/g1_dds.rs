@@ -769,3 +769,99 @@ fn the_bridge_releases_motion_control_over_dds() {
     assert!(err.contains("no answer to API 1001"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Who may move the robot over DDS: a second participant writing
+/// `rt/lowstate` (a second C peer on the domain, as any host on the robot's
+/// network could) is not the robot: `bk-g1-bridge` drops its frames, counts
+/// them and sends damping to the robot until an operator reset.
+#[test]
+fn a_second_lowstate_writer_is_refused_and_the_bridge_damps() {
+    if !available() {
+        return;
+    }
+    let _serial = one_at_a_time();
+    let peer = peer();
+    let dir = std::env::temp_dir().join(format!("bk-dds-intruder-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = config(&dir, "intruder", 12);
+    let ns = Netns::new();
+    let robot_report = dir.join("robot.json");
+    let robot = spawn(
+        {
+            let mut c = ns.command(&peer);
+            c.args(["--domain", "12", "--duration", "7"])
+                .arg("--limits")
+                .arg(limits(&dir))
+                .arg("--report")
+                .arg(&robot_report);
+            c
+        },
+        "fake_g1 (robot)",
+    );
+    let mut ball = Command::new(bin("bk-ball"));
+    ball.arg("--config").arg(&cfg);
+    let ball = spawn(ball, "bk-ball");
+    let bridge = spawn(
+        {
+            let mut c = ns.command(&bin("bk-g1-bridge"));
+            c.arg("--config").arg(&cfg);
+            c
+        },
+        "bk-g1-bridge",
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    let runtime = spawn(
+        {
+            let mut c = Command::new(bin("bk-runtime"));
+            c.arg("--config").arg(&cfg);
+            c
+        },
+        "bk-runtime",
+    );
+    std::thread::sleep(Duration::from_secs(4));
+    let intruded = monotonic_s();
+    let intruder = spawn(
+        {
+            let mut c = ns.command(&peer);
+            c.args(["--domain", "12", "--duration", "1.5"])
+                .arg("--report")
+                .arg(dir.join("intruder.json"));
+            c
+        },
+        "fake_g1 (intruder)",
+    );
+    finish(intruder, "fake_g1 (intruder)", Duration::from_secs(30));
+    finish(robot, "fake_g1 (robot)", Duration::from_secs(30));
+    signal(&bridge, "-INT");
+    let (out, err) = finish_both(bridge, "bk-g1-bridge", Duration::from_secs(20));
+    signal(&runtime, "-INT");
+    let _ = stderr_of(runtime);
+    signal(&ball, "-INT");
+    let _ = stderr_of(ball);
+    let p = report(&robot_report);
+    let ev = events(&p);
+    println!("bridge: {out}\nrobot: {p}\nevents: {ev:?}");
+    let b: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert!(
+        b["counters"]["foreign_states"].as_u64().unwrap() > 10,
+        "{b}"
+    );
+    assert!(err.contains("second participant"), "{err}");
+    // The robot got commands before, and damping from the intrusion on.
+    assert!(
+        ev.iter().any(|(t, k)| *t < intruded && k == "commands"),
+        "{ev:?}"
+    );
+    let damped = ev
+        .iter()
+        .find(|(t, k)| *t > intruded && k == "damping")
+        .map(|(t, _)| t - intruded)
+        .expect("damping after the second writer");
+    println!("second writer → damping after {:.1} ms", damped * 1e3);
+    assert!(
+        !ev.iter()
+            .any(|(t, k)| *t > intruded + damped && k == "commands"),
+        "no command after it without a reset: {ev:?}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

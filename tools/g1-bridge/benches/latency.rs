@@ -100,7 +100,7 @@ fn main() {
     );
     std::thread::sleep(Duration::from_millis(300));
     let mut raw = Vec::with_capacity(n_dds);
-    let mut got = Vec::new();
+    let mut got: Vec<(bk_g1_bridge::dds::Frame, u64)> = Vec::new();
     for _ in 0..n_dds {
         let t = monotonic_ns();
         robot.send(state_frame(t)).expect("write");

@@ -270,10 +270,12 @@ impl ControllerSide {
         })
     }
 
-    /// Every state frame waiting.
-    pub fn take_states(&mut self, out: &mut Vec<Frame>) {
+    /// Every state frame waiting, each with its writer's participant
+    /// ([`writer_id`]).
+    pub fn take_states(&mut self, out: &mut Vec<(Frame, u64)>) {
         while let Ok(Some(s)) = self.state.take_next_sample() {
-            out.push(s.into_value());
+            let w = writer_id(&s.sample_info().writer_guid());
+            out.push((s.into_value(), w));
         }
     }
 
@@ -334,6 +336,15 @@ impl RobotSide {
         let (w, r) = matched(&self.participant, &self.command_topic, &self.state_topic);
         (r, w)
     }
+}
+
+/// The participant a sample's writer belongs to, as a number (the hash of its
+/// GUID prefix: one robot, one number).
+pub fn writer_id(guid: &rustdds::GUID) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    guid.prefix.hash(&mut h);
+    h.finish()
 }
 
 /// (writers of `read_topic`, readers of `write_topic`) discovered on other participants.

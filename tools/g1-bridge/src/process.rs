@@ -84,7 +84,7 @@ pub fn run(
     let period = 1_000_000_000 / b.send_hz as u64;
     let start = monotonic_ns();
     let mut next = start + period;
-    let mut frames: Vec<Frame> = Vec::with_capacity(64);
+    let mut frames: Vec<(Frame, u64)> = Vec::with_capacity(64);
     let mut operator_seq = 0u64;
     let mut write_errors = 0u64;
     let mut was = None;
@@ -93,8 +93,16 @@ pub fn run(
     while !stop.load(Ordering::Relaxed) {
         frames.clear();
         dds.take_states(&mut frames);
-        for f in &frames {
+        for (f, writer) in &frames {
             let now = monotonic_ns();
+            if !bridge.from_robot(*writer) {
+                if bridge.counters().foreign_states == 1 {
+                    tracing::warn!(
+                        "rt/lowstate from a second participant: dropped; damping until an operator reset"
+                    );
+                }
+                continue;
+            }
             match bridge.on_low_state(&f.0, now) {
                 Ok(fw) => {
                     let _ = states.send_copy(fw.state);

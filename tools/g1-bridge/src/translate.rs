@@ -112,6 +112,9 @@ pub struct Counters {
     pub command_timeouts: u64,
     /// Operator commands from the remote.
     pub operator_commands: u64,
+    /// `LowState_` frames from a participant other than the robot's (the
+    /// first one heard): dropped, and the bridge damps.
+    pub foreign_states: u64,
 }
 
 /// The bridge's state.
@@ -125,6 +128,10 @@ pub struct Bridge {
     command: Option<(JointCommand, u64)>,
     /// The watchdog fired; cleared by an operator reset once commands flow.
     latched: bool,
+    /// The robot: the participant whose `LowState_` came first.
+    robot: Option<u64>,
+    /// Another participant wrote `LowState_`; cleared by an operator reset.
+    intruded: bool,
     keys: u16,
     sequence: u64,
     counters: Counters,
@@ -140,6 +147,8 @@ impl Bridge {
             last_frame_ns: None,
             command: None,
             latched: false,
+            robot: None,
+            intruded: false,
             keys: 0,
             sequence: 0,
             counters: Counters::default(),
@@ -219,11 +228,32 @@ impl Bridge {
         Ok(Forward { state: s, operator })
     }
 
+    /// Whether a `LowState_` from participant `writer` is the robot's: the
+    /// first writer heard is; a frame from any other is counted and dropped,
+    /// and the bridge damps until an operator reset (Unitree's DDS has no
+    /// authentication: a second writer must not steer the runtime).
+    pub fn from_robot(&mut self, writer: u64) -> bool {
+        match self.robot {
+            None => {
+                self.robot = Some(writer);
+                true
+            }
+            Some(r) if r == writer => true,
+            Some(_) => {
+                self.counters.foreign_states += 1;
+                self.intruded = true;
+                false
+            }
+        }
+    }
+
     /// An operator command (from the remote or another source): a reset
-    /// clears the watchdog's latch if the runtime's commands flow again.
+    /// clears the watchdog's latch if the runtime's commands flow again, and
+    /// a second writer's latch (it latches again if it goes on).
     pub fn on_operator(&mut self, action: OperatorAction) {
         if action == OperatorAction::Reset {
             self.latched = false;
+            self.intruded = false;
         }
     }
 
@@ -247,8 +277,9 @@ impl Bridge {
         if !fresh(self.last_frame_ns) {
             return Sending::Nothing;
         }
-        if !fresh(self.last_state_ns) {
-            // The robot is there but says nothing usable (bad CRCs, NaNs).
+        if !fresh(self.last_state_ns) || self.intruded {
+            // The robot is there but says nothing usable (bad CRCs, NaNs), or
+            // someone else writes its state.
             return Sending::Damping;
         }
         let fresh_command = self
@@ -501,6 +532,23 @@ mod tests {
         assert_eq!(cmd.motor_cmd[4].kp, 0.0);
         assert_eq!(cmd.motor_cmd[4].kd, 8.0);
         assert_eq!(b.counters().bad_commands, 1);
+    }
+
+    #[test]
+    fn a_second_lowstate_writer_is_dropped_and_damps_until_a_reset() {
+        let mut b = bridge();
+        assert!(b.from_robot(7), "the first writer is the robot");
+        assert!(b.from_robot(7));
+        let t = 10 * MS;
+        b.on_low_state(&state(0).to_cdr(), t).unwrap();
+        b.on_joint_command(&command(1), t);
+        assert_eq!(b.sending(t), Sending::Commands);
+        assert!(!b.from_robot(9), "another participant");
+        assert_eq!(b.counters().foreign_states, 1);
+        assert_eq!(b.sending(t), Sending::Damping);
+        b.on_operator(OperatorAction::Reset);
+        assert_eq!(b.sending(t), Sending::Commands, "after a reset");
+        assert!(b.from_robot(7), "the robot stays the robot");
     }
 
     #[test]
