@@ -383,13 +383,16 @@ impl CommandTimeout {
 }
 
 /// Runs the simulator behind `services` until `stop` or `max_steps`; in real
-/// time the drivers damp by themselves after `timeout` without a command.
+/// time the drivers damp by themselves after `timeout` without a command; in
+/// lock-step at most `lockstep_hz` steps a second when given (a recorder that
+/// must keep up: long soaks).
 pub fn run(
     services: &ServiceNames,
     setup: &SimSetup,
     pace: Pace,
     max_steps: Option<u64>,
     timeout: CommandTimeout,
+    lockstep_hz: Option<f64>,
     stop: &AtomicBool,
 ) -> Result<SimReport, IpcError> {
     let node = create_node(&format!("bk_sim_{}", std::process::id()))?;
@@ -410,6 +413,7 @@ pub fn run(
     let mut last_command_ns = None;
     let mut timed_out = false;
     let mut command_timeouts = 0;
+    let paced_from = monotonic_ns();
     // Real time: stamp with CLOCK_MONOTONIC; lock-step: with simulated time.
     let publish = |sim: &SimG1, k: u64| {
         let now = match pace {
@@ -513,6 +517,14 @@ pub fn run(
         }
         sim.step();
         let k = sim.world.steps;
+        if let (Pace::LockStep, Some(hz)) = (pace, lockstep_hz) {
+            // No faster than `hz`: each step waits for its slot.
+            let due = paced_from + (k as f64 / hz * 1e9) as u64;
+            let now = monotonic_ns();
+            if due > now {
+                std::thread::sleep(std::time::Duration::from_nanos(due - now));
+            }
+        }
         publish(&sim, k);
         if pace == Pace::RealTime {
             schedule.complete(monotonic_ns());

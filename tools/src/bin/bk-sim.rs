@@ -37,6 +37,10 @@ struct Cli {
     /// every motor damps by itself until commands resume, ms.
     #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(5..=60_000))]
     command_timeout_ms: u64,
+    /// With --lockstep: at most this many steps a second (a recorder beside a
+    /// long soak must keep up; default: as fast as the runtime answers).
+    #[arg(long, requires = "lockstep")]
+    lockstep_hz: Option<f64>,
 }
 
 /// `N` comma-separated numbers.
@@ -73,12 +77,19 @@ fn main() -> Result<()> {
         after_ns: cli.command_timeout_ms * 1_000_000,
         ..CommandTimeout::default()
     };
+    if let Some(hz) = cli.lockstep_hz {
+        anyhow::ensure!(
+            hz.is_finite() && hz > 0.0,
+            "--lockstep-hz {hz}: expected a rate > 0"
+        );
+    }
     let r = run(
         &config.services,
         &setup,
         pace,
         cli.max_steps,
         timeout,
+        cli.lockstep_hz,
         &stop,
     )?;
     println!(
