@@ -128,3 +128,28 @@ pub fn wait_output(
         err.join().unwrap_or_default(),
     )
 }
+
+/// A run folder (`$TMP/bk-<tag>-<pid>/`) with the simulator's deployment
+/// configuration `sim.toml` under services of this run's own
+/// (`bk_<tag>_<pid>/…`), the runtime playing the embedded kick reference
+/// (`reference.bkp`, a frozen policy whose actions are zero). Returns the
+/// folder and the configuration's path.
+pub fn sim_run_folder(tag: &str) -> (PathBuf, PathBuf) {
+    let dir = std::env::temp_dir().join(format!("bk-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary folder");
+    std::fs::write(
+        dir.join("reference.bkp"),
+        bk_tools::demo::reference_policy_bytes(),
+    )
+    .expect("the reference policy written");
+    let prefix = format!("bk_{tag}_{}", std::process::id());
+    let config = dir.join("sim.toml");
+    std::fs::write(
+        &config,
+        bk_firmware_config::G1_SIM_TOML
+            .replace("bk/sim/", &format!("{prefix}/"))
+            .replace("../../policies/banana_kick.bkp", "reference.bkp"),
+    )
+    .expect("the configuration written");
+    (dir, config)
+}

@@ -2,7 +2,6 @@
 //! recorder killed mid-run, a simulator (the driver) killed and restarted, a
 //! runtime killed and restarted. Each prints the figures the README quotes.
 
-use bk_firmware_config::G1_SIM_TOML;
 use bk_runtime::clock::monotonic_ns;
 use bk_tests::{signal, wait_output, workspace_bin as bin};
 use std::path::{Path, PathBuf};
@@ -12,23 +11,7 @@ use std::time::Duration;
 /// A run folder with the simulator's configuration under this test's own
 /// service names, the runtime playing the embedded kick reference.
 fn setup(tag: &str) -> (PathBuf, PathBuf) {
-    let dir = std::env::temp_dir().join(format!("bk-faults-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(
-        dir.join("reference.bkp"),
-        bk_tools::demo::reference_policy_bytes(),
-    )
-    .unwrap();
-    let prefix = format!("bk_faults_{tag}_{}", std::process::id());
-    let config = dir.join("sim.toml");
-    std::fs::write(
-        &config,
-        G1_SIM_TOML
-            .replace("bk/sim/", &format!("{prefix}/"))
-            .replace("../../policies/banana_kick.bkp", "reference.bkp"),
-    )
-    .unwrap();
-    (dir, config)
+    bk_tests::sim_run_folder(&format!("faults-{tag}"))
 }
 
 fn spawn(program: &str, args: &[&str]) -> Child {

@@ -4,7 +4,6 @@
 //! recording's summary and counts are checked with the mcap crate's readers and
 //! the recording is replayed through the runtime's loop: every command bit-exact.
 
-use bk_firmware_config::G1_SIM_TOML;
 use bk_shared::ipc::{Message, truth_flags};
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
@@ -48,19 +47,7 @@ struct Run {
 /// Records a run of `ticks` control ticks of sim + runtime (+ recorder), in real
 /// time or in lock-step.
 fn run_stack(tag: &str, lockstep: bool, ticks: u64) -> Run {
-    let dir = std::env::temp_dir().join(format!("bk-e2e-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let policy = bk_tools::demo::reference_policy_bytes();
-    std::fs::write(dir.join("reference.bkp"), policy).unwrap();
-    let prefix = format!("bk_e2e_{tag}_{}", std::process::id());
-    let config = dir.join("sim.toml");
-    std::fs::write(
-        &config,
-        G1_SIM_TOML
-            .replace("bk/sim/", &format!("{prefix}/"))
-            .replace("../../policies/banana_kick.bkp", "reference.bkp"),
-    )
-    .unwrap();
+    let (dir, config) = bk_tests::sim_run_folder(&format!("e2e-{tag}"));
     let mcap_path = dir.join("run.mcap");
     let cfg = config.to_str().unwrap();
 
