@@ -29,4 +29,4 @@ cat rss-late.txt >> rss.txt
 sleep 2; kill -INT $SIM; wait $SIM; sleep 3; kill -INT $REC; wait $REC
 echo "wall s: $(echo "$T1 - $T0" | bc)" >> rss.txt
 cat rt.out rss.txt sim.out rec.out | tail -30
-echo "replay:" && $B/bk-replay $(ls soak*.mcap | sort) --config soak.toml | tail -2
+echo "replay:" && $B/bk-replay soak.mcap $(ls soak-*.mcap 2>/dev/null | sort) --config soak.toml | tail -2
