@@ -767,7 +767,7 @@ mod tests {
             assert!(!what.is_empty());
             all |= bit;
         }
-        assert_eq!(all, (1 << 9) - 1);
+        assert_eq!(all, (1 << 10) - 1);
         let mut names =
             fault::set(fault::JOINT_VELOCITY | fault::ESTOP | (1 << 20)).map(|(n, _)| n);
         assert_eq!(names.next(), Some("JOINT_VELOCITY"));

@@ -189,7 +189,28 @@ fn decode<T: Message>(
 pub fn read(paths: &[PathBuf]) -> Result<Recording, LogError> {
     let mut out = Recording::default();
     for (i, p) in paths.iter().enumerate() {
-        if let Some(mut cut) = read_file(p, &mut out)? {
+        let cut = match read_file(p, &mut out) {
+            Ok(cut) => cut,
+            // A later file of a rotated recording with nothing readable (the
+            // recorder killed just after it began it): the recording ends there.
+            Err(LogError::Truncated {
+                path,
+                messages: 0,
+                size,
+                reason,
+                ..
+            }) if i > 0 => Some(Cut {
+                path,
+                messages: 0,
+                size,
+                last: "none".into(),
+                last_log_time_ns: 0,
+                reason,
+                files_after: 0,
+            }),
+            Err(e) => return Err(e),
+        };
+        if let Some(mut cut) = cut {
             cut.files_after = paths.len() - i - 1;
             out.cut = Some(cut);
             break;
@@ -1024,8 +1045,14 @@ mod tests {
         std::fs::write(&input, &whole[..whole.len() / 2]).unwrap();
         let full = dir.join("full.mcap");
         std::fs::write(&full, &whole).unwrap();
-        let read = read(&[input.clone(), full]).unwrap();
+        let read = read(&[input.clone(), full.clone()]).unwrap();
         assert_eq!(read.cut.unwrap().files_after, 1);
+        // …and one whose second file was begun but holds nothing readable yet.
+        let begun = dir.join("begun.mcap");
+        std::fs::write(&begun, &whole[..200]).unwrap();
+        let r = super::read(&[full, begun.clone()]).unwrap();
+        assert_eq!(r.records.len(), 100);
+        assert!(r.cut.unwrap().path.ends_with("begun.mcap"));
         // Its own input is refused.
         let e = recover(&input, &input).unwrap_err().to_string();
         assert!(e.contains("must not replace its input"), "{e}");
