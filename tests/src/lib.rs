@@ -153,3 +153,28 @@ pub fn sim_run_folder(tag: &str) -> (PathBuf, PathBuf) {
     .expect("the configuration written");
     (dir, config)
 }
+
+/// Reads `mcap` with the reference Python reader (`tests/python/validate_mcap.py`:
+/// the `mcap` package, every JSON message validated with `jsonschema`) and
+/// returns what it printed, after asserting it succeeded; `None` (printed)
+/// where python3 lacks either package.
+pub fn validate_mcap(mcap: &std::path::Path) -> Option<String> {
+    if !(python_module_available("mcap", "pip install mcap==1.2.2")
+        && python_module_available("jsonschema", "pip install jsonschema==4.26.0"))
+    {
+        return None;
+    }
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python/validate_mcap.py");
+    let out = std::process::Command::new("python3")
+        .arg(&script)
+        .arg(mcap)
+        .output()
+        .expect("python3 runs");
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(text)
+}

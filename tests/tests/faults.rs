@@ -142,21 +142,7 @@ fn a_recorder_killed_mid_run_leaves_a_recording_that_replays_and_recovers() {
     assert!(done && !err.contains("cut"), "{out}{err}");
     assert_eq!(identical(&out), n);
     // The reference reader opens it too, every JSON message valid.
-    if bk_tests::python_module_available("mcap", "pip install mcap==1.2.2 jsonschema==4.26.0")
-        && bk_tests::python_module_available("jsonschema", "pip install jsonschema==4.26.0")
-    {
-        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("python/validate_mcap.py");
-        let out = Command::new("python3")
-            .arg(&script)
-            .arg(&fixed)
-            .output()
-            .unwrap();
-        let text = String::from_utf8_lossy(&out.stdout);
-        assert!(
-            out.status.success(),
-            "{text}{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+    if let Some(text) = bk_tests::validate_mcap(&fixed) {
         assert!(text.contains("valid: "), "{text}");
     }
     // Recovering onto its own input is refused.

@@ -13,7 +13,7 @@ use bk_firmware_config::G1_TOML;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use bk_tests::workspace_bin as bin;
 
@@ -137,27 +137,10 @@ fn finish(child: Child, what: &str, limit: Duration) -> String {
 }
 
 /// [`finish`], with what the child wrote on stderr as well.
-fn finish_both(mut child: Child, what: &str, limit: Duration) -> (String, String) {
-    let t0 = Instant::now();
-    loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            let mut out = String::new();
-            if let Some(mut o) = child.stdout.take() {
-                std::io::Read::read_to_string(&mut o, &mut out).unwrap();
-            }
-            let mut err = String::new();
-            if let Some(mut e) = child.stderr.take() {
-                std::io::Read::read_to_string(&mut e, &mut err).unwrap();
-            }
-            assert!(status.success(), "{what} failed: {status}\n{out}\n{err}");
-            return (out, err);
-        }
-        if t0.elapsed() > limit {
-            let _ = child.kill();
-            panic!("{what} did not stop within {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+fn finish_both(child: Child, what: &str, limit: Duration) -> (String, String) {
+    let (status, out, err) = bk_tests::wait_output(child, what, limit);
+    assert!(status.success(), "{what} failed: {status}\n{out}\n{err}");
+    (out, err)
 }
 
 /// The robot's configuration with this test's own services and domain.

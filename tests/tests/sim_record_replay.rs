@@ -194,23 +194,7 @@ fn sim_runtime_and_recorder_then_a_bit_exact_replay() {
     assert!(stats.channel_message_counts[&robot.id] >= 1);
     // An independent reader (the reference `mcap` Python package) reads the
     // file and every JSON message validates against its channel's schema.
-    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python/validate_mcap.py");
-    let has = std::process::Command::new("python3")
-        .args(["-c", "import mcap, jsonschema"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if has {
-        let out = std::process::Command::new("python3")
-            .arg(&script)
-            .arg(&mcap_path)
-            .output()
-            .unwrap();
-        let text = String::from_utf8_lossy(&out.stdout);
-        assert!(
-            out.status.success(),
-            "{text}{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+    if let Some(text) = bk_tests::validate_mcap(&mcap_path) {
         for topic in [
             "/tf ",
             "/viz/robot ",
@@ -220,8 +204,6 @@ fn sim_runtime_and_recorder_then_a_bit_exact_replay() {
             assert!(text.contains(topic), "{topic} in {text}");
         }
         assert!(text.contains("valid: "), "{text}");
-    } else {
-        println!("SKIPPED: the schema validation (python3 -m pip install mcap jsonschema)");
     }
 
     // The runtime ran the reference: soft start, running, and the kick reached the ball.
