@@ -8,7 +8,7 @@ TICKS=$1; OUT=$2; ROOT=$(cd "$(dirname "$0")/.." && pwd); B=${3:-$ROOT/target/de
 mkdir -p "$OUT"; cd "$OUT"
 sed -e "s#bk/sim/#bk_soak_$$/#" -e "s#../../policies/banana_kick.bkp#$ROOT/policies/prior.bkp#" \
   $ROOT/firmware-config/configs/g1-sim.toml > soak.toml
-rss() { awk '/VmRSS/{print $2}' /proc/$1/status 2>/dev/null; }
+rss() { awk '/VmRSS/{r=$2} /RssAnon/{a=$2} END{print r" (anon "a")"}' /proc/$1/status 2>/dev/null; }
 $B/bk-record --config soak.toml -o soak.mcap --rotate-mib 512 > rec.out 2> rec.err &
 REC=$!
 until grep -q "recording to" rec.err; do sleep 0.2; done

@@ -229,6 +229,12 @@ pub struct G1BridgeConfig {
     /// ones DDS uses); absent: every interface.
     #[serde(default)]
     pub interface: Option<String>,
+    /// The robot's IP address: `rt/lowstate` is accepted only from a DDS
+    /// participant that advertises it (and, of those, only the first heard);
+    /// absent: the first participant heard is the robot. A G1's locomotion
+    /// computer is 192.168.123.161.
+    #[serde(default)]
+    pub robot_address: Option<String>,
     /// The robot's state topic.
     pub low_state_topic: String,
     /// The robot's command topic.
@@ -695,6 +701,15 @@ impl DeploymentConfig {
                 ));
             }
         }
+        if let Some(a) = &b.robot_address
+            && a.parse::<std::net::IpAddr>().is_err()
+        {
+            return Err(c.invalid(
+                &[g, K("robot_address")],
+                format!("{a:?}"),
+                "must be an IP address such as \"192.168.123.161\"".into(),
+            ));
+        }
         for (key, topic) in [
             ("low_state_topic", &b.low_state_topic),
             ("low_cmd_topic", &b.low_cmd_topic),
@@ -882,6 +897,27 @@ mod tests {
                 line_of(&t, "command_timeout_ms = 10.0")
             )),
             "{e}"
+        );
+        let t = with(
+            "# robot_address = \"192.168.123.161\"",
+            "robot_address = \"192.168.123.1611\"",
+        );
+        assert_eq!(
+            err(&t),
+            format!(
+                "test.toml:{}: g1_bridge.robot_address = \"192.168.123.1611\": must be an IP address such as \"192.168.123.161\"",
+                line_of(&t, "robot_address = \"192.168.123.1611\"")
+            )
+        );
+        let t = with("# robot_address = ", "robot_address = ");
+        assert_eq!(
+            DeploymentConfig::parse(&t, "test.toml")
+                .unwrap()
+                .g1_bridge
+                .unwrap()
+                .robot_address
+                .as_deref(),
+            Some("192.168.123.161")
         );
         let t = with("stop = [\"select\"]", "stop = [\"selekt\"]");
         let e = err(&t);

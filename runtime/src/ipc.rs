@@ -20,6 +20,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::JoinHandle;
@@ -59,18 +60,63 @@ fn ipc_err(what: &'static str, service: &str, e: impl std::fmt::Debug) -> IpcErr
     }
 }
 
+/// The prefix of every file iceoryx2 makes for this project (its default is
+/// `iox2_`): our processes share their files with no other iceoryx2
+/// application on the machine, so [`create_node`] may narrow them.
+pub const FILE_PREFIX: &str = "bk_iox2_";
+
+/// iceoryx2's configuration (its global one, from its config file if there
+/// is one) with [`FILE_PREFIX`].
+fn config() -> Result<Config, IpcError> {
+    let mut c = Config::global_config().clone();
+    c.global.prefix = iceoryx2_bb_system_types::file_name::FileName::new(FILE_PREFIX.as_bytes())
+        .map_err(|e| ipc_err("file prefix", FILE_PREFIX, e))?;
+    Ok(c)
+}
+
 /// A node for this process, without iceoryx2's own signal handling (the
 /// runtime handles SIGINT/SIGTERM itself), after removing the leftovers of
-/// processes that died.
+/// processes that died. Every file iceoryx2 makes is the user's alone
+/// (without its `dev_permissions` feature), except one: its global
+/// management segment (a node counter, `/dev/shm/…global_mgmt`), which it
+/// makes writable by everyone; with [`FILE_PREFIX`] it is this project's, and
+/// this narrows it to the user.
 pub fn create_node(name: &str) -> Result<Node<ipc::Service>, IpcError> {
     let node_name: NodeName = name.try_into().map_err(|e| ipc_err("node name", name, e))?;
     let node = NodeBuilder::new()
         .name(&node_name)
+        .config(&config()?)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .map_err(|e| ipc_err("create node", name, e))?;
+    // SAFETY: geteuid has no preconditions.
+    narrow_global_segment(Path::new("/dev/shm"), unsafe { libc::geteuid() })
+        .map_err(|e| ipc_err("narrowing the global segment of node", name, e))?;
     let _ = node.try_cleanup_dead_nodes();
     Ok(node)
+}
+
+/// Makes every file in `dir` named `FILE_PREFIX….global_mgmt` and owned by
+/// `uid` readable and writable by its owner only; returns how many it changed.
+fn narrow_global_segment(dir: &Path, uid: u32) -> std::io::Result<usize> {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    let mut changed = 0;
+    for e in std::fs::read_dir(dir)? {
+        let e = e?;
+        let name = e.file_name();
+        let name = name.to_string_lossy();
+        if !(name.starts_with(FILE_PREFIX) && name.ends_with(".global_mgmt")) {
+            continue;
+        }
+        let Ok(m) = e.metadata() else {
+            continue; // removed meanwhile
+        };
+        if m.uid() == uid && m.permissions().mode() & 0o077 != 0 {
+            std::fs::set_permissions(e.path(), std::fs::Permissions::from_mode(0o600))?;
+            changed += 1;
+        }
+    }
+    Ok(changed)
 }
 
 /// Opens (or creates) the publish-subscribe service `name` for message `T` with
@@ -499,6 +545,34 @@ pub fn spawn_publisher(
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn only_our_own_global_segment_is_narrowed() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = std::env::temp_dir().join(format!("bk-narrow-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let ours = dir.join(format!("{FILE_PREFIX}abc_node.0_10_0.global_mgmt"));
+        let other_app = dir.join("iox2_abc_node.0_10_0.global_mgmt");
+        let ours_else = dir.join(format!("{FILE_PREFIX}abc.dynamic"));
+        for p in [&ours, &other_app, &ours_else] {
+            std::fs::write(p, [0u8; 16]).unwrap();
+            std::fs::set_permissions(p, std::fs::Permissions::from_mode(0o666)).unwrap();
+        }
+        let mode = |p: &std::path::Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        // SAFETY: geteuid has no preconditions.
+        let uid = unsafe { libc::geteuid() };
+        assert_eq!(narrow_global_segment(&dir, uid + 1).unwrap(), 0, "not ours");
+        assert_eq!(narrow_global_segment(&dir, uid).unwrap(), 1);
+        assert_eq!(mode(&ours), 0o600);
+        assert_eq!(mode(&other_app), 0o666, "another application's");
+        assert_eq!(mode(&ours_else), 0o666, "not the global segment");
+        assert_eq!(
+            narrow_global_segment(&dir, uid).unwrap(),
+            0,
+            "already narrow"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     use super::*;
 
     #[test]

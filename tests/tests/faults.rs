@@ -23,6 +23,22 @@ fn spawn(program: &str, args: &[&str]) -> Child {
         .unwrap_or_else(|e| panic!("{program}: {e}"))
 }
 
+/// `bk-sim --pin-pelvis`, and 0.3 s later `bk-runtime --log warn EXTRA…`,
+/// both on `cfg`.
+fn sim_and_runtime(cfg: &str, extra: &[&str]) -> (Child, Child) {
+    let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
+    std::thread::sleep(Duration::from_millis(300));
+    let mut args = vec!["--config", cfg, "--log", "warn"];
+    args.extend_from_slice(extra);
+    (sim, spawn("bk-runtime", &args))
+}
+
+/// SIGINT, then waits (at most 30 s), whatever the exit.
+fn interrupt(child: Child, what: &str) {
+    signal(&child, "-INT");
+    let _ = wait_output(child, what, Duration::from_secs(30));
+}
+
 fn ok(child: Child, what: &str, limit_s: u64) -> (String, String) {
     let (status, out, err) = wait_output(child, what, Duration::from_secs(limit_s));
     assert!(status.success(), "{what} failed: {status}\n{out}\n{err}");
@@ -73,12 +89,7 @@ fn a_recorder_killed_mid_run_leaves_a_recording_that_replays_and_recovers() {
     let rec_err =
         bk_tools::record::await_recording(recorder.stderr.take().unwrap(), Duration::from_secs(30))
             .unwrap();
-    let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
-    std::thread::sleep(Duration::from_millis(300));
-    let runtime = spawn(
-        "bk-runtime",
-        &["--config", cfg, "--max-ticks", "1400", "--log", "warn"],
-    );
+    let (sim, runtime) = sim_and_runtime(cfg, &["--max-ticks", "1400"]);
     std::thread::sleep(Duration::from_secs(3));
     let killed_ns = monotonic_ns();
     signal(&recorder, "-KILL");
@@ -296,22 +307,15 @@ fn a_recorder_on_a_full_disk_stops_clearly_and_its_recording_so_far_replays() {
         assert!(recorder.join().unwrap().is_none(), "the namespace failed");
         return; // skipped (printed)
     }
-    let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
-    std::thread::sleep(Duration::from_millis(300));
-    let runtime = spawn(
-        "bk-runtime",
-        &["--config", cfg, "--max-ticks", "2400", "--log", "warn"],
-    );
+    let (sim, runtime) = sim_and_runtime(cfg, &["--max-ticks", "2400"]);
     let out = recorder.join().unwrap().expect("ran");
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    signal(&runtime, "-INT");
-    let _ = wait_output(runtime, "bk-runtime", Duration::from_secs(30));
-    signal(&sim, "-INT");
-    let _ = wait_output(sim, "bk-sim", Duration::from_secs(30));
+    interrupt(runtime, "bk-runtime");
+    interrupt(sim, "bk-sim");
     let rc = std::fs::read_to_string(kept.join("rc")).unwrap();
     let err = std::fs::read_to_string(kept.join("stderr.txt")).unwrap();
     println!("bk-record exit {rc}{err}");
@@ -452,9 +456,7 @@ fn a_simulator_killed_and_restarted_damps_the_runtime_which_runs_again_after_a_r
         bk_tools::record::await_recording(recorder.stderr.take().unwrap(), Duration::from_secs(30))
             .unwrap();
     let mut console = Console::open(&config);
-    let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
-    std::thread::sleep(Duration::from_millis(300));
-    let runtime = spawn("bk-runtime", &["--config", cfg, "--log", "warn"]);
+    let (sim, runtime) = sim_and_runtime(cfg, &[]);
     console.wait_for(RuntimeMode::Running, 30);
     std::thread::sleep(Duration::from_millis(200));
     signal(&sim, "-KILL");
@@ -605,9 +607,7 @@ fn a_second_publisher_on_an_input_damps_the_runtime() {
     let (dir, config) = setup("second");
     let cfg = config.to_str().unwrap();
     let mut console = Console::open(&config);
-    let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
-    std::thread::sleep(Duration::from_millis(300));
-    let runtime = spawn("bk-runtime", &["--config", cfg, "--log", "warn"]);
+    let (sim, runtime) = sim_and_runtime(cfg, &[]);
     console.wait_for(RuntimeMode::Running, 30);
     let intruder = spawn("bk-ball", &["--config", cfg]);
     let damped = console.wait_for(RuntimeMode::Damping, 20);
@@ -617,12 +617,10 @@ fn a_second_publisher_on_an_input_damps_the_runtime() {
         "{:#x}",
         damped.fault_flags
     );
-    signal(&intruder, "-INT");
-    let _ = wait_output(intruder, "bk-ball", Duration::from_secs(20));
+    interrupt(intruder, "bk-ball");
     signal(&runtime, "-INT");
     let (out, _) = ok(runtime, "bk-runtime", 30);
     assert!(out.contains("SECOND_SOURCE"), "{out}");
-    signal(&sim, "-INT");
-    let _ = wait_output(sim, "bk-sim", Duration::from_secs(20));
+    interrupt(sim, "bk-sim");
     let _ = std::fs::remove_dir_all(&dir);
 }

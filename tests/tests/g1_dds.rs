@@ -119,6 +119,27 @@ impl Netns {
     }
 }
 
+/// `bk-g1-bridge --config CFG EXTRA…` inside `ns`.
+fn spawn_bridge(ns: &Netns, cfg: &Path, extra: &[&str]) -> Child {
+    let mut c = ns.command(&bin("bk-g1-bridge"));
+    c.arg("--config").arg(cfg).args(extra);
+    spawn(c, "bk-g1-bridge")
+}
+
+/// `NAME --config CFG EXTRA…` (bk-runtime, bk-ball, bk-record) outside the
+/// namespace: iceoryx2 only.
+fn spawn_local(name: &str, cfg: &Path, extra: &[&str]) -> Child {
+    let mut c = Command::new(bin(name));
+    c.arg("--config").arg(cfg).args(extra);
+    spawn(c, name)
+}
+
+/// SIGINT, then what the child wrote on stderr.
+fn interrupt(child: Child) -> String {
+    signal(&child, "-INT");
+    stderr_of(child)
+}
+
 impl Drop for Netns {
     fn drop(&mut self) {
         let _ = self.holder.kill();
@@ -161,6 +182,33 @@ fn config(dir: &Path, tag: &str, domain: u32) -> PathBuf {
     p
 }
 
+/// What every test here starts from: the real components checked (else
+/// `None`: skipped), the other tests waited for, a folder, the robot's
+/// configuration on `domain` with this test's services, and a private network
+/// namespace.
+struct World {
+    _serial: std::sync::MutexGuard<'static, ()>,
+    dir: PathBuf,
+    cfg: PathBuf,
+    ns: Netns,
+}
+
+fn world(tag: &str, domain: u32) -> Option<World> {
+    if !available() {
+        return None;
+    }
+    let _serial = one_at_a_time();
+    let dir = std::env::temp_dir().join(format!("bk-dds-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = config(&dir, tag, domain);
+    Some(World {
+        _serial,
+        dir,
+        cfg,
+        ns: Netns::new(),
+    })
+}
+
 fn report(path: &Path) -> Value {
     let text = std::fs::read_to_string(path).unwrap();
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}: {text}", path.display()))
@@ -168,15 +216,16 @@ fn report(path: &Path) -> Value {
 
 #[test]
 fn the_bridge_interoperates_with_cyclonedds_0_10_2() {
-    if !available() {
+    let Some(World {
+        _serial,
+        dir,
+        cfg,
+        ns,
+    }) = world("interop", 7)
+    else {
         return;
-    }
-    let _serial = one_at_a_time();
+    };
     let peer = peer();
-    let dir = std::env::temp_dir().join(format!("bk-dds-interop-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let cfg = config(&dir, "interop", 7);
-    let ns = Netns::new();
     let peer_report = dir.join("peer.json");
     // 4 s of robot; every 100th LowState_ with a corrupted CRC.
     let robot = ns
@@ -331,15 +380,16 @@ fn stderr_of(mut child: Child) -> String {
 /// damps on stale state) and restarted; every LowCmd_ the robot got is checked.
 #[test]
 fn runtime_and_bridge_faults_end_to_end_against_cyclonedds() {
-    if !available() {
+    let Some(World {
+        _serial,
+        dir,
+        cfg,
+        ns,
+    }) = world("e2e", 8)
+    else {
         return;
-    }
-    let _serial = one_at_a_time();
+    };
     let peer = peer();
-    let dir = std::env::temp_dir().join(format!("bk-dds-e2e-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let cfg = config(&dir, "e2e", 8);
-    let ns = Netns::new();
     let peer_report = dir.join("peer.json");
     const A: u32 = 8;
     const START: u32 = 2;
@@ -362,20 +412,8 @@ fn runtime_and_bridge_faults_end_to_end_against_cyclonedds() {
     .arg(&peer_report);
     let t0 = monotonic_s();
     let robot = spawn(c, "fake_g1");
-    let bridge_cmd = || {
-        let mut c = ns.command(&bin("bk-g1-bridge"));
-        c.arg("--config").arg(&cfg);
-        c
-    };
-    let runtime_cmd = || {
-        let mut c = Command::new(bin("bk-runtime"));
-        c.arg("--config").arg(&cfg);
-        c
-    };
-    let mut ball = Command::new(bin("bk-ball"));
-    ball.arg("--config").arg(&cfg);
-    let ball = spawn(ball, "bk-ball");
-    let bridge1 = spawn(bridge_cmd(), "bk-g1-bridge");
+    let ball = spawn_local("bk-ball", &cfg, &[]);
+    let bridge1 = spawn_bridge(&ns, &cfg, &[]);
     let at = |s: f64| {
         let wait = t0 + s - monotonic_s();
         if wait > 0.0 {
@@ -384,24 +422,22 @@ fn runtime_and_bridge_faults_end_to_end_against_cyclonedds() {
         monotonic_s()
     };
     at(0.3);
-    let runtime1 = spawn(runtime_cmd(), "bk-runtime");
+    let runtime1 = spawn_local("bk-runtime", &cfg, &[]);
     let kill_runtime = at(8.5);
     signal(&runtime1, "-KILL");
     let rt1 = stderr_of(runtime1);
     at(9.5);
-    let runtime2 = spawn(runtime_cmd(), "bk-runtime (restarted)");
+    let runtime2 = spawn_local("bk-runtime", &cfg, &[]);
     let kill_bridge = at(12.5);
     signal(&bridge1, "-KILL");
     let _ = stderr_of(bridge1);
     at(13.0);
-    let bridge2 = spawn(bridge_cmd(), "bk-g1-bridge (restarted)");
+    let bridge2 = spawn_bridge(&ns, &cfg, &[]);
     finish(robot, "fake_g1", Duration::from_secs(30));
     signal(&bridge2, "-INT");
     let b2 = finish(bridge2, "bk-g1-bridge (restarted)", Duration::from_secs(20));
-    signal(&runtime2, "-INT");
-    let rt2 = stderr_of(runtime2);
-    signal(&ball, "-INT");
-    let _ = stderr_of(ball);
+    let rt2 = interrupt(runtime2);
+    interrupt(ball);
     let p = report(&peer_report);
     let ev = events(&p);
     // The peer's schedule (NaN, presses) runs on its own start.
@@ -501,15 +537,16 @@ fn runtime_and_bridge_faults_end_to_end_against_cyclonedds() {
 /// interfaces is recorded, and the recording replays bit-exactly.
 #[test]
 fn a_run_through_the_bridge_records_and_replays_bit_exactly() {
-    if !available() {
+    let Some(World {
+        _serial,
+        dir,
+        cfg,
+        ns,
+    }) = world("replay", 9)
+    else {
         return;
-    }
-    let _serial = one_at_a_time();
+    };
     let peer = peer();
-    let dir = std::env::temp_dir().join(format!("bk-dds-replay-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let cfg = config(&dir, "replay", 9);
-    let ns = Netns::new();
     let mut c = ns.command(&peer);
     c.args([
         "--domain",
@@ -523,21 +560,15 @@ fn a_run_through_the_bridge_records_and_replays_bit_exactly() {
     .arg(dir.join("peer.json"));
     let robot = spawn(c, "fake_g1");
     let mcap = dir.join("run.mcap");
-    let mut rec = Command::new(bin("bk-record"));
-    rec.arg("--config").arg(&cfg).arg("--output").arg(&mcap);
-    let recorder = spawn(rec, "bk-record");
-    let mut ball = Command::new(bin("bk-ball"));
-    ball.arg("--config").arg(&cfg);
-    let ball = spawn(ball, "bk-ball");
-    let mut br = ns.command(&bin("bk-g1-bridge"));
-    br.arg("--config").arg(&cfg);
-    let bridge = spawn(br, "bk-g1-bridge");
+    let recorder = spawn_local("bk-record", &cfg, &["--output", mcap.to_str().unwrap()]);
+    let ball = spawn_local("bk-ball", &cfg, &[]);
+    let bridge = spawn_bridge(&ns, &cfg, &[]);
     std::thread::sleep(Duration::from_millis(500));
-    let mut rt = Command::new(bin("bk-runtime"));
-    rt.arg("--config")
-        .arg(&cfg)
-        .args(["--max-ticks", "1000", "--log", "warn"]);
-    let runtime = spawn(rt, "bk-runtime");
+    let runtime = spawn_local(
+        "bk-runtime",
+        &cfg,
+        &["--max-ticks", "1000", "--log", "warn"],
+    );
     let out = finish(runtime, "bk-runtime", Duration::from_secs(60));
     assert!(out.contains("stopped after 1000 ticks"), "{out}");
     std::thread::sleep(Duration::from_millis(200));
@@ -545,8 +576,7 @@ fn a_run_through_the_bridge_records_and_replays_bit_exactly() {
     finish(recorder, "bk-record", Duration::from_secs(20));
     signal(&bridge, "-INT");
     finish(bridge, "bk-g1-bridge", Duration::from_secs(20));
-    signal(&ball, "-INT");
-    let _ = stderr_of(ball);
+    interrupt(ball);
     finish(robot, "fake_g1", Duration::from_secs(30));
     let replay = Command::new(bin("bk-replay"))
         .arg(&mcap)
@@ -570,11 +600,8 @@ fn a_run_through_the_bridge_records_and_replays_bit_exactly() {
 /// kick's report and the DDS counters) after checking the chain itself: no
 /// CRC failure, `mode_machine` echoed, commands flowing, and (`must_run`) the
 /// runtime running the policy.
-fn dds_sim_to_sim(engine: &str, tag: &str, domain: u32, must_run: bool) -> Value {
-    let dir = std::env::temp_dir().join(format!("bk-dds-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let cfg = config(&dir, tag, domain);
-    let ns = Netns::new();
+fn dds_sim_to_sim(w: &World, engine: &str, domain: u32, must_run: bool) -> Value {
+    let (cfg, ns) = (&w.cfg, &w.ns);
     let mut g = ns.command(&bin("bk-g1-sim"));
     g.arg("--config")
         .arg(&cfg)
@@ -594,28 +621,13 @@ fn dds_sim_to_sim(engine: &str, tag: &str, domain: u32, must_run: bool) -> Value
         g.arg("--mjcf").arg(mjcf);
     }
     let robot = spawn(g, "bk-g1-sim");
-    let bridge = spawn(
-        {
-            let mut c = ns.command(&bin("bk-g1-bridge"));
-            c.arg("--config").arg(&cfg);
-            c
-        },
-        "bk-g1-bridge",
-    );
+    let bridge = spawn_bridge(&ns, &cfg, &[]);
     std::thread::sleep(Duration::from_millis(300));
-    let runtime = spawn(
-        {
-            let mut c = Command::new(bin("bk-runtime"));
-            c.arg("--config").arg(&cfg);
-            c
-        },
-        "bk-runtime",
-    );
+    let runtime = spawn_local("bk-runtime", &cfg, &[]);
     let out = finish(robot, "bk-g1-sim", Duration::from_secs(90));
     signal(&bridge, "-INT");
     let (bridge_out, bridge_err) = finish_both(bridge, "bk-g1-bridge", Duration::from_secs(20));
-    signal(&runtime, "-INT");
-    let rt = stderr_of(runtime);
+    let rt = interrupt(runtime);
     let v: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"));
     println!("{engine}: {v}\nbk-g1-bridge: {bridge_out}{bridge_err}\nbk-runtime: {rt}");
     let (r, c) = (&v["report"], &v["counters"]);
@@ -626,7 +638,7 @@ fn dds_sim_to_sim(engine: &str, tag: &str, domain: u32, must_run: bool) -> Value
         assert!(rt.contains("mode=Some(Running)"), "{rt}");
         assert!(r["running_ticks"].as_u64().unwrap() > 50, "{r}");
     }
-    std::fs::remove_dir_all(&dir).ok();
+    std::fs::remove_dir_all(&w.dir).ok();
     v
 }
 
@@ -642,11 +654,10 @@ fn speed(v: &Value) -> f64 {
 /// Our rapier G1 behind the DDS topics: the kick happens as in `bk-demo`.
 #[test]
 fn the_shipped_kick_runs_through_the_bridge_against_a_simulated_g1() {
-    if !available() {
+    let Some(w) = world("s2s", 10) else {
         return;
-    }
-    let _serial = one_at_a_time();
-    let v = dds_sim_to_sim("rapier", "s2s", 10, true);
+    };
+    let v = dds_sim_to_sim(&w, "rapier", 10, true);
     let r = &v["report"];
     // The right foot reaches the ball. (Alone on this VM: foot 3.0–3.4 m/s,
     // BASE_ANG_VEL 0.42 s after the release; on a loaded host the chain runs
@@ -669,11 +680,13 @@ fn the_shipped_kick_runs_through_the_bridge_against_a_simulated_g1() {
 /// the README's table: issue 14's criterion, not this test's.
 #[test]
 fn the_shipped_kick_runs_through_the_bridge_against_mujoco() {
-    if !available() || bk_tests::shared_data_dir().is_none() || !bk_tests::mujoco_available() {
+    if bk_tests::shared_data_dir().is_none() || !bk_tests::mujoco_available() {
         return;
     }
-    let _serial = one_at_a_time();
-    let v = dds_sim_to_sim("mujoco", "s2s-mj", 11, false);
+    let Some(w) = world("s2s-mj", 11) else {
+        return;
+    };
+    let v = dds_sim_to_sim(&w, "mujoco", 11, false);
     let c = &v["counters"];
     assert!(c["states_sent"].as_u64().unwrap() >= 1190, "{c}");
     assert_eq!(v["report"]["engine"], "MuJoCo 4.0.1 over DDS");
@@ -689,15 +702,16 @@ fn the_shipped_kick_runs_through_the_bridge_against_mujoco() {
 /// is active, then it bridges; with no service it refuses to start.
 #[test]
 fn the_bridge_releases_motion_control_over_dds() {
-    if !available() {
+    let Some(World {
+        _serial,
+        dir,
+        cfg,
+        ns,
+    }) = world("msw", 12)
+    else {
         return;
-    }
-    let _serial = one_at_a_time();
+    };
     let switcher = switcher_peer();
-    let dir = std::env::temp_dir().join(format!("bk-dds-msw-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let cfg = config(&dir, "msw", 12);
-    let ns = Netns::new();
     let rep = dir.join("switcher.json");
     let service = spawn(
         {
@@ -759,15 +773,16 @@ fn the_bridge_releases_motion_control_over_dds() {
 /// them and sends damping to the robot until an operator reset.
 #[test]
 fn a_second_lowstate_writer_is_refused_and_the_bridge_damps() {
-    if !available() {
+    let Some(World {
+        _serial,
+        dir,
+        cfg,
+        ns,
+    }) = world("intruder", 12)
+    else {
         return;
-    }
-    let _serial = one_at_a_time();
+    };
     let peer = peer();
-    let dir = std::env::temp_dir().join(format!("bk-dds-intruder-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let cfg = config(&dir, "intruder", 12);
-    let ns = Netns::new();
     let robot_report = dir.join("robot.json");
     let robot = spawn(
         {
@@ -781,26 +796,13 @@ fn a_second_lowstate_writer_is_refused_and_the_bridge_damps() {
         },
         "fake_g1 (robot)",
     );
-    let mut ball = Command::new(bin("bk-ball"));
-    ball.arg("--config").arg(&cfg);
-    let ball = spawn(ball, "bk-ball");
-    let bridge = spawn(
-        {
-            let mut c = ns.command(&bin("bk-g1-bridge"));
-            c.arg("--config").arg(&cfg);
-            c
-        },
-        "bk-g1-bridge",
-    );
+    let ball = spawn_local("bk-ball", &cfg, &[]);
+    // The robot named by its address (as on the robot's network); the
+    // intruder below writes from the same host, so it is the first-heard rule
+    // that refuses it.
+    let bridge = spawn_bridge(&ns, &cfg, &["--robot-address", "127.0.0.1"]);
     std::thread::sleep(Duration::from_millis(300));
-    let runtime = spawn(
-        {
-            let mut c = Command::new(bin("bk-runtime"));
-            c.arg("--config").arg(&cfg);
-            c
-        },
-        "bk-runtime",
-    );
+    let runtime = spawn_local("bk-runtime", &cfg, &[]);
     std::thread::sleep(Duration::from_secs(4));
     let intruded = monotonic_s();
     let intruder = spawn(
@@ -817,10 +819,8 @@ fn a_second_lowstate_writer_is_refused_and_the_bridge_damps() {
     finish(robot, "fake_g1 (robot)", Duration::from_secs(30));
     signal(&bridge, "-INT");
     let (out, err) = finish_both(bridge, "bk-g1-bridge", Duration::from_secs(20));
-    signal(&runtime, "-INT");
-    let _ = stderr_of(runtime);
-    signal(&ball, "-INT");
-    let _ = stderr_of(ball);
+    interrupt(runtime);
+    interrupt(ball);
     let p = report(&robot_report);
     let ev = events(&p);
     println!("bridge: {out}\nrobot: {p}\nevents: {ev:?}");
@@ -845,6 +845,53 @@ fn a_second_lowstate_writer_is_refused_and_the_bridge_damps() {
         !ev.iter()
             .any(|(t, k)| *t > intruded + damped && k == "commands"),
         "no command after it without a reset: {ev:?}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Who may move the robot, by address: a bridge told that the robot is at an
+/// address no participant advertises (`--robot-address`, as
+/// `g1_bridge.robot_address`) refuses the only `rt/lowstate` writer there is
+/// and sends it nothing.
+#[test]
+fn a_lowstate_writer_at_another_address_than_the_robots_is_refused() {
+    let Some(World {
+        _serial,
+        dir,
+        cfg,
+        ns,
+    }) = world("address", 13)
+    else {
+        return;
+    };
+    let peer = peer();
+    let robot_report = dir.join("robot.json");
+    let robot = spawn(
+        {
+            let mut c = ns.command(&peer);
+            c.args(["--domain", "13", "--duration", "3"])
+                .arg("--report")
+                .arg(&robot_report);
+            c
+        },
+        "fake_g1 (elsewhere)",
+    );
+    // 192.0.2.0/24 is reserved for documentation: only a name here.
+    let bridge = spawn_bridge(&ns, &cfg, &["--robot-address", "192.0.2.7"]);
+    finish(robot, "fake_g1 (elsewhere)", Duration::from_secs(30));
+    signal(&bridge, "-INT");
+    let (out, err) = finish_both(bridge, "bk-g1-bridge", Duration::from_secs(20));
+    let p = report(&robot_report);
+    println!("bridge: {out}\nrobot: {p}");
+    let b: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert!(
+        b["counters"]["foreign_states"].as_u64().unwrap() > 10,
+        "{b}"
+    );
+    assert!(err.contains("not the robot's address 192.0.2.7"), "{err}");
+    assert!(
+        events(&p).iter().all(|(_, k)| k != "commands"),
+        "no command to a robot at another address: {p}"
     );
     std::fs::remove_dir_all(&dir).ok();
 }

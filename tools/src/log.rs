@@ -736,22 +736,9 @@ pub enum RecoverError {
     /// The output and the input are the same file.
     #[error("{0}: the recovered file must not replace its input")]
     SameFile(PathBuf),
-    /// Writing the output.
-    #[error("{path}: {source}")]
-    Write {
-        /// The output file.
-        path: PathBuf,
-        /// Cause.
-        source: std::io::Error,
-    },
-    /// Writing MCAP to the output.
-    #[error("{path}: writing MCAP: {source}")]
-    Mcap {
-        /// The output file.
-        path: PathBuf,
-        /// Cause.
-        source: mcap::McapError,
-    },
+    /// Creating or writing the output.
+    #[error(transparent)]
+    Write(#[from] crate::record::McapWriteError),
 }
 
 /// Rewrites the readable prefix of a cut or damaged MCAP file `input` (a
@@ -772,21 +759,20 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, RecoverError> {
     let mut name = output.file_name().unwrap_or_default().to_os_string();
     name.push(".part");
     let part = output.with_file_name(name);
-    let io = |source| RecoverError::Write {
+    use crate::record::McapWriteError;
+    let io = |source| McapWriteError::Io {
         path: part.clone(),
         source,
     };
-    let mcap_e = |source| RecoverError::Mcap {
+    let mcap_e = |source| McapWriteError::Mcap {
         path: part.clone(),
         source,
     };
-    let file = std::fs::File::create(&part).map_err(io)?;
-    let mut w = mcap::WriteOptions::new()
-        .compression(Some(mcap::Compression::Zstd))
-        .profile("")
-        .library(concat!("bk-record --recover ", env!("CARGO_PKG_VERSION")))
-        .create(std::io::BufWriter::new(file))
-        .map_err(mcap_e)?;
+    let mut w = crate::record::create_mcap(
+        &part,
+        None,
+        concat!("bk-record --recover ", env!("CARGO_PKG_VERSION")),
+    )?;
     let mut r = Recovered {
         messages: 0,
         schemas: 0,
@@ -878,7 +864,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, RecoverError> {
     let file = buf.into_inner().map_err(|e| io(e.into_error()))?;
     file.sync_all().map_err(io)?;
     drop(file);
-    std::fs::rename(&part, output).map_err(|source| RecoverError::Write {
+    std::fs::rename(&part, output).map_err(|source| McapWriteError::Io {
         path: output.to_path_buf(),
         source,
     })?;

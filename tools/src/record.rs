@@ -28,9 +28,20 @@ use std::time::Duration;
 /// Why recording failed.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
-    /// The output file could not be created.
+    /// Creating or writing the output file.
+    #[error(transparent)]
+    Write(#[from] McapWriteError),
+    /// A service could not be opened.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+}
+
+/// Creating or writing an MCAP file (the recorder's, `--recover`'s), naming it.
+#[derive(Debug, thiserror::Error)]
+pub enum McapWriteError {
+    /// The file could not be created, written or renamed.
     #[error("{path}: {source}")]
-    Create {
+    Io {
         /// File.
         path: PathBuf,
         /// Cause.
@@ -44,9 +55,32 @@ pub enum RecordError {
         /// Cause.
         source: mcap::McapError,
     },
-    /// A service could not be opened.
-    #[error(transparent)]
-    Ipc(#[from] IpcError),
+}
+
+/// An MCAP writer on a new file `path`: zstd chunks of `chunk_bytes` (the
+/// crate's default if `None`), no profile, `library` named in the header.
+pub fn create_mcap(
+    path: &Path,
+    chunk_bytes: Option<u64>,
+    library: &str,
+) -> Result<mcap::Writer<BufWriter<File>>, McapWriteError> {
+    let file = File::create(path).map_err(|source| McapWriteError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut options = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .profile("")
+        .library(library);
+    if let Some(b) = chunk_bytes {
+        options = options.chunk_size(Some(b));
+    }
+    options
+        .create(BufWriter::new(file))
+        .map_err(|source| McapWriteError::Mcap {
+            path: path.to_path_buf(),
+            source,
+        })
 }
 
 /// Samples the recorder's subscribers buffer (at 200 Hz, 5.1 s of slack).
@@ -122,9 +156,11 @@ pub struct McapFile {
 }
 
 fn mcap_err(path: &Path) -> impl Fn(mcap::McapError) -> RecordError + '_ {
-    move |source| RecordError::Mcap {
-        path: path.to_path_buf(),
-        source,
+    move |source| {
+        RecordError::Write(McapWriteError::Mcap {
+            path: path.to_path_buf(),
+            source,
+        })
     }
 }
 
@@ -135,18 +171,12 @@ impl McapFile {
         services: &ServiceNames,
         durability: Durability,
     ) -> Result<McapFile, RecordError> {
-        let file = File::create(path).map_err(|source| RecordError::Create {
-            path: path.to_path_buf(),
-            source,
-        })?;
         let e = mcap_err(path);
-        let mut writer = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .chunk_size(Some(durability.chunk_bytes))
-            .profile("")
-            .library(concat!("bk-record ", env!("CARGO_PKG_VERSION")))
-            .create(BufWriter::new(file))
-            .map_err(&e)?;
+        let mut writer = create_mcap(
+            path,
+            Some(durability.chunk_bytes),
+            concat!("bk-record ", env!("CARGO_PKG_VERSION")),
+        )?;
         let mut ids = HashMap::new();
         for k in Kind::ALL {
             let schema = serde_json::to_vec(&k.json_schema()).expect("serialises");

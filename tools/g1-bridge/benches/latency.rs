@@ -133,6 +133,7 @@ fn main() {
         &Overrides {
             domain: Some(domain),
             interface: Some("lo".into()),
+            robot_address: None,
         },
     )
     .expect("bridge section");

@@ -279,6 +279,29 @@ impl ControllerSide {
         }
     }
 
+    /// The unicast addresses that participant `writer` ([`writer_id`])
+    /// advertises for its state writer, from discovery (its own locators, or
+    /// its participant's); empty while discovery has not told.
+    pub fn state_writer_addresses(&self, writer: u64) -> Vec<IpAddr> {
+        let mut out = Vec::new();
+        for w in self.participant.discovered_writers() {
+            if w.publication_topic_data.topic_name == self.state_topic
+                && writer_id(&w.writer_proxy.remote_writer_guid) == writer
+            {
+                for l in &w.writer_proxy.unicast_locator_list {
+                    if !l.is_udp() {
+                        continue;
+                    }
+                    let a = std::net::SocketAddr::from(*l).ip();
+                    if !out.contains(&a) {
+                        out.push(a);
+                    }
+                }
+            }
+        }
+        out
+    }
+
     /// Sends one command frame.
     pub fn send(&self, frame: Frame) -> Result<(), DdsError> {
         self.command

@@ -25,6 +25,9 @@ pub enum BridgeError {
     /// The configuration has no `[g1_bridge]` section.
     #[error("the configuration has no [g1_bridge] section (see firmware-config/configs/g1.toml)")]
     NoSection,
+    /// `robot_address` is not an IP address.
+    #[error("robot address {0:?}: expected an IP address such as 192.168.123.161")]
+    RobotAddress(String),
     /// DDS.
     #[error(transparent)]
     Dds(#[from] DdsError),
@@ -53,6 +56,8 @@ pub struct Overrides {
     pub domain: Option<u32>,
     /// Another interface (`""`: every interface).
     pub interface: Option<String>,
+    /// Another robot address (`""`: the first participant heard).
+    pub robot_address: Option<String>,
 }
 
 /// The bridge section with the overrides applied.
@@ -63,6 +68,14 @@ pub fn bridge_config(cfg: &DeploymentConfig, o: &Overrides) -> Result<G1BridgeCo
     }
     if let Some(i) = &o.interface {
         b.interface = (!i.is_empty()).then(|| i.clone());
+    }
+    if let Some(a) = &o.robot_address {
+        b.robot_address = (!a.is_empty()).then(|| a.clone());
+    }
+    if let Some(a) = &b.robot_address
+        && a.parse::<std::net::IpAddr>().is_err()
+    {
+        return Err(BridgeError::RobotAddress(a.clone()));
     }
     Ok(b)
 }
@@ -90,12 +103,40 @@ pub fn run(
     let mut was = None;
     let mut matched = (0, 0);
     let mut next_discovery = start;
+    // The writers judged against `robot_address` so far.
+    let robot_address: Option<std::net::IpAddr> = match b.robot_address.as_deref() {
+        Some(a) => Some(a.parse().map_err(|_| BridgeError::RobotAddress(a.into()))?),
+        None => None,
+    };
+    let mut admitted: Vec<(u64, bool)> = Vec::new();
     while !stop.load(Ordering::Relaxed) {
         frames.clear();
         dds.take_states(&mut frames);
         for (f, writer) in &frames {
             let now = monotonic_ns();
-            if !bridge.from_robot(*writer) {
+            let admissible = match robot_address {
+                None => true,
+                Some(a) => match admitted.iter().find(|(w, _)| w == writer) {
+                    Some(&(_, ok)) => ok,
+                    None => {
+                        let seen = dds.state_writer_addresses(*writer);
+                        if seen.is_empty() {
+                            // Discovery has not told where it is yet: neither
+                            // the robot nor an intruder; the next frame asks again.
+                            continue;
+                        }
+                        let ok = seen.contains(&a);
+                        if !ok {
+                            tracing::warn!(
+                                "rt/lowstate from {seen:?}, not the robot's address {a}: refused"
+                            );
+                        }
+                        admitted.push((*writer, ok));
+                        ok
+                    }
+                },
+            };
+            if !bridge.from_robot(*writer, admissible) {
                 if bridge.counters().foreign_states == 1 {
                     tracing::warn!(
                         "rt/lowstate from a second participant: dropped; damping until an operator reset"

@@ -24,6 +24,10 @@ struct Cli {
     /// DDS domain (overrides g1_bridge.domain; 0 on the robot).
     #[arg(long)]
     domain: Option<u32>,
+    /// Accept rt/lowstate only from the participant advertising this IP
+    /// address (overrides g1_bridge.robot_address; "" for the first heard).
+    #[arg(long)]
+    robot_address: Option<String>,
     /// Log filter (tracing `EnvFilter` syntax). rustdds' own messages are off by
     /// default (it reports its socket teardown at exit as errors); add
     /// `rustdds=info` to see them.
@@ -50,6 +54,7 @@ fn main() -> Result<()> {
         &Overrides {
             domain: cli.domain,
             interface: cli.interface,
+            robot_address: cli.robot_address,
         },
     )?;
     if cli.release_motion_control {
@@ -70,9 +75,12 @@ fn main() -> Result<()> {
         signal_hook::flag::register(sig, stop.clone()).context("signal handler")?;
     }
     tracing::info!(
-        "domain {}, interface {}, {} → {}, {} → {} at {} Hz",
+        "domain {}, interface {}, robot {}, {} → {}, {} → {} at {} Hz",
         b.domain,
         b.interface.as_deref().unwrap_or("(all)"),
+        b.robot_address
+            .as_deref()
+            .unwrap_or("(the first participant heard)"),
         b.low_state_topic,
         config.services.low_state,
         config.services.joint_command,
