@@ -5,9 +5,11 @@
 # (each pair on its own services). Prints each runtime's stop line (overruns,
 # wake latency p50/p99/p99.9/max, tick work, allocations in ticks).
 # SCHED_FIFO needs root or the rtprio and memlock limits.
-# Usage: tests/realtime.sh SECONDS OUTDIR [BIN_DIR]
+# Usage: tests/realtime.sh SECONDS OUTDIR [BIN_DIR] [PAIRS] (PAIRS: "fifo
+# default", the default, or one of them alone)
 set -u
 SECS=$1; OUT=$2; ROOT=$(cd "$(dirname "$0")/.." && pwd); B=${3:-$ROOT/target/debug}
+PAIRS=${4:-fifo default}
 TICKS=$((SECS * 200))
 mkdir -p "$OUT"; cd "$OUT"
 config() { # NAME LOCK PRIO
@@ -18,7 +20,7 @@ config() { # NAME LOCK PRIO
 config fifo true 80
 config default false 0
 sims=()
-for n in fifo default; do
+for n in $PAIRS; do
   "$B/bk-sim" --config "rt-$n.toml" --pin-pelvis > "sim-$n.out" 2> "sim-$n.err" &
   sims+=($!)
 done
@@ -26,11 +28,11 @@ sleep 1
 loops=()
 for _ in $(seq "$(nproc)"); do (while :; do :; done) & loops+=($!); done
 rts=()
-for n in fifo default; do
+for n in $PAIRS; do
   "$B/bk-runtime" --config "rt-$n.toml" --max-ticks "$TICKS" --log warn > "rt-$n.out" 2> "rt-$n.err" &
   rts+=($!)
 done
 wait "${rts[@]}"
 kill "${loops[@]}" 2>/dev/null; wait "${loops[@]}" 2>/dev/null
 kill -INT "${sims[@]}"; wait "${sims[@]}"
-for n in fifo default; do echo "$n: $(cat "rt-$n.out") $(tail -1 "rt-$n.err")"; done
+for n in $PAIRS; do echo "$n: $(cat "rt-$n.out") $(tail -1 "rt-$n.err")"; done

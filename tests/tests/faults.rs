@@ -482,7 +482,8 @@ fn a_simulator_killed_and_restarted_damps_the_runtime_which_runs_again_after_a_r
     // An operator reset: soft start from the new producer, hold, run.
     console.press(OperatorAction::Reset);
     let running = console.wait_for(RuntimeMode::Running, 30);
-    assert_eq!(running.fault_flags, 0);
+    // Nothing latched (an overrun on a busy host is counted, never damps).
+    assert_eq!(running.fault_flags & !fault::OVERRUN, 0);
     std::thread::sleep(Duration::from_millis(300));
     signal(&runtime, "-INT");
     let (_, _, rt_err) = wait_output(runtime, "bk-runtime", Duration::from_secs(30));
@@ -611,8 +612,10 @@ fn a_second_publisher_on_an_input_damps_the_runtime() {
     console.wait_for(RuntimeMode::Running, 30);
     let intruder = spawn("bk-ball", &["--config", cfg]);
     let damped = console.wait_for(RuntimeMode::Damping, 20);
+    // The second source and nothing else (an overrun on a busy host is
+    // counted too, but it does not damp).
     assert_eq!(
-        damped.fault_flags,
+        damped.fault_flags & !fault::OVERRUN,
         fault::SECOND_SOURCE,
         "{:#x}",
         damped.fault_flags

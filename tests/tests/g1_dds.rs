@@ -183,30 +183,20 @@ fn config(dir: &Path, tag: &str, domain: u32) -> PathBuf {
 }
 
 /// What every test here starts from: the real components checked (else
-/// `None`: skipped), the other tests waited for, a folder, the robot's
-/// configuration on `domain` with this test's services, and a private network
-/// namespace.
-struct World {
-    _serial: std::sync::MutexGuard<'static, ()>,
-    dir: PathBuf,
-    cfg: PathBuf,
-    ns: Netns,
-}
+/// `None`: skipped), then (the other tests waited for — hold it to the end —,
+/// a folder, the robot's configuration on `domain` with this test's
+/// services, a private network namespace).
+type World = (std::sync::MutexGuard<'static, ()>, PathBuf, PathBuf, Netns);
 
 fn world(tag: &str, domain: u32) -> Option<World> {
     if !available() {
         return None;
     }
-    let _serial = one_at_a_time();
+    let serial = one_at_a_time();
     let dir = std::env::temp_dir().join(format!("bk-dds-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let cfg = config(&dir, tag, domain);
-    Some(World {
-        _serial,
-        dir,
-        cfg,
-        ns: Netns::new(),
-    })
+    Some((serial, dir, cfg, Netns::new()))
 }
 
 fn report(path: &Path) -> Value {
@@ -216,13 +206,7 @@ fn report(path: &Path) -> Value {
 
 #[test]
 fn the_bridge_interoperates_with_cyclonedds_0_10_2() {
-    let Some(World {
-        _serial,
-        dir,
-        cfg,
-        ns,
-    }) = world("interop", 7)
-    else {
+    let Some((_serial, dir, cfg, ns)) = world("interop", 7) else {
         return;
     };
     let peer = peer();
@@ -380,13 +364,7 @@ fn stderr_of(mut child: Child) -> String {
 /// damps on stale state) and restarted; every LowCmd_ the robot got is checked.
 #[test]
 fn runtime_and_bridge_faults_end_to_end_against_cyclonedds() {
-    let Some(World {
-        _serial,
-        dir,
-        cfg,
-        ns,
-    }) = world("e2e", 8)
-    else {
+    let Some((_serial, dir, cfg, ns)) = world("e2e", 8) else {
         return;
     };
     let peer = peer();
@@ -537,13 +515,7 @@ fn runtime_and_bridge_faults_end_to_end_against_cyclonedds() {
 /// interfaces is recorded, and the recording replays bit-exactly.
 #[test]
 fn a_run_through_the_bridge_records_and_replays_bit_exactly() {
-    let Some(World {
-        _serial,
-        dir,
-        cfg,
-        ns,
-    }) = world("replay", 9)
-    else {
+    let Some((_serial, dir, cfg, ns)) = world("replay", 9) else {
         return;
     };
     let peer = peer();
@@ -601,10 +573,10 @@ fn a_run_through_the_bridge_records_and_replays_bit_exactly() {
 /// CRC failure, `mode_machine` echoed, commands flowing, and (`must_run`) the
 /// runtime running the policy.
 fn dds_sim_to_sim(w: &World, engine: &str, domain: u32, must_run: bool) -> Value {
-    let (cfg, ns) = (&w.cfg, &w.ns);
+    let (_serial, dir, cfg, ns) = w;
     let mut g = ns.command(&bin("bk-g1-sim"));
     g.arg("--config")
-        .arg(&cfg)
+        .arg(cfg)
         .args(["--engine", engine, "--domain", &domain.to_string()])
         .args([
             "--interface",
@@ -621,9 +593,9 @@ fn dds_sim_to_sim(w: &World, engine: &str, domain: u32, must_run: bool) -> Value
         g.arg("--mjcf").arg(mjcf);
     }
     let robot = spawn(g, "bk-g1-sim");
-    let bridge = spawn_bridge(&ns, &cfg, &[]);
+    let bridge = spawn_bridge(ns, cfg, &[]);
     std::thread::sleep(Duration::from_millis(300));
-    let runtime = spawn_local("bk-runtime", &cfg, &[]);
+    let runtime = spawn_local("bk-runtime", cfg, &[]);
     let out = finish(robot, "bk-g1-sim", Duration::from_secs(90));
     signal(&bridge, "-INT");
     let (bridge_out, bridge_err) = finish_both(bridge, "bk-g1-bridge", Duration::from_secs(20));
@@ -638,7 +610,7 @@ fn dds_sim_to_sim(w: &World, engine: &str, domain: u32, must_run: bool) -> Value
         assert!(rt.contains("mode=Some(Running)"), "{rt}");
         assert!(r["running_ticks"].as_u64().unwrap() > 50, "{r}");
     }
-    std::fs::remove_dir_all(&w.dir).ok();
+    std::fs::remove_dir_all(dir).ok();
     v
 }
 
@@ -702,13 +674,7 @@ fn the_shipped_kick_runs_through_the_bridge_against_mujoco() {
 /// is active, then it bridges; with no service it refuses to start.
 #[test]
 fn the_bridge_releases_motion_control_over_dds() {
-    let Some(World {
-        _serial,
-        dir,
-        cfg,
-        ns,
-    }) = world("msw", 12)
-    else {
+    let Some((_serial, dir, cfg, ns)) = world("msw", 12) else {
         return;
     };
     let switcher = switcher_peer();
@@ -773,13 +739,7 @@ fn the_bridge_releases_motion_control_over_dds() {
 /// them and sends damping to the robot until an operator reset.
 #[test]
 fn a_second_lowstate_writer_is_refused_and_the_bridge_damps() {
-    let Some(World {
-        _serial,
-        dir,
-        cfg,
-        ns,
-    }) = world("intruder", 12)
-    else {
+    let Some((_serial, dir, cfg, ns)) = world("intruder", 12) else {
         return;
     };
     let peer = peer();
@@ -855,13 +815,7 @@ fn a_second_lowstate_writer_is_refused_and_the_bridge_damps() {
 /// and sends it nothing.
 #[test]
 fn a_lowstate_writer_at_another_address_than_the_robots_is_refused() {
-    let Some(World {
-        _serial,
-        dir,
-        cfg,
-        ns,
-    }) = world("address", 13)
-    else {
+    let Some((_serial, dir, cfg, ns)) = world("address", 13) else {
         return;
     };
     let peer = peer();
