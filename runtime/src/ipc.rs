@@ -545,6 +545,8 @@ pub fn spawn_publisher(
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[test]
     fn only_our_own_global_segment_is_narrowed() {
         use std::os::unix::fs::PermissionsExt;
@@ -572,8 +574,6 @@ mod tests {
         );
         std::fs::remove_dir_all(&dir).unwrap();
     }
-
-    use super::*;
 
     #[test]
     fn the_status_line_names_the_mode_and_the_faults() {

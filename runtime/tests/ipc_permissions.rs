@@ -32,6 +32,7 @@ fn walk(dir: &Path, out: &mut Vec<(PathBuf, std::fs::Metadata)>) {
 
 #[test]
 fn the_services_files_admit_no_other_user() {
+    // SAFETY: geteuid has no preconditions.
     let uid = unsafe { libc::geteuid() };
     let start = std::time::SystemTime::now() - std::time::Duration::from_secs(1);
     let name = format!("bk_perm_{}", std::process::id());
