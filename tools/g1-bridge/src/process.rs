@@ -13,6 +13,7 @@ use bk_firmware_config::{DeploymentConfig, G1BridgeConfig};
 use bk_runtime::clock::monotonic_ns;
 use bk_runtime::ipc::{IpcError, create_node, publisher, subscriber_with_buffer};
 use bk_shared::ipc::{JointCommand, LowState, OperatorAction, OperatorCommand};
+use std::net::IpAddr;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
@@ -72,12 +73,46 @@ pub fn bridge_config(cfg: &DeploymentConfig, o: &Overrides) -> Result<G1BridgeCo
     if let Some(a) = &o.robot_address {
         b.robot_address = (!a.is_empty()).then(|| a.clone());
     }
-    if let Some(a) = &b.robot_address
-        && a.parse::<std::net::IpAddr>().is_err()
-    {
-        return Err(BridgeError::RobotAddress(a.clone()));
-    }
+    robot_ip(&b)?; // an override is checked before anything starts
     Ok(b)
+}
+
+/// `robot_address` as an IP address (`None`: the first participant heard).
+fn robot_ip(b: &G1BridgeConfig) -> Result<Option<IpAddr>, BridgeError> {
+    b.robot_address
+        .as_deref()
+        .map(|a| a.parse().map_err(|_| BridgeError::RobotAddress(a.into())))
+        .transpose()
+}
+
+/// Which `rt/lowstate` writers advertise the robot's address, judged once
+/// each from discovery.
+struct Admission {
+    address: Option<IpAddr>,
+    judged: Vec<(u64, bool)>,
+}
+
+impl Admission {
+    /// Whether `writer` may be the robot; `None` while discovery has not told
+    /// where it is (its next frame asks again).
+    fn admissible(&mut self, writer: u64, dds: &ControllerSide) -> Option<bool> {
+        let Some(a) = self.address else {
+            return Some(true);
+        };
+        if let Some(&(_, ok)) = self.judged.iter().find(|(w, _)| *w == writer) {
+            return Some(ok);
+        }
+        let seen = dds.state_writer_addresses(writer);
+        if seen.is_empty() {
+            return None;
+        }
+        let ok = seen.contains(&a);
+        if !ok {
+            tracing::warn!("rt/lowstate from {seen:?}, not the robot's address {a}: refused");
+        }
+        self.judged.push((writer, ok));
+        Some(ok)
+    }
 }
 
 /// Runs the bridge until `stop`.
@@ -103,39 +138,16 @@ pub fn run(
     let mut was = None;
     let mut matched = (0, 0);
     let mut next_discovery = start;
-    // The writers judged against `robot_address` so far.
-    let robot_address: Option<std::net::IpAddr> = match b.robot_address.as_deref() {
-        Some(a) => Some(a.parse().map_err(|_| BridgeError::RobotAddress(a.into()))?),
-        None => None,
+    let mut admission = Admission {
+        address: robot_ip(b)?,
+        judged: Vec::new(),
     };
-    let mut admitted: Vec<(u64, bool)> = Vec::new();
     while !stop.load(Ordering::Relaxed) {
         frames.clear();
         dds.take_states(&mut frames);
         for (f, writer) in &frames {
             let now = monotonic_ns();
-            let admissible = match robot_address {
-                None => true,
-                Some(a) => match admitted.iter().find(|(w, _)| w == writer) {
-                    Some(&(_, ok)) => ok,
-                    None => {
-                        let seen = dds.state_writer_addresses(*writer);
-                        if seen.is_empty() {
-                            // Discovery has not told where it is yet: neither
-                            // the robot nor an intruder; the next frame asks again.
-                            continue;
-                        }
-                        let ok = seen.contains(&a);
-                        if !ok {
-                            tracing::warn!(
-                                "rt/lowstate from {seen:?}, not the robot's address {a}: refused"
-                            );
-                        }
-                        admitted.push((*writer, ok));
-                        ok
-                    }
-                },
-            };
+            let admissible = admission.admissible(*writer, &dds);
             if !bridge.from_robot(*writer, admissible) {
                 if bridge.counters().foreign_states == 1 {
                     tracing::warn!(

@@ -230,17 +230,20 @@ impl Bridge {
 
     /// Whether a `LowState_` from participant `writer` is the robot's: the
     /// first `admissible` writer heard is (admissible: it advertises the
-    /// configured `robot_address`, or any writer when none is configured); a
-    /// frame from any other is counted and dropped, and the bridge damps until
-    /// an operator reset (Unitree's DDS has no authentication: a second writer
-    /// must not steer the runtime).
-    pub fn from_robot(&mut self, writer: u64, admissible: bool) -> bool {
-        match self.robot {
-            None if admissible => {
+    /// configured `robot_address`, or any writer when none is configured;
+    /// `None`: not known yet, so it cannot become the robot, and its frame is
+    /// dropped uncounted while there is no robot yet); a frame from any other
+    /// is counted and dropped, and the bridge damps until an operator reset
+    /// (Unitree's DDS has no authentication: a second writer must not steer
+    /// the runtime).
+    pub fn from_robot(&mut self, writer: u64, admissible: Option<bool>) -> bool {
+        match (self.robot, admissible) {
+            (None, Some(true)) => {
                 self.robot = Some(writer);
                 true
             }
-            Some(r) if r == writer => true,
+            (Some(r), _) if r == writer => true,
+            (None, None) => false,
             _ => {
                 self.counters.foreign_states += 1;
                 self.intruded = true;
@@ -539,37 +542,42 @@ mod tests {
     #[test]
     fn a_second_lowstate_writer_is_dropped_and_damps_until_a_reset() {
         let mut b = bridge();
-        assert!(b.from_robot(7, true), "the first writer is the robot");
-        assert!(b.from_robot(7, true));
+        assert!(b.from_robot(7, Some(true)), "the first writer is the robot");
+        assert!(b.from_robot(7, Some(true)));
         let t = 10 * MS;
         b.on_low_state(&state(0).to_cdr(), t).unwrap();
         b.on_joint_command(&command(1), t);
         assert_eq!(b.sending(t), Sending::Commands);
-        assert!(!b.from_robot(9, true), "another participant");
+        assert!(!b.from_robot(9, Some(true)), "another participant");
         assert_eq!(b.counters().foreign_states, 1);
         assert_eq!(b.sending(t), Sending::Damping);
         b.on_operator(OperatorAction::Reset);
         assert_eq!(b.sending(t), Sending::Commands, "after a reset");
-        assert!(b.from_robot(7, true), "the robot stays the robot");
+        assert!(b.from_robot(7, Some(true)), "the robot stays the robot");
     }
 
     #[test]
     fn with_a_named_robot_address_only_a_writer_advertising_it_is_the_robot() {
         let mut b = bridge();
+        // Where it is not known yet: no robot, nothing counted.
+        assert!(!b.from_robot(9, None));
+        assert_eq!(b.counters().foreign_states, 0);
         // Heard first, but not at the robot's address: refused, damping.
-        assert!(!b.from_robot(9, false));
+        assert!(!b.from_robot(9, Some(false)));
         assert_eq!(b.counters().foreign_states, 1);
         // The robot, heard second, is the robot; the intrusion still latches.
-        assert!(b.from_robot(7, true));
+        assert!(b.from_robot(7, Some(true)));
         let t = 10 * MS;
         b.on_low_state(&state(0).to_cdr(), t).unwrap();
         b.on_joint_command(&command(1), t);
         assert_eq!(b.sending(t), Sending::Damping, "latched until a reset");
         b.on_operator(OperatorAction::Reset);
         assert_eq!(b.sending(t), Sending::Commands);
-        // A second participant at the same address is still not the robot.
-        assert!(!b.from_robot(8, true));
-        assert_eq!(b.counters().foreign_states, 2);
+        // A second participant at the same address is still not the robot,
+        // nor one whose address is not known yet.
+        assert!(!b.from_robot(8, Some(true)));
+        assert!(!b.from_robot(6, None));
+        assert_eq!(b.counters().foreign_states, 3);
     }
 
     #[test]
