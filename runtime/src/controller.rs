@@ -35,7 +35,7 @@ use bk_firmware_config::{ControlMode, DeploymentConfig};
 use bk_shared::action::{ACTION_DIM, ActionOrigin, joint_targets, pd_torque};
 use bk_shared::ipc::{
     BallState, CommandMode, JointCommand, LowState, Message, OperatorAction, RuntimeMode,
-    RuntimeStatus, fault,
+    RuntimeStatus, fault, fault::Trip,
 };
 use bk_shared::joints::{DEFAULT_POSE, JointSpec, NUM_JOINTS};
 use bk_shared::observation::{OBS_DIM, ObservationInput, assemble};
@@ -102,6 +102,48 @@ impl ControllerConfig {
             auto_start: cfg.control.auto_start,
         }
     }
+}
+
+/// The configured limit behind a fault bit, named as the deployment
+/// configuration names it (`bk-runtime --explain-faults`); `None` for a fault
+/// that no setting bounds (an e-stop, a non-finite value, a second source).
+pub fn configured_limit(cfg: &DeploymentConfig, bit: u32) -> Option<String> {
+    let (w, s) = (&cfg.watchdog, &cfg.safety);
+    Some(match bit {
+        fault::STALE_LOW_STATE => {
+            format!(
+                "[watchdog] low_state_timeout_ms = {} ms",
+                w.low_state_timeout_ms
+            )
+        }
+        fault::STALE_BALL_STATE => format!(
+            "[watchdog] ball_state_timeout_ms = {} ms, while the policy runs",
+            w.ball_state_timeout_ms
+        ),
+        fault::BAD_ORIENTATION => format!(
+            "[safety] max_tilt_rad = {} rad ({:.1}°)",
+            s.max_tilt_rad,
+            s.max_tilt_rad.to_degrees()
+        ),
+        fault::JOINT_VELOCITY => format!(
+            "[safety] max_joint_velocity = {} rad/s, every joint",
+            s.max_joint_velocity
+        ),
+        fault::BASE_ANG_VEL => format!(
+            "[safety] max_base_ang_vel = {} rad/s, the IMU's |ω|",
+            s.max_base_ang_vel
+        ),
+        fault::OVERRUN => format!(
+            "the tick period, {:.0} µs ([rates] pd_hz = {})",
+            1e6 / cfg.rates.pd_hz as f64,
+            cfg.rates.pd_hz
+        ),
+        fault::OUT_OF_RANGE => format!(
+            "each joint's limits (the joint table) ± {JOINT_RANGE_MARGIN} rad; |q|² of the IMU quaternion within 1 ± {}",
+            2.0 * QUAT_NORM_TOLERANCE
+        ),
+        _ => return None,
+    })
 }
 
 /// How far a low state's timestamp may run ahead of the tick clock between
@@ -180,6 +222,7 @@ pub struct Controller {
     q_target: [f32; NUM_JOINTS],
     q_cmd: [f32; NUM_JOINTS],
     faults: u32,
+    trip: Trip,
     auto_started: bool,
     command: JointCommand,
     status: RuntimeStatus,
@@ -213,6 +256,7 @@ impl Controller {
             q_target: DEFAULT_POSE,
             q_cmd: DEFAULT_POSE,
             faults: 0,
+            trip: Trip::NONE,
             auto_started: false,
             command: JointCommand::new(),
             status,
@@ -227,6 +271,13 @@ impl Controller {
     /// Fault bits raised since the last reset.
     pub fn faults(&self) -> u32 {
         self.faults
+    }
+
+    /// What put the controller into damping since the last reset: the fault,
+    /// the joint or sensor, the value and the limit ([`Trip::NONE`] while none
+    /// has, and after a stop request, which is no fault).
+    pub fn trip(&self) -> Trip {
+        self.trip
     }
 
     /// Ticks run so far.
@@ -264,9 +315,20 @@ impl Controller {
         self.status.overruns = overruns;
     }
 
-    /// Forces damping (shutdown, or a fault found outside the tick).
+    /// Forces damping (shutdown with no bits, or a fault found outside the
+    /// tick: the lowest bit becomes the trip, with nothing measured).
     pub fn enter_damping(&mut self, fault_bits: u32) {
+        let lowest = fault_bits & fault_bits.wrapping_neg();
+        self.damp(fault_bits, Trip::bare(lowest));
+    }
+
+    /// Damping for `fault_bits`; `trip` says what tripped, kept if it is the
+    /// first since the last reset.
+    fn damp(&mut self, fault_bits: u32, trip: Trip) {
         self.faults |= fault_bits;
+        if self.mode != RuntimeMode::Damping && !self.trip.is_some() && trip.is_some() {
+            self.trip = trip;
+        }
         self.mode = RuntimeMode::Damping;
     }
 
@@ -278,12 +340,15 @@ impl Controller {
         self.operator(inputs.operator);
         self.ingest(inputs);
         if self.mode != RuntimeMode::Damping {
-            let mut found = self.check_inputs();
+            let (mut found, mut trip) = self.check_inputs();
             if inputs.many_sources != 0 {
                 found |= fault::SECOND_SOURCE;
+                if !trip.is_some() {
+                    trip = Trip::of(fault::SECOND_SOURCE, inputs.many_sources, 0.0, 0.0);
+                }
             }
             if found != 0 {
-                self.enter_damping(found);
+                self.damp(found, trip);
             }
         }
         self.advance();
@@ -343,6 +408,7 @@ impl Controller {
             Some(OperatorAction::Stop) => self.enter_damping(fault::ESTOP),
             Some(OperatorAction::Reset) if self.mode == RuntimeMode::Damping => {
                 self.faults = 0;
+                self.trip = Trip::NONE;
                 self.auto_started = false;
                 self.low_last = None;
                 self.mode = RuntimeMode::WaitingForState;
@@ -352,59 +418,115 @@ impl Controller {
         }
     }
 
-    /// Fault bits for the current inputs (0 if all is well).
-    fn check_inputs(&self) -> u32 {
+    /// Fault bits for the current inputs (0 if all is well), and what tripped
+    /// the first of them in the order checked.
+    fn check_inputs(&self) -> (u32, Trip) {
         let mut f = 0;
-        let Some(low_tick) = self.low_tick else {
-            return 0; // nothing to check until the first state arrives
+        let mut trip = Trip::NONE;
+        let mut found = |f: &mut u32, t: Trip| {
+            *f |= t.fault;
+            if !trip.is_some() {
+                trip = t;
+            }
         };
-        if self.tick - low_tick > self.cfg.low_state_stale_ticks {
-            f |= fault::STALE_LOW_STATE;
+        let Some(low_tick) = self.low_tick else {
+            return (0, trip); // nothing to check until the first state arrives
+        };
+        let ms = |ticks: u64| (ticks * self.cfg.tick_period_ns) as f32 * 1e-6;
+        let since = self.tick - low_tick;
+        if since > self.cfg.low_state_stale_ticks {
+            let watchdog = ms(self.cfg.low_state_stale_ticks);
+            found(
+                &mut f,
+                Trip::of(
+                    fault::STALE_LOW_STATE,
+                    fault::SUBJECT_NONE,
+                    ms(since),
+                    watchdog,
+                ),
+            );
         }
         let s = &self.low;
-        let finite = s
-            .joint_pos
-            .iter()
-            .chain(&s.joint_vel)
-            .chain(&s.imu_quat)
-            .chain(&s.imu_ang_vel)
-            .all(|v| v.is_finite());
-        if !finite {
-            return f | fault::NON_FINITE;
+        let joint_values = s.joint_pos.iter().chain(&s.joint_vel).enumerate();
+        let non_finite = joint_values
+            .map(|(k, v)| ((k % NUM_JOINTS) as u32, *v))
+            .chain(s.imu_quat.iter().map(|v| (fault::SUBJECT_IMU_QUAT, *v)))
+            .chain(
+                s.imu_ang_vel
+                    .iter()
+                    .map(|v| (fault::SUBJECT_IMU_ANG_VEL, *v)),
+            )
+            .find(|(_, v)| !v.is_finite());
+        if let Some((subject, v)) = non_finite {
+            found(&mut f, Trip::of(fault::NON_FINITE, subject, v, 0.0));
+            return (f, trip);
         }
         for (i, spec) in self.cfg.table.iter().enumerate() {
             let q = s.joint_pos[i];
-            if q < spec.lower - JOINT_RANGE_MARGIN || q > spec.upper + JOINT_RANGE_MARGIN {
-                f |= fault::OUT_OF_RANGE;
+            let (lower, upper) = (
+                spec.lower - JOINT_RANGE_MARGIN,
+                spec.upper + JOINT_RANGE_MARGIN,
+            );
+            if q < lower || q > upper {
+                let bound = if q < lower { lower } else { upper };
+                found(&mut f, Trip::of(fault::OUT_OF_RANGE, i as u32, q, bound));
             }
-            if s.joint_vel[i].abs() > self.cfg.max_joint_velocity {
-                f |= fault::JOINT_VELOCITY;
+            let dq = s.joint_vel[i];
+            if dq.abs() > self.cfg.max_joint_velocity {
+                let limit = self.cfg.max_joint_velocity;
+                found(&mut f, Trip::of(fault::JOINT_VELOCITY, i as u32, dq, limit));
             }
         }
         let [w, x, y, z] = s.imu_quat;
         let norm2 = w * w + x * x + y * y + z * z;
         if (norm2 - 1.0).abs() > 2.0 * QUAT_NORM_TOLERANCE {
-            f |= fault::OUT_OF_RANGE;
+            let t = Trip::of(
+                fault::OUT_OF_RANGE,
+                fault::SUBJECT_IMU_QUAT,
+                norm2 - 1.0,
+                2.0 * QUAT_NORM_TOLERANCE,
+            );
+            found(&mut f, t);
         } else {
             // Tilt: the angle between body z and world z is acos(−g_z).
             let g = Quat::from_wxyz(s.imu_quat).projected_gravity();
             if -g[2] < self.cfg.max_tilt_rad.cos() {
-                f |= fault::BAD_ORIENTATION;
+                let tilt = (-g[2]).clamp(-1.0, 1.0).acos();
+                let t = Trip::of(
+                    fault::BAD_ORIENTATION,
+                    fault::SUBJECT_IMU_QUAT,
+                    tilt,
+                    self.cfg.max_tilt_rad,
+                );
+                found(&mut f, t);
             }
         }
         let [gx, gy, gz] = s.imu_ang_vel;
-        if gx * gx + gy * gy + gz * gz > self.cfg.max_base_ang_vel * self.cfg.max_base_ang_vel {
-            f |= fault::BASE_ANG_VEL;
+        let w2 = gx * gx + gy * gy + gz * gz;
+        if w2 > self.cfg.max_base_ang_vel * self.cfg.max_base_ang_vel {
+            let t = Trip::of(
+                fault::BASE_ANG_VEL,
+                fault::SUBJECT_IMU_ANG_VEL,
+                w2.sqrt(),
+                self.cfg.max_base_ang_vel,
+            );
+            found(&mut f, t);
         }
         if self.mode == RuntimeMode::Running {
-            let stale = self
-                .ball_tick
-                .is_none_or(|t| self.tick - t > self.cfg.ball_state_stale_ticks);
-            if stale {
-                f |= fault::STALE_BALL_STATE;
+            let last = self.ball_tick.unwrap_or(self.run_start);
+            let since = self.tick - last;
+            if self.ball_tick.is_none() || since > self.cfg.ball_state_stale_ticks {
+                let limit = ms(self.cfg.ball_state_stale_ticks);
+                let t = Trip::of(
+                    fault::STALE_BALL_STATE,
+                    fault::SUBJECT_NONE,
+                    ms(since),
+                    limit,
+                );
+                found(&mut f, t);
             }
         }
-        f
+        (f, trip)
     }
 
     fn start_soft_start(&mut self) {
@@ -489,7 +611,8 @@ impl Controller {
         assemble(&input, &mut self.obs);
         self.policy.act(&self.obs, &mut self.action);
         if !self.action.iter().all(|a| a.is_finite()) {
-            self.enter_damping(fault::NON_FINITE);
+            let t = Trip::of(fault::NON_FINITE, fault::SUBJECT_POLICY, f32::NAN, 0.0);
+            self.damp(fault::NON_FINITE, t);
             return;
         }
         let origin = match self.policy.action_origin() {
@@ -569,5 +692,6 @@ impl Controller {
         st.sequence = self.tick;
         st.timestamp_ns = now_ns;
         st.fault_flags = self.faults;
+        st.set_trip(self.trip);
     }
 }

@@ -410,17 +410,23 @@ impl Outputs for Outbox {
 }
 
 /// The operator's one-line live status: mode, tick, overruns, the worst tick's
-/// work and the faults in words (`bk_shared::ipc::fault`).
+/// work, the faults in words (`bk_shared::ipc::fault`) and, once damped by a
+/// fault, what tripped it: which joint or sensor, its value and the limit.
 pub fn status_line(status: &RuntimeStatus) -> String {
     let mode = bk_shared::ipc::RuntimeMode::from_code(status.mode)
         .map_or_else(|| format!("mode {}", status.mode), |m| format!("{m:?}"));
-    format!(
+    let mut line = format!(
         "bk-runtime: {mode:<16} tick {:>8}  overruns {}  worst tick {:.0} µs  faults {}",
         status.sequence,
         status.overruns,
         status.max_tick_ns as f64 / 1e3,
         bk_shared::ipc::fault::Words::names(status.fault_flags)
-    )
+    );
+    let trip = status.trip();
+    if trip.is_some() {
+        line += &format!("  damped by {trip}");
+    }
+    line
 }
 
 /// Live status on a terminal: [`status_line`] redrawn in place at most every
@@ -469,7 +475,8 @@ fn log_mode_change(last: &mut Option<(u32, u32)>, status: &RuntimeStatus) {
     let now = (status.mode, status.fault_flags);
     if *last != Some(now) {
         let mode = bk_shared::ipc::RuntimeMode::from_code(status.mode);
-        tracing::info!(tick = status.sequence, mode = ?mode, faults = format!("{:#x}", status.fault_flags), "runtime mode");
+        let trip = status.trip();
+        tracing::info!(tick = status.sequence, mode = ?mode, faults = format!("{:#x}", status.fault_flags), damped_by = %trip, "runtime mode");
         *last = Some(now);
     }
 }
@@ -592,8 +599,22 @@ mod tests {
         assert!(line.contains("worst tick 180 µs"), "{line}");
         assert!(
             line.ends_with("faults JOINT_VELOCITY, BASE_ANG_VEL"),
+            "no trip, no words for it: {line}"
+        );
+        s.set_trip(bk_shared::ipc::fault::Trip::of(
+            bk_shared::ipc::fault::JOINT_VELOCITY,
+            3,
+            21.5,
+            20.0,
+        ));
+        let line = status_line(&s);
+        assert!(
+            line.ends_with(
+                "faults JOINT_VELOCITY, BASE_ANG_VEL  damped by JOINT_VELOCITY: left_knee_joint at 21.50 rad/s, limit ±20.00 rad/s"
+            ),
             "{line}"
         );
+        s.set_trip(bk_shared::ipc::fault::Trip::NONE);
         s.fault_flags = 0;
         s.mode = 99;
         let line = status_line(&s);

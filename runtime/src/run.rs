@@ -228,6 +228,8 @@ pub struct RunReport {
     pub final_mode: RuntimeMode,
     /// Fault bits at the end.
     pub faults: u32,
+    /// What put the controller into damping, if a fault did.
+    pub trip: bk_shared::ipc::fault::Trip,
     /// Low states the controller refused, by reason.
     pub rejected: crate::controller::RejectedStates,
 }
@@ -301,6 +303,7 @@ pub fn run_loop(
     report.overruns = schedule.overruns();
     report.final_mode = controller.mode();
     report.faults = controller.faults();
+    report.trip = controller.trip();
     report.rejected = controller.rejected_states();
 }
 
@@ -314,6 +317,7 @@ impl RunReport {
             tick_work: LatencyHistogram::default(),
             final_mode: RuntimeMode::Init,
             faults: 0,
+            trip: bk_shared::ipc::fault::Trip::NONE,
             rejected: crate::controller::RejectedStates::default(),
         }
     }

@@ -6,7 +6,7 @@ use bk_runtime::policy::synthetic_policy_bytes;
 use bk_runtime::{Controller, ControllerConfig, FrozenPolicy, TickInputs};
 use bk_shared::action::{ACTION_DIM, ActionOrigin};
 use bk_shared::ipc::{
-    BallState, CommandMode, JointCommand, LowState, OperatorAction, RuntimeMode, fault,
+    BallState, CommandMode, JointCommand, LowState, OperatorAction, RuntimeMode, fault, fault::Trip,
 };
 use bk_shared::joints::{DEFAULT_POSE, JOINTS, NUM_JOINTS};
 use bk_shared::observation::{OBS_DIM, ObservationInput, REF_JOINT_POS, REF_PHASE, assemble};
@@ -231,6 +231,13 @@ fn stale_low_state_faults_into_damping() {
     let (cmd, st) = c.tick(&TickInputs::default());
     assert_eq!(st.mode, RuntimeMode::Damping as u32);
     assert_ne!(st.fault_flags & fault::STALE_LOW_STATE, 0);
+    let (trip, watchdog) = (st.trip(), config(true).low_state_stale_ticks);
+    assert_eq!(trip.fault, fault::STALE_LOW_STATE);
+    assert!(
+        (trip.limit - 5.0 * watchdog as f32).abs() < 1e-3,
+        "{trip:?}"
+    );
+    assert!(trip.value > trip.limit, "{trip:?}");
     assert_eq!(cmd.mode, CommandMode::Damping as u32);
     assert!(cmd.kp.iter().all(|v| *v == 0.0) && cmd.kd.iter().all(|v| *v == 8.0));
     assert_sane(cmd);
@@ -352,6 +359,7 @@ fn a_second_source_on_an_input_service_damps() {
         assert_sane(cmd);
         assert_eq!(st.mode, RuntimeMode::Damping as u32);
         assert_eq!(st.fault_flags, fault::SECOND_SOURCE);
+        assert_eq!(st.trip(), Trip::of(fault::SECOND_SOURCE, bit, 0.0, 0.0));
         // One source again: still damping until a reset.
         let (_, st) = c.tick(&inputs(k + 2));
         assert_eq!(st.mode, RuntimeMode::Damping as u32);
@@ -375,18 +383,68 @@ fn stale_ball_while_running_faults() {
     }
     assert_eq!(mode, RuntimeMode::Damping);
     assert_ne!(c.faults() & fault::STALE_BALL_STATE, 0);
+    // The ball was last seen `limit + 1` ticks of 5 ms ago.
+    let t = c.trip();
+    assert_eq!(t.fault, fault::STALE_BALL_STATE);
+    assert!((t.value - 5.0 * (limit + 1) as f32).abs() < 1e-3, "{t:?}");
+    assert!((t.limit - 5.0 * limit as f32).abs() < 1e-3, "{t:?}");
 }
 
 #[test]
-fn non_finite_and_implausible_sensors_fault() {
-    let cases: [(fn(&mut LowState), u32); 5] = [
-        (|s| s.joint_vel[4] = f32::NAN, fault::NON_FINITE),
-        (|s| s.imu_quat[0] = f32::INFINITY, fault::NON_FINITE),
-        (|s| s.joint_pos[3] = 4.0, fault::OUT_OF_RANGE),
-        (|s| s.joint_vel[0] = 45.0, fault::JOINT_VELOCITY),
-        (|s| s.imu_ang_vel = [0.0, 0.0, 9.0], fault::BASE_ANG_VEL),
+fn non_finite_and_implausible_sensors_fault_and_say_which_joint_and_limit() {
+    let cfg = config(true);
+    let (max_dq, max_w) = (cfg.max_joint_velocity, cfg.max_base_ang_vel);
+    // left_knee_joint's upper limit plus the plausibility margin.
+    let knee_bound = JOINTS[3].upper + bk_runtime::controller::JOINT_RANGE_MARGIN;
+    let tol = 2.0 * bk_runtime::controller::QUAT_NORM_TOLERANCE;
+    let cases: [(fn(&mut LowState), u32, Trip); 7] = [
+        (
+            |s| s.joint_vel[4] = f32::NAN,
+            fault::NON_FINITE,
+            Trip::of(fault::NON_FINITE, 4, f32::NAN, 0.0),
+        ),
+        (
+            |s| s.imu_quat[0] = f32::INFINITY,
+            fault::NON_FINITE,
+            Trip::of(
+                fault::NON_FINITE,
+                fault::SUBJECT_IMU_QUAT,
+                f32::INFINITY,
+                0.0,
+            ),
+        ),
+        (
+            |s| s.joint_pos[3] = 4.0,
+            fault::OUT_OF_RANGE,
+            Trip::of(fault::OUT_OF_RANGE, 3, 4.0, knee_bound),
+        ),
+        (
+            |s| s.imu_quat = [1.5, 0.0, 0.0, 0.0],
+            fault::OUT_OF_RANGE,
+            Trip::of(fault::OUT_OF_RANGE, fault::SUBJECT_IMU_QUAT, 1.25, tol),
+        ),
+        (
+            |s| s.joint_vel[0] = 45.0,
+            fault::JOINT_VELOCITY,
+            Trip::of(fault::JOINT_VELOCITY, 0, 45.0, max_dq),
+        ),
+        (
+            // The first one checked is the one named; both are flagged.
+            |s| {
+                s.joint_vel[10] = -40.0;
+                s.joint_vel[2] = 41.0;
+            },
+            fault::JOINT_VELOCITY,
+            Trip::of(fault::JOINT_VELOCITY, 2, 41.0, max_dq),
+        ),
+        (
+            // 3-4-12: |ω| = 13 rad/s.
+            |s| s.imu_ang_vel = [3.0, 4.0, 12.0],
+            fault::BASE_ANG_VEL,
+            Trip::of(fault::BASE_ANG_VEL, fault::SUBJECT_IMU_ANG_VEL, 13.0, max_w),
+        ),
     ];
-    for (edit, bit) in cases {
+    for (edit, bit, trip) in cases {
         let mut c = controller(true, 200);
         let k = run_until_running(&mut c);
         let mut s = standing(k + 1);
@@ -403,7 +461,19 @@ fn non_finite_and_implausible_sensors_fault() {
             "bit {bit:#x}: flags {:#x}",
             st.fault_flags
         );
+        let got = st.trip();
+        assert_eq!(
+            (got.fault, got.subject),
+            (trip.fault, trip.subject),
+            "{got}"
+        );
+        let same = |a: f32, b: f32| a.to_bits() == b.to_bits() || (a - b).abs() < 1e-5;
+        assert!(
+            same(got.value, trip.value) && same(got.limit, trip.limit),
+            "{got:?} vs {trip:?}"
+        );
         assert_sane(cmd);
+        assert_eq!(got.to_string(), c.trip().to_string());
     }
 }
 
@@ -428,6 +498,14 @@ fn a_fall_is_detected_from_projected_gravity() {
     });
     assert_eq!(c.mode(), RuntimeMode::Damping);
     assert_ne!(c.faults() & fault::BAD_ORIENTATION, 0);
+    let t = c.trip();
+    assert_eq!(t.fault, fault::BAD_ORIENTATION);
+    assert!((t.value - 1.1).abs() < 1e-4, "{t:?}");
+    assert!((t.limit - c.config().max_tilt_rad).abs() < 1e-6);
+    assert_eq!(
+        t.to_string(),
+        "BAD_ORIENTATION: base tilted 63.0°, limit 57.3°"
+    );
 }
 
 #[test]
@@ -439,6 +517,15 @@ fn estop_damps_until_an_explicit_reset() {
     let (_, st) = c.tick(&i);
     assert_eq!(st.mode, RuntimeMode::Damping as u32);
     assert_ne!(st.fault_flags & fault::ESTOP, 0);
+    assert_eq!(st.trip(), Trip::bare(fault::ESTOP));
+    // A later fault does not replace what damped.
+    let mut fast = standing(k + 2);
+    fast.joint_vel[5] = 99.0;
+    c.tick(&TickInputs {
+        low_state: Some(fast),
+        ..inputs(k + 2)
+    });
+    assert_eq!(c.trip(), Trip::bare(fault::ESTOP));
     // Start does nothing in damping; good data does nothing.
     let mut i = inputs(k + 2);
     i.operator = Some(OperatorAction::Start);
@@ -453,6 +540,7 @@ fn estop_damps_until_an_explicit_reset() {
     let (_, st) = c.tick(&i);
     assert_eq!(st.mode, RuntimeMode::SoftStart as u32);
     assert_eq!(st.fault_flags, 0);
+    assert_eq!(st.trip(), Trip::NONE, "a reset clears the trip");
 }
 
 #[test]

@@ -426,6 +426,141 @@ pub mod fault {
         }
     }
 
+    /// [`Trip::subject`] when the fault concerns no joint and no sensor.
+    pub const SUBJECT_NONE: u32 = u32::MAX;
+    /// [`Trip::subject`]: the IMU's orientation quaternion.
+    pub const SUBJECT_IMU_QUAT: u32 = 0x100;
+    /// [`Trip::subject`]: the IMU's angular velocity.
+    pub const SUBJECT_IMU_ANG_VEL: u32 = 0x101;
+    /// [`Trip::subject`]: the policy's output.
+    pub const SUBJECT_POLICY: u32 = 0x102;
+
+    /// What tripped a fault: which fault, what it concerns, the value measured
+    /// and the limit it crossed. Units, by fault: stale states in ms since the
+    /// last fresh one (limit: the watchdog), tilt in rad, joint and base speeds
+    /// in rad/s, joint positions in rad (limit: the bound crossed, margin
+    /// included), the quaternion as |q|² − 1 (limit: the tolerance), an
+    /// overrun's tick work in µs (limit: the period). `subject` is a joint
+    /// index (`crate::joints::JOINTS`), one of the `SUBJECT_*` codes, or, for
+    /// [`SECOND_SOURCE`], the `tick_flags::MANY_*` bits. Its `Display` says it
+    /// in words without allocating.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Trip {
+        /// One fault bit; 0 for none.
+        pub fault: u32,
+        /// What the fault concerns (see the type's docs).
+        pub subject: u32,
+        /// The value measured.
+        pub value: f32,
+        /// The limit it crossed.
+        pub limit: f32,
+    }
+
+    impl Trip {
+        /// No fault.
+        pub const NONE: Trip = Trip::of(0, SUBJECT_NONE, 0.0, 0.0);
+
+        /// A trip of `fault` about `subject`.
+        pub const fn of(fault: u32, subject: u32, value: f32, limit: f32) -> Trip {
+            Trip {
+                fault,
+                subject,
+                value,
+                limit,
+            }
+        }
+
+        /// A trip with nothing measured (an operator stop).
+        pub const fn bare(fault: u32) -> Trip {
+            Trip::of(fault, SUBJECT_NONE, 0.0, 0.0)
+        }
+
+        /// Whether a fault tripped.
+        pub const fn is_some(&self) -> bool {
+            self.fault != 0
+        }
+
+        fn joint_name(&self) -> Option<&'static str> {
+            crate::joints::JOINTS
+                .get(self.subject as usize)
+                .map(|j| j.name)
+        }
+    }
+
+    impl core::fmt::Display for Trip {
+        fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+            let Some((name, what)) = set(self.fault).next() else {
+                return f.write_str("none");
+            };
+            write!(f, "{name}: ")?;
+            let (v, lim) = (self.value, self.limit);
+            match (self.fault, self.joint_name()) {
+                (STALE_LOW_STATE, _) => {
+                    write!(f, "no fresh low state for {v:.0} ms, watchdog {lim:.0} ms")
+                }
+                (STALE_BALL_STATE, _) => {
+                    write!(f, "no fresh ball state for {v:.0} ms, limit {lim:.0} ms")
+                }
+                (BAD_ORIENTATION, _) => write!(
+                    f,
+                    "base tilted {:.1}°, limit {:.1}°",
+                    v.to_degrees(),
+                    lim.to_degrees()
+                ),
+                (JOINT_VELOCITY, Some(j)) => {
+                    write!(f, "{j} at {v:.2} rad/s, limit ±{lim:.2} rad/s")
+                }
+                (BASE_ANG_VEL, _) => {
+                    write!(f, "base turning at {v:.2} rad/s, limit {lim:.2} rad/s")
+                }
+                (OUT_OF_RANGE, Some(j)) => {
+                    write!(
+                        f,
+                        "{j} at {v:.3} rad, past its plausible bound {lim:.3} rad"
+                    )
+                }
+                (OUT_OF_RANGE, None) if self.subject == SUBJECT_IMU_QUAT => write!(
+                    f,
+                    "IMU quaternion with |q|² − 1 = {v:.3}, tolerance ±{lim:.3}"
+                ),
+                (NON_FINITE, Some(j)) => write!(f, "{j} reads {v}"),
+                (NON_FINITE, None) if self.subject == SUBJECT_IMU_QUAT => {
+                    write!(f, "IMU orientation reads {v}")
+                }
+                (NON_FINITE, None) if self.subject == SUBJECT_IMU_ANG_VEL => {
+                    write!(f, "IMU angular velocity reads {v}")
+                }
+                (NON_FINITE, None) if self.subject == SUBJECT_POLICY => {
+                    f.write_str("the policy's output is not finite")
+                }
+                (OVERRUN, _) => write!(f, "tick work {v:.0} µs, period {lim:.0} µs"),
+                (SECOND_SOURCE, _) => {
+                    f.write_str("more than one publisher on")?;
+                    let services = [
+                        (super::tick_flags::MANY_LOW_STATE_SOURCES, " low state"),
+                        (super::tick_flags::MANY_BALL_STATE_SOURCES, " ball state"),
+                        (super::tick_flags::MANY_OPERATOR_SOURCES, " operator"),
+                    ];
+                    let mut first = true;
+                    for (bit, service) in services {
+                        if self.subject & bit != 0 {
+                            if !first {
+                                f.write_str(",")?;
+                            }
+                            first = false;
+                            f.write_str(service)?;
+                        }
+                    }
+                    if first {
+                        f.write_str(" an input")?;
+                    }
+                    Ok(())
+                }
+                _ => f.write_str(what),
+            }
+        }
+    }
+
     impl core::fmt::Display for Words {
         fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
             let mut any = false;
@@ -453,7 +588,7 @@ pub mod fault {
 #[cfg_attr(
     feature = "iceoryx2",
     derive(ZeroCopySend),
-    type_name("bk.RuntimeStatus.v1")
+    type_name("bk.RuntimeStatus.v2")
 )]
 #[repr(C)]
 pub struct RuntimeStatus {
@@ -478,6 +613,16 @@ pub struct RuntimeStatus {
     /// a timestamp that runs backwards or leaps ahead of the ticks between.
     /// Refused states do not refresh the low-state watchdog.
     pub rejected_low_states: u32,
+    /// The fault that put the runtime into damping since the last reset (one
+    /// [`fault`] bit, 0 for none): with the three fields after it, a
+    /// [`fault::Trip`] ([`RuntimeStatus::trip`]).
+    pub trip_fault: u32,
+    /// [`fault::Trip::subject`] of the fault that damped.
+    pub trip_subject: u32,
+    /// [`fault::Trip::value`] of the fault that damped.
+    pub trip_value: f32,
+    /// [`fault::Trip::limit`] of the fault that damped.
+    pub trip_limit: f32,
 }
 
 /// Bits of [`TickRecord::flags`].
@@ -584,9 +729,12 @@ pub struct SimTruth {
 
 macro_rules! message {
     ($t:ty, $name:literal, $size:expr, $fields:expr) => {
+        message!($t, $name, 1, $size, $fields);
+    };
+    ($t:ty, $name:literal, $version:literal, $size:expr, $fields:expr) => {
         impl Message for $t {
             const TYPE_NAME: &'static str = $name;
-            const VERSION: u32 = 1;
+            const VERSION: u32 = $version;
             fn version(&self) -> u32 {
                 self.version
             }
@@ -613,9 +761,10 @@ message!(
 );
 message!(
     RuntimeStatus,
-    "bk.RuntimeStatus.v1",
-    48,
-    4 + 4 + 8 + 8 + 4 + 4 + 8 + 4 + 4
+    "bk.RuntimeStatus.v2",
+    2,
+    64,
+    4 + 4 + 8 + 8 + 4 + 4 + 8 + 4 + 4 + 4 + 4 + 4 + 4
 );
 message!(OperatorCommand, "bk.OperatorCommand.v1", 24, 4 + 4 + 8 + 8);
 message!(
@@ -686,7 +835,7 @@ impl RuntimeStatus {
     /// An `Init` status with the version set.
     pub const fn new() -> RuntimeStatus {
         RuntimeStatus {
-            version: 1,
+            version: 2,
             mode: RuntimeMode::Init as u32,
             sequence: 0,
             timestamp_ns: 0,
@@ -695,7 +844,59 @@ impl RuntimeStatus {
             overruns: 0,
             fault_flags: 0,
             rejected_low_states: 0,
+            trip_fault: 0,
+            trip_subject: fault::SUBJECT_NONE,
+            trip_value: 0.0,
+            trip_limit: 0.0,
         }
+    }
+
+    /// What put the runtime into damping ([`fault::Trip::NONE`] if nothing has).
+    pub const fn trip(&self) -> fault::Trip {
+        fault::Trip::of(
+            self.trip_fault,
+            self.trip_subject,
+            self.trip_value,
+            self.trip_limit,
+        )
+    }
+
+    /// Sets the fields of [`RuntimeStatus::trip`].
+    pub fn set_trip(&mut self, trip: fault::Trip) {
+        self.trip_fault = trip.fault;
+        self.trip_subject = trip.subject;
+        self.trip_value = trip.value;
+        self.trip_limit = trip.limit;
+    }
+
+    /// The size of a version-1 status (before the trip fields).
+    pub const V1_SIZE: usize = 48;
+
+    /// Reads a version-1 status (`bk.RuntimeStatus.v1`, recordings made before
+    /// the trip fields): its fields, and no trip.
+    pub fn from_v1_bytes(bytes: &[u8]) -> Result<RuntimeStatus, DecodeError> {
+        const V1: &str = "bk.RuntimeStatus.v1";
+        if bytes.len() != Self::V1_SIZE {
+            return Err(DecodeError::Size {
+                type_name: V1,
+                found: bytes.len(),
+                expected: Self::V1_SIZE,
+            });
+        }
+        let found = u32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]);
+        if found != 1 {
+            return Err(DecodeError::Version {
+                type_name: V1,
+                found,
+                expected: 1,
+            });
+        }
+        let mut full = [0u8; size_of::<RuntimeStatus>()];
+        full[..Self::V1_SIZE].copy_from_slice(bytes);
+        full[..4].copy_from_slice(&Self::VERSION.to_le_bytes());
+        let mut s = RuntimeStatus::from_bytes(&full)?;
+        s.set_trip(fault::Trip::NONE);
+        Ok(s)
     }
 }
 
@@ -788,26 +989,123 @@ mod tests {
     }
 
     #[test]
+    fn a_trip_says_what_tripped_which_joint_and_which_limit() {
+        extern crate std;
+        use fault::*;
+        use std::string::ToString;
+        let words = |t: Trip| t.to_string();
+        assert_eq!(
+            words(Trip::of(JOINT_VELOCITY, 9, -25.3, 20.0)),
+            "JOINT_VELOCITY: right_knee_joint at -25.30 rad/s, limit ±20.00 rad/s"
+        );
+        // left_knee_joint's upper limit 2.8798 + the 0.2 margin.
+        assert_eq!(
+            words(Trip::of(OUT_OF_RANGE, 3, 3.2, 3.0798)),
+            "OUT_OF_RANGE: left_knee_joint at 3.200 rad, past its plausible bound 3.080 rad"
+        );
+        assert_eq!(
+            words(Trip::of(OUT_OF_RANGE, SUBJECT_IMU_QUAT, 0.44, 0.2)),
+            "OUT_OF_RANGE: IMU quaternion with |q|² − 1 = 0.440, tolerance ±0.200"
+        );
+        // 0.6 rad = 34.38°, 0.7 rad = 40.11°.
+        assert_eq!(
+            words(Trip::of(BAD_ORIENTATION, SUBJECT_NONE, 0.7, 0.6)),
+            "BAD_ORIENTATION: base tilted 40.1°, limit 34.4°"
+        );
+        assert_eq!(
+            words(Trip::of(BASE_ANG_VEL, SUBJECT_IMU_ANG_VEL, 7.25, 6.0)),
+            "BASE_ANG_VEL: base turning at 7.25 rad/s, limit 6.00 rad/s"
+        );
+        assert_eq!(
+            words(Trip::of(STALE_LOW_STATE, SUBJECT_NONE, 55.0, 50.0)),
+            "STALE_LOW_STATE: no fresh low state for 55 ms, watchdog 50 ms"
+        );
+        assert_eq!(
+            words(Trip::of(NON_FINITE, 0, f32::NAN, 0.0)),
+            "NON_FINITE: left_hip_pitch_joint reads NaN"
+        );
+        assert_eq!(
+            words(Trip::of(NON_FINITE, SUBJECT_POLICY, f32::NAN, 0.0)),
+            "NON_FINITE: the policy's output is not finite"
+        );
+        let many = tick_flags::MANY_BALL_STATE_SOURCES | tick_flags::MANY_OPERATOR_SOURCES;
+        assert_eq!(
+            words(Trip::of(SECOND_SOURCE, many, 0.0, 0.0)),
+            "SECOND_SOURCE: more than one publisher on ball state, operator"
+        );
+        assert_eq!(words(Trip::bare(ESTOP)), "ESTOP: an operator stop");
+        assert_eq!(words(Trip::NONE), "none");
+        // A joint fault whose subject is no joint falls back to the meaning.
+        assert_eq!(
+            words(Trip::of(JOINT_VELOCITY, 99, 1.0, 1.0)),
+            "JOINT_VELOCITY: a joint moved faster than its safety limit"
+        );
+    }
+
+    #[test]
+    fn a_version_1_status_reads_with_no_trip() {
+        let mut v2 = RuntimeStatus::new();
+        v2.mode = RuntimeMode::Damping as u32;
+        v2.sequence = 77;
+        v2.fault_flags = fault::ESTOP;
+        v2.rejected_low_states = 3;
+        v2.set_trip(fault::Trip::bare(fault::ESTOP));
+        let mut v1 = [0u8; RuntimeStatus::V1_SIZE];
+        v1.copy_from_slice(&v2.as_bytes()[..RuntimeStatus::V1_SIZE]);
+        v1[..4].copy_from_slice(&1u32.to_le_bytes());
+        let read = RuntimeStatus::from_v1_bytes(&v1).unwrap();
+        assert_eq!(read.version, RuntimeStatus::VERSION);
+        assert_eq!((read.mode, read.sequence), (v2.mode, 77));
+        assert_eq!(
+            (read.fault_flags, read.rejected_low_states),
+            (fault::ESTOP, 3)
+        );
+        assert_eq!(read.trip(), fault::Trip::NONE);
+        assert!(matches!(
+            RuntimeStatus::from_v1_bytes(&v1[..40]),
+            Err(DecodeError::Size { found: 40, .. })
+        ));
+        v1[0] = 2;
+        assert!(matches!(
+            RuntimeStatus::from_v1_bytes(&v1),
+            Err(DecodeError::Version { found: 2, .. })
+        ));
+        assert!(
+            RuntimeStatus::from_bytes(v2.as_bytes())
+                .unwrap()
+                .trip()
+                .is_some()
+        );
+    }
+
+    #[test]
     fn versions_and_names() {
         assert_eq!(LowState::new().version(), LowState::VERSION);
         assert_eq!(BallState::new().version(), BallState::VERSION);
         assert_eq!(JointCommand::new().version(), JointCommand::VERSION);
         assert_eq!(RuntimeStatus::new().version(), RuntimeStatus::VERSION);
+        extern crate std;
         let names = [
-            LowState::TYPE_NAME,
-            BallState::TYPE_NAME,
-            JointCommand::TYPE_NAME,
-            RuntimeStatus::TYPE_NAME,
-            OperatorCommand::TYPE_NAME,
-            TickRecord::TYPE_NAME,
-            SimTruth::TYPE_NAME,
+            (LowState::TYPE_NAME, LowState::VERSION),
+            (BallState::TYPE_NAME, BallState::VERSION),
+            (JointCommand::TYPE_NAME, JointCommand::VERSION),
+            (RuntimeStatus::TYPE_NAME, RuntimeStatus::VERSION),
+            (OperatorCommand::TYPE_NAME, OperatorCommand::VERSION),
+            (TickRecord::TYPE_NAME, TickRecord::VERSION),
+            (SimTruth::TYPE_NAME, SimTruth::VERSION),
         ];
-        for (i, a) in names.iter().enumerate() {
-            assert!(a.starts_with("bk.") && a.ends_with(".v1"));
-            for b in &names[i + 1..] {
+        for (i, (a, version)) in names.iter().enumerate() {
+            // The layout version is in the name: a reader never mistakes one
+            // layout for another.
+            assert!(
+                a.starts_with("bk.") && a.ends_with(&std::format!(".v{version}")),
+                "{a}"
+            );
+            for (b, _) in &names[i + 1..] {
                 assert_ne!(a, b);
             }
         }
+        assert_eq!(RuntimeStatus::VERSION, 2, "the trip fields");
     }
 
     #[test]

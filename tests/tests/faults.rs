@@ -468,6 +468,15 @@ fn a_simulator_killed_and_restarted_damps_the_runtime_which_runs_again_after_a_r
         "{:#x}",
         damped.fault_flags
     );
+    // The status says what tripped, in numbers and in words.
+    let trip = damped.trip();
+    assert_eq!(trip.fault, fault::STALE_LOW_STATE, "{trip}");
+    assert!(trip.value > trip.limit && trip.limit > 0.0, "{trip:?}");
+    let line = bk_runtime::ipc::status_line(&damped);
+    assert!(
+        line.contains("damped by STALE_LOW_STATE: no fresh low state for"),
+        "{line}"
+    );
     // The producer returns: its states are refused, the runtime stays damped.
     let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
     std::thread::sleep(Duration::from_millis(800));
@@ -484,6 +493,7 @@ fn a_simulator_killed_and_restarted_damps_the_runtime_which_runs_again_after_a_r
     let running = console.wait_for(RuntimeMode::Running, 30);
     // Nothing latched (an overrun on a busy host is counted, never damps).
     assert_eq!(running.fault_flags & !fault::OVERRUN, 0);
+    assert!(!running.trip().is_some(), "a reset clears the trip");
     std::thread::sleep(Duration::from_millis(300));
     signal(&runtime, "-INT");
     let (_, _, rt_err) = wait_output(runtime, "bk-runtime", Duration::from_secs(30));
@@ -514,6 +524,24 @@ fn a_simulator_killed_and_restarted_damps_the_runtime_which_runs_again_after_a_r
         .map(|x| x.sequence)
         .max()
         .unwrap();
+    // The recorded status carries the trip: the time since that last state.
+    let period_ms = 1e3
+        / bk_firmware_config::DeploymentConfig::load(&config)
+            .unwrap()
+            .rates
+            .pd_hz as f32;
+    let recorded = r
+        .status
+        .iter()
+        .find(|s| s.sequence == first_damping)
+        .unwrap()
+        .trip();
+    assert_eq!(recorded.fault, fault::STALE_LOW_STATE);
+    let expected_ms = (first_damping - last_state) as f32 * period_ms;
+    assert!(
+        (recorded.value - expected_ms).abs() < 1e-3,
+        "{recorded:?}, {expected_ms} ms"
+    );
     let reset = r
         .records
         .iter()
@@ -547,6 +575,35 @@ fn a_simulator_killed_and_restarted_damps_the_runtime_which_runs_again_after_a_r
     let (done, out, err) = replay(&[&mcap], &config);
     assert!(done && out.contains("(bit-exact)"), "{out}{err}");
     assert_eq!(identical(&out), r.commands.len() as u64, "{out}");
+    // The recording's event log (`foxglove.Log`, Foxglove's Log panel) says
+    // it in words: damped by the stale state at level ERROR, then running again.
+    let bytes = std::fs::read(&mcap).unwrap();
+    let events: Vec<serde_json::Value> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == bk_tools::channels::EVENTS_TOPIC)
+        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .collect();
+    let text = |e: &serde_json::Value| e["message"].as_str().unwrap().to_string();
+    let damped = events
+        .iter()
+        .position(|e| text(e).starts_with("Damping") && e["level"] == 4)
+        .unwrap_or_else(|| panic!("{events:?}"));
+    assert!(
+        text(&events[damped]).contains("damped by STALE_LOW_STATE: no fresh low state for"),
+        "{}",
+        text(&events[damped])
+    );
+    assert!(
+        events[damped..]
+            .iter()
+            .any(|e| text(e).starts_with("Running") && e["level"] != 4),
+        "{events:?}"
+    );
+    println!("events: {:?}", events.iter().map(text).collect::<Vec<_>>());
+    if let Some(v) = bk_tests::validate_mcap(&mcap) {
+        assert!(v.contains("/bk/events "), "{v}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

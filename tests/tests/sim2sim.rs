@@ -18,6 +18,12 @@ fn sane(r: &Sim2SimReport, ticks: u64) {
         "{r:?}"
     );
     assert_eq!(r.peak_joint_speed.len(), NUM_JOINTS);
+    // A fault is said in words: the one that damped is among the flags.
+    assert_eq!(r.faults != 0, r.damped_by.is_some(), "{r:?}");
+    if let Some(words) = &r.damped_by {
+        let named = bk_shared::ipc::fault::set(r.faults).any(|(n, _)| words.starts_with(n));
+        assert!(named && words.contains("limit"), "{words}");
+    }
     assert!(r.min_pelvis_height.is_finite() && r.tracking_rms.is_finite());
     // The kick reached the ball in both engines, with one foot or the other.
     assert!(r.first_foot == "right" || r.first_foot == "left", "{r:?}");

@@ -286,6 +286,54 @@ pub fn robot_scene_json(model: &bk_trainer::model::Model, ns: u64) -> Vec<u8> {
     serde_json::to_vec(&json!({"deletions": [], "entities": entities})).expect("serialises")
 }
 
+/// The runtime's mode changes and faults in words, as `foxglove.Log` (one
+/// message when the mode, the fault flags or what damped it change), for
+/// Foxglove's Log panel.
+pub const EVENTS_TOPIC: &str = "/bk/events";
+
+/// `foxglove.Log`.
+pub fn log_schema() -> Value {
+    json!({"title": "foxglove.Log", "type": "object", "properties": {
+        "timestamp": time_schema(), "level": {"type": "integer", "minimum": 0, "maximum": 5},
+        "message": {"type": "string"}, "name": {"type": "string"},
+        "file": {"type": "string"}, "line": {"type": "integer", "minimum": 0}},
+        "required": ["timestamp", "level", "message", "name", "file", "line"]})
+}
+
+/// What [`status_event_json`] compares: a new event when it changes.
+pub fn status_event_key(s: &RuntimeStatus) -> (u32, u32, u32, u32) {
+    (s.mode, s.fault_flags, s.trip_fault, s.trip_subject)
+}
+
+/// A status as a `foxglove.Log` message: the mode, the faults by name and,
+/// once a fault damped the runtime, what tripped it (joint or sensor, value,
+/// limit). Level ERROR when a fault damped, WARNING for a fault that did not
+/// (an overrun), INFO otherwise.
+pub fn status_event_json(s: &RuntimeStatus) -> Vec<u8> {
+    use bk_shared::ipc::fault::Words;
+    let mode = bk_shared::ipc::RuntimeMode::from_code(s.mode)
+        .map_or_else(|| format!("mode {}", s.mode), |m| format!("{m:?}"));
+    let trip = s.trip();
+    let mut message = format!(
+        "{mode} at tick {}; faults {}",
+        s.sequence,
+        Words::names(s.fault_flags)
+    );
+    if trip.is_some() {
+        message += &format!("; damped by {trip}");
+    }
+    let level = match (trip.is_some(), s.fault_flags != 0) {
+        (true, _) => 4,
+        (false, true) => 3,
+        (false, false) => 2,
+    };
+    serde_json::to_vec(&json!({
+        "timestamp": stamp(s.timestamp_ns), "level": level, "message": message,
+        "name": "bk-runtime", "file": "", "line": 0
+    }))
+    .expect("serialises")
+}
+
 fn time_schema() -> Value {
     json!({"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}})
 }

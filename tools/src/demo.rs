@@ -15,6 +15,7 @@ use crate::log::{self, Recording};
 use bk_firmware_config::G1_SIM_TOML;
 use bk_runtime::policy::synthetic_policy_bytes;
 use bk_shared::action::{ACTION_DIM, ActionOrigin};
+use bk_shared::ipc::fault::Trip;
 use bk_shared::ipc::{SimTruth, truth_flags};
 use bk_shared::joints::NUM_JOINTS;
 use bk_shared::observation::OBS_DIM;
@@ -99,6 +100,9 @@ pub struct DemoReport {
     pub replay: (u64, u64),
     /// Fault flags the runtime raised after it started running (0: none).
     pub faults: u32,
+    /// What damped the runtime after it started running: the fault, the joint
+    /// or sensor, the value and the limit ([`Trip::NONE`] if nothing did).
+    pub trip: Trip,
     /// The runtime's mode at the end.
     pub final_mode: String,
     /// Pelvis height (m) and tilt (rad) at the end, from the ground truth.
@@ -135,11 +139,15 @@ impl std::fmt::Display for DemoReport {
         if bk_shared::ipc::fault::set(self.faults).next().is_some() {
             write!(f, " ({})", bk_shared::ipc::fault::Words::names(self.faults))?;
         }
-        writeln!(
+        write!(
             f,
             " after it started running, {} at the end",
             self.final_mode
         )?;
+        if self.trip.is_some() {
+            write!(f, "; damped by {}", self.trip)?;
+        }
+        writeln!(f)?;
         writeln!(
             f,
             "robot: pelvis {:.3} m, tilt {:.3} rad at the end ({}), lowest {:.3} m",
@@ -403,6 +411,9 @@ pub fn figures(rec: &Recording, mcap: PathBuf, png: PathBuf) -> DemoReport {
     let faults = start.map_or(0, |i| {
         rec.status[i..].iter().fold(0, |a, s| a | s.fault_flags)
     });
+    let trip = start
+        .and_then(|i| rec.status[i..].iter().map(|s| s.trip()).find(Trip::is_some))
+        .unwrap_or(Trip::NONE);
     let final_mode = rec
         .status
         .last()
@@ -448,6 +459,7 @@ pub fn figures(rec: &Recording, mcap: PathBuf, png: PathBuf) -> DemoReport {
         distance_m,
         replay: (0, 0),
         faults,
+        trip,
         final_mode,
         final_pelvis,
         min_pelvis_height,

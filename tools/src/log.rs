@@ -169,6 +169,9 @@ pub fn replay(
     )?)
 }
 
+/// The status layout before its trip fields; still read.
+const RUNTIME_STATUS_V1: &str = "bk.RuntimeStatus.v1";
+
 fn decode<T: Message>(
     path: &Path,
     topic: &str,
@@ -680,6 +683,18 @@ fn read_file_bytes(
             continue;
         }
         let schema = &*m.schema;
+        if schema == RUNTIME_STATUS_V1 {
+            // Recorded before the trip fields: read with no trip.
+            let s = RuntimeStatus::from_v1_bytes(&m.data).map_err(|e| LogError::BadMessage {
+                path: path.to_path_buf(),
+                topic: topic.to_string(),
+                index,
+                log_time_ns: m.log_time,
+                reason: e.to_string(),
+            })?;
+            out.status.push(s);
+            continue;
+        }
         let Some(kind) = Kind::from_type_name(schema) else {
             return Err(LogError::UnknownSchema {
                 path: path.to_path_buf(),
@@ -875,6 +890,29 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, RecoverError> {
 mod tests {
     use super::*;
     use std::io::Cursor;
+
+    #[test]
+    fn a_recording_made_before_the_trip_fields_still_reads() {
+        // Recorded with bk.RuntimeStatus.v1 (48 bytes, no trip).
+        let old =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fuzz/corpus/recording/short.mcap");
+        let r = read(&[old]).unwrap();
+        assert!(!r.status.is_empty());
+        assert!(r.status.iter().all(|s| s.version == RuntimeStatus::VERSION
+            && s.trip() == bk_shared::ipc::fault::Trip::NONE));
+        assert!(r.status.windows(2).all(|w| w[1].sequence > w[0].sequence));
+        // A v1 status of the wrong size names the message.
+        let bad = file(
+            "v1-short.mcap",
+            &[(
+                "/bk/status/raw",
+                RUNTIME_STATUS_V1,
+                vec![vec![1, 0, 0, 0, 9]],
+            )],
+        );
+        let e = read(&[bad]).unwrap_err().to_string();
+        assert!(e.contains("/bk/status/raw") && e.contains("48"), "{e}");
+    }
 
     /// An MCAP file with raw channels `(topic, schema name, messages)`.
     fn file(name: &str, channels: &[(&str, &str, Vec<Vec<u8>>)]) -> PathBuf {

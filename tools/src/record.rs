@@ -145,6 +145,10 @@ pub struct McapFile {
     /// Frame-transform messages written (the primitives go with the first and
     /// every 200th, so that a player that seeks finds them).
     frames_written: u64,
+    /// The `foxglove.Log` channel of the runtime's events.
+    events: u16,
+    /// The last status event written ([`channels::status_event_key`]).
+    last_event: Option<(u32, u32, u32, u32)>,
     /// The robot whose frames it writes.
     model: bk_trainer::model::Model,
     sequence: u32,
@@ -240,6 +244,16 @@ impl McapFile {
                 .add_channel(scene, channels::BALL_SCENE_TOPIC, "json", &none)
                 .map_err(&e)?,
         );
+        let log = writer
+            .add_schema(
+                "foxglove.Log",
+                "jsonschema",
+                &serde_json::to_vec(&channels::log_schema()).expect("serialises"),
+            )
+            .map_err(&e)?;
+        let events = writer
+            .add_channel(log, channels::EVENTS_TOPIC, "json", &none)
+            .map_err(&e)?;
         let wall = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(0, |d| d.as_nanos() as u64);
@@ -260,6 +274,8 @@ impl McapFile {
             viz,
             frames,
             frames_written: 0,
+            events,
+            last_event: None,
             model: bk_trainer::model::Model::builtin_g1(),
             sequence: 0,
             bytes: 0,
@@ -315,6 +331,22 @@ impl McapFile {
         self.put(raw_id, &kind.raw_topic(), log_time_ns, publish, raw)?;
         if let Ok(json) = kind.to_json(raw) {
             self.put(json_id, &kind.json_topic(), log_time_ns, publish, &json)?;
+        }
+        if kind == Kind::RuntimeStatus
+            && let Ok(s) = RuntimeStatus::from_bytes(raw)
+        {
+            let key = channels::status_event_key(&s);
+            if self.last_event != Some(key) {
+                self.last_event = Some(key);
+                let event = channels::status_event_json(&s);
+                self.put(
+                    self.events,
+                    channels::EVENTS_TOPIC,
+                    log_time_ns,
+                    publish,
+                    &event,
+                )?;
+            }
         }
         Ok(())
     }

@@ -436,6 +436,9 @@ pub struct Sim2SimReport {
     pub faults: u32,
     /// Seconds after release of the first fault, if any.
     pub fault_after_s: Option<f64>,
+    /// What damped the runtime, in words (`bk_shared::ipc::fault::Trip`):
+    /// the fault, the joint or sensor, the value and the limit.
+    pub damped_by: Option<String>,
     /// Lowest pelvis height after release, m.
     pub min_pelvis_height: f64,
     /// Pelvis height and tilt (rad) at the end.
@@ -533,6 +536,7 @@ impl KickObserver {
                 running_ticks: 0,
                 faults: 0,
                 fault_after_s: None,
+                damped_by: None,
                 min_pelvis_height: f64::INFINITY,
                 final_pelvis: (0.0, 0.0),
                 standing: false,
@@ -787,7 +791,9 @@ pub fn run_traced(
             })?;
         }
     }
-    Ok(obs.finish(&plant.state(), ticks))
+    let mut report = obs.finish(&plant.state(), ticks);
+    report.damped_by = c.trip().is_some().then(|| c.trip().to_string());
+    Ok(report)
 }
 
 impl std::fmt::Display for Sim2SimReport {
@@ -807,6 +813,9 @@ impl std::fmt::Display for Sim2SimReport {
                 " (first {s:.3} s after release)"
             ))
         )?;
+        if let Some(words) = &self.damped_by {
+            writeln!(f, "  damped by {words}")?;
+        }
         writeln!(
             f,
             "  pelvis: lowest {:.3} m after release, final {:.3} m, tilt {:.3} rad: {}",

@@ -83,6 +83,13 @@ fn every_panel_is_configured_and_every_path_is_recorded() {
             "{t}"
         );
     }
+    // The Log panel shows the recorder's event log.
+    let log = config
+        .iter()
+        .find(|(k, _)| k.starts_with("RosOut!"))
+        .unwrap()
+        .1;
+    assert_eq!(log["topicToRender"], channels::EVENTS_TOPIC);
     let follow = three_d["followTf"].as_str().unwrap();
     let model = bk_trainer::model::Model::builtin_g1();
     assert!(model.bodies.iter().any(|b| b.name == follow), "{follow}");

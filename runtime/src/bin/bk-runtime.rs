@@ -43,22 +43,7 @@ fn main() -> Result<()> {
     bk_cli::quiet_user_errors();
     let cli = Cli::parse();
     if let Some(v) = &cli.explain_faults {
-        if v == "all" {
-            for (bit, name, what) in bk_shared::ipc::fault::ALL {
-                println!("{bit:#06x}  {name:<17} {what}");
-            }
-        } else {
-            let hex = v.trim_start_matches("0x").trim_start_matches("0X");
-            let flags = u32::from_str_radix(hex, if hex.len() < v.len() { 16 } else { 10 })
-                .with_context(|| {
-                    format!("--explain-faults {v:?}: expected a number such as 0x48 or 72")
-                })?;
-            println!(
-                "{flags:#x}: {}",
-                bk_shared::ipc::fault::Words::described(flags)
-            );
-        }
-        return Ok(());
+        return explain_faults(v, &cli.config);
     }
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::try_new(&cli.log).context("--log")?)
@@ -82,12 +67,17 @@ fn main() -> Result<()> {
     };
     let report = bk_runtime::run::run_live_with(prepared, stop, cli.max_ticks, clock)?;
     println!(
-        "stopped after {} ticks in {:?} ({} overruns; faults {:#x}: {}); wake latency {}; tick work {}; {} allocations in ticks; low states refused: {}",
+        "stopped after {} ticks in {:?} ({} overruns; faults {:#x}: {}{}); wake latency {}; tick work {}; {} allocations in ticks; low states refused: {}",
         report.ticks,
         report.final_mode,
         report.overruns,
         report.faults,
         bk_shared::ipc::fault::Words::described(report.faults),
+        if report.trip.is_some() {
+            format!("; damped by {}", report.trip)
+        } else {
+            String::new()
+        },
         report.wake_latency.summary(),
         report.tick_work.summary(),
         bk_runtime::alloc_watch::tick_allocations(),
@@ -103,5 +93,46 @@ fn main() -> Result<()> {
             )
         }
     );
+    Ok(())
+}
+
+/// `--explain-faults [FLAGS]`: every fault (or those set in FLAGS) in words,
+/// each with the limit the configuration sets for it, when there is one.
+fn explain_faults(v: &str, config: &std::path::Path) -> Result<()> {
+    use bk_shared::ipc::fault;
+    let flags = if v == "all" {
+        u32::MAX
+    } else {
+        let hex = v.trim_start_matches("0x").trim_start_matches("0X");
+        let flags = u32::from_str_radix(hex, if hex.len() < v.len() { 16 } else { 10 })
+            .with_context(|| {
+                format!("--explain-faults {v:?}: expected a number such as 0x48 or 72")
+            })?;
+        println!("{flags:#x}: {}", fault::Words::names(flags));
+        flags
+    };
+    // The limits come from the configuration when there is one (a missing
+    // default is no error: the meanings alone are still worth printing).
+    let cfg = if config.exists() {
+        Some(bk_firmware_config::DeploymentConfig::load(config)?)
+    } else {
+        println!(
+            "(no configuration at {}: limits not shown)",
+            config.display()
+        );
+        None
+    };
+    for (bit, name, what) in fault::ALL.into_iter().filter(|(b, _, _)| flags & b != 0) {
+        println!("{bit:#06x}  {name:<17} {what}");
+        if let Some(limit) = cfg
+            .as_ref()
+            .and_then(|c| bk_runtime::controller::configured_limit(c, bit))
+        {
+            println!("        limit: {limit}");
+        }
+    }
+    if cfg.is_some() {
+        println!("limits from {}", config.display());
+    }
     Ok(())
 }
