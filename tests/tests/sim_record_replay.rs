@@ -46,7 +46,7 @@ struct Run {
 
 /// Records a run of `ticks` control ticks of sim + runtime (+ recorder), in real
 /// time or in lock-step.
-fn run_stack(tag: &str, lockstep: bool, ticks: u64) -> Run {
+fn run_stack(tag: &str, lockstep: bool, ticks: u64, recorder_args: &[&str]) -> Run {
     let (dir, config) = bk_tests::sim_run_folder(&format!("e2e-{tag}"));
     let mcap_path = dir.join("run.mcap");
     let cfg = config.to_str().unwrap();
@@ -54,6 +54,7 @@ fn run_stack(tag: &str, lockstep: bool, ticks: u64) -> Run {
     // The recorder first, so the runtime's first tick is on file.
     let mut recorder = Command::new(bin("bk-record"))
         .args(["--config", cfg, "--output", mcap_path.to_str().unwrap()])
+        .args(recorder_args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -109,7 +110,12 @@ fn run_stack(tag: &str, lockstep: bool, ticks: u64) -> Run {
 
 #[test]
 fn sim_runtime_and_recorder_then_a_bit_exact_replay() {
-    let run = run_stack("rt", false, 1000);
+    // With the G1's meshes embedded (../shared has them; the product does not need them).
+    let meshes = bk_tests::shared_file("robots/g1/mjcf/meshes").filter(|d| d.is_dir());
+    let mesh_args = meshes
+        .as_ref()
+        .map_or(vec![], |d| vec!["--meshes", d.to_str().unwrap()]);
+    let run = run_stack("rt", false, 1000, &mesh_args);
     let (config, mcap_path) = (run.config.clone(), run.mcap.clone());
     let cfg = config.to_str().unwrap();
     let dir = run.dir.clone();
@@ -192,6 +198,55 @@ fn sim_runtime_and_recorder_then_a_bit_exact_replay() {
         .find(|c| c.topic == "/viz/robot")
         .expect("a /viz/robot channel");
     assert!(stats.channel_message_counts[&robot.id] >= 1);
+    // The meshes: one message, an entity per body on its /tf frame, every
+    // link's STL embedded byte for byte.
+    if let Some(dir) = &meshes {
+        let channel = summary
+            .channels
+            .values()
+            .find(|c| c.topic == bk_tools::meshes::ROBOT_MESHES_TOPIC)
+            .expect("a mesh channel");
+        assert_eq!(stats.channel_message_counts[&channel.id], 1);
+        let m = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| m.unwrap())
+            .find(|m| m.channel.topic == bk_tools::meshes::ROBOT_MESHES_TOPIC)
+            .unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+        let model = bk_trainer::model::Model::builtin_g1();
+        let entities = v["entities"].as_array().unwrap();
+        let mut models = 0;
+        use base64::Engine;
+        for e in entities {
+            let body = e["frame_id"].as_str().unwrap();
+            assert!(model.bodies.iter().any(|b| b.name == body), "{body}");
+            assert_eq!(e["frame_locked"], true);
+            models += e["models"].as_array().unwrap().len();
+        }
+        let stl_files = std::fs::read_dir(dir)
+            .unwrap()
+            .filter(|f| {
+                let name = f
+                    .as_ref()
+                    .unwrap()
+                    .file_name()
+                    .to_string_lossy()
+                    .into_owned();
+                model
+                    .frames
+                    .iter()
+                    .any(|fr| name == format!("{}.STL", fr.name))
+            })
+            .count();
+        assert_eq!(models, stl_files, "every link mesh in the folder");
+        let pelvis = entities.iter().find(|e| e["frame_id"] == "pelvis").unwrap();
+        let data = pelvis["models"][0]["data"].as_str().unwrap();
+        let decoded = base64::engine::general_purpose::STANDARD
+            .decode(data)
+            .unwrap();
+        assert_eq!(decoded, std::fs::read(dir.join("pelvis.STL")).unwrap());
+        println!("meshes: {} entities, {models} models", entities.len());
+    }
     // An independent reader (the reference `mcap` Python package) reads the
     // file and every JSON message validates against its channel's schema.
     if let Some(text) = bk_tests::validate_mcap(&mcap_path) {
@@ -204,6 +259,9 @@ fn sim_runtime_and_recorder_then_a_bit_exact_replay() {
             assert!(text.contains(topic), "{topic} in {text}");
         }
         assert!(text.contains("valid: "), "{text}");
+        if meshes.is_some() {
+            assert!(text.contains("/viz/robot_meshes 1"), "{text}");
+        }
     }
 
     // The runtime ran the reference: soft start, running, and the kick reached the ball.
@@ -268,10 +326,23 @@ fn sim_runtime_and_recorder_then_a_bit_exact_replay() {
     );
     assert!(hil_out.contains("(bit-exact)"), "{hil_out}");
 
-    // A copy cut in half reads up to the cut, which it names; one cut inside
-    // its first chunk is a clear error, not a panic.
+    // A copy cut half-way through its ticks (after the meshes' chunk, when
+    // they are embedded) reads up to the cut, which it names; one cut
+    // inside its first chunk is a clear error, not a panic.
+    let mesh_channel = summary
+        .channels
+        .values()
+        .find(|c| c.topic == bk_tools::meshes::ROBOT_MESHES_TOPIC)
+        .map(|c| c.id);
+    let after_meshes = summary
+        .chunk_indexes
+        .iter()
+        .filter(|c| mesh_channel.is_some_and(|id| c.message_index_offsets.contains_key(&id)))
+        .map(|c| (c.chunk_start_offset + c.chunk_length) as usize)
+        .max()
+        .unwrap_or(0);
     let cut = dir.join("cut.mcap");
-    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    std::fs::write(&cut, &bytes[..(after_meshes + bytes.len()) / 2]).unwrap();
     let r = bk_tools::log::read(std::slice::from_ref(&cut)).unwrap();
     let c = r.cut.expect("cut");
     assert!(c.path.ends_with("cut.mcap") && c.messages > 0, "{c}");
@@ -287,8 +358,8 @@ fn sim_runtime_and_recorder_then_a_bit_exact_replay() {
 
 #[test]
 fn lockstep_runs_are_deterministic_and_replay_bit_exactly() {
-    let a = run_stack("lsa", true, 600);
-    let b = run_stack("lsb", true, 600);
+    let a = run_stack("lsa", true, 600, &[]);
+    let b = run_stack("lsb", true, 600, &[]);
     let ra = bk_tools::log::read(std::slice::from_ref(&a.mcap)).unwrap();
     let rb = bk_tools::log::read(std::slice::from_ref(&b.mcap)).unwrap();
     assert_eq!(ra.records.len(), 600);

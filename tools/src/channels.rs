@@ -356,7 +356,8 @@ pub fn pose_in_frame_schema() -> Value {
         "timestamp": time_schema(), "frame_id": {"type": "string"}, "pose": pose_schema()}})
 }
 
-/// `foxglove.SceneUpdate` (the subset written: spheres and line strips).
+/// `foxglove.SceneUpdate` (the subset written: spheres, line strips and
+/// embedded models).
 pub fn scene_update_schema() -> Value {
     let color = json!({"type": "object", "properties": {
         "r": {"type": "number"}, "g": {"type": "number"}, "b": {"type": "number"}, "a": {"type": "number"}}});
@@ -370,7 +371,14 @@ pub fn scene_update_schema() -> Value {
             "lines": {"type": "array", "items": {"type": "object", "properties": {
                 "type": {"type": "integer"}, "pose": pose_schema(), "thickness": {"type": "number"},
                 "scale_invariant": {"type": "boolean"},
-                "points": {"type": "array", "items": vec3_schema()}, "color": color}}}
+                "points": {"type": "array", "items": vec3_schema()}, "color": color.clone()}}},
+            "metadata": {"type": "array", "items": {"type": "object", "properties": {
+                "key": {"type": "string"}, "value": {"type": "string"}}}},
+            "models": {"type": "array", "items": {"type": "object", "properties": {
+                "pose": pose_schema(), "scale": vec3_schema(), "color": color,
+                "override_color": {"type": "boolean"}, "url": {"type": "string"},
+                "media_type": {"type": "string"},
+                "data": {"type": "string", "contentEncoding": "base64"}}}}
         }}}
     }})
 }

@@ -72,6 +72,9 @@ pub struct DemoOptions {
     pub bin_dir: PathBuf,
     /// The top view's format.
     pub format: bk_trainer::plot::Format,
+    /// A folder of the robot's `<link>.STL` meshes to embed in the recording
+    /// (`bk-record --meshes`), for Foxglove's 3D panel.
+    pub meshes: Option<PathBuf>,
 }
 
 /// The kick's figures.
@@ -290,10 +293,17 @@ pub fn run(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     let cfg = config.display().to_string();
     let bin = |n: &str| o.bin_dir.join(n);
 
-    let mut recorder = spawn(
-        &bin("bk-record"),
-        &["--config", &cfg, "--output", &mcap.display().to_string()],
-    )?;
+    let mut rec_args = vec![
+        "--config".to_string(),
+        cfg.clone(),
+        "--output".into(),
+        mcap.display().to_string(),
+    ];
+    if let Some(dir) = &o.meshes {
+        rec_args.extend(["--meshes".into(), dir.display().to_string()]);
+    }
+    let rec_args: Vec<&str> = rec_args.iter().map(String::as_str).collect();
+    let mut recorder = spawn(&bin("bk-record"), &rec_args)?;
     // Wait until the recorder has subscribed, so the first tick is on file.
     if let Some(err) = recorder.stderr.take()
         && let Err(e) = crate::record::await_recording(err, Duration::from_secs(30))

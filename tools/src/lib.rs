@@ -25,6 +25,7 @@ pub mod dds_g1;
 pub mod demo;
 pub mod hil;
 pub mod log;
+pub mod meshes;
 pub mod record;
 pub mod sim;
 pub mod sim2sim;

@@ -147,6 +147,8 @@ pub struct McapFile {
     frames_written: u64,
     /// The `foxglove.Log` channel of the runtime's events.
     events: u16,
+    /// The `foxglove.SceneUpdate` schema.
+    scene_schema: u16,
     /// The last status event written ([`channels::status_event_key`]).
     last_event: Option<(u32, u32, u32, u32)>,
     /// The robot whose frames it writes.
@@ -275,6 +277,7 @@ impl McapFile {
             frames,
             frames_written: 0,
             events,
+            scene_schema: scene,
             last_event: None,
             model: bk_trainer::model::Model::builtin_g1(),
             sequence: 0,
@@ -400,6 +403,29 @@ impl McapFile {
         )
     }
 
+    /// Embeds the robot's meshes ([`crate::meshes`]) on
+    /// [`crate::meshes::ROBOT_MESHES_TOPIC`], one message logged at `log_time_ns`.
+    pub fn write_meshes(
+        &mut self,
+        meshes: &crate::meshes::RobotMeshes,
+        log_time_ns: u64,
+    ) -> Result<(), RecordError> {
+        use crate::meshes::ROBOT_MESHES_TOPIC;
+        let id = self
+            .writer
+            .add_channel(
+                self.scene_schema,
+                ROBOT_MESHES_TOPIC,
+                "json",
+                &BTreeMap::new(),
+            )
+            .map_err(mcap_err(&self.path))?;
+        let scene = meshes.scene_json(log_time_ns);
+        self.put(id, ROBOT_MESHES_TOPIC, log_time_ns, log_time_ns, &scene)?;
+        // A chunk of its own: the meshes are on disk before the first tick.
+        self.writer.flush().map_err(mcap_err(&self.path))
+    }
+
     /// Finishes the file: last chunk, indexes, summary, footer.
     pub fn finish(mut self) -> Result<FileSummary, RecordError> {
         self.writer.finish().map_err(mcap_err(&self.path))?;
@@ -458,6 +484,7 @@ pub fn record(
     output: &Path,
     rotation: Rotation,
     durability: Durability,
+    meshes: Option<&crate::meshes::RobotMeshes>,
     stop: &AtomicBool,
     mut on_event: impl FnMut(Event),
 ) -> Result<Vec<FileSummary>, RecordError> {
@@ -524,7 +551,14 @@ pub fn record(
     on_event(Event::Subscribed);
     let mut done = Vec::new();
     let mut index = 0;
-    let mut file = McapFile::create(&rotated_path(output, index), services, durability)?;
+    let open = |index: u32| {
+        let mut f = McapFile::create(&rotated_path(output, index), services, durability)?;
+        if let Some(m) = meshes {
+            f.write_meshes(m, monotonic_ns())?;
+        }
+        Ok::<_, RecordError>(f)
+    };
+    let mut file = open(index)?;
     let mut path: Vec<[f32; 3]> = Vec::with_capacity(BALL_PATH);
     let mut joints: Option<[f32; bk_shared::joints::NUM_JOINTS]> = None;
     let mut failed: Option<RecordError> = None;
@@ -575,7 +609,7 @@ pub fn record(
             .is_some_and(|s| (now.saturating_sub(file.opened_ns)) as f64 * 1e-9 >= s);
         if by_size || by_time {
             index += 1;
-            let next = McapFile::create(&rotated_path(output, index), services, durability)?;
+            let next = open(index)?;
             done.push(std::mem::replace(&mut file, next).finish()?);
         }
         std::thread::sleep(Duration::from_millis(1));

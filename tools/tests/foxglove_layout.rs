@@ -77,7 +77,8 @@ fn every_panel_is_configured_and_every_path_is_recorded() {
             [
                 channels::ROBOT_SCENE_TOPIC,
                 channels::BALL_SCENE_TOPIC,
-                channels::BASE_POSE_TOPIC
+                channels::BASE_POSE_TOPIC,
+                bk_tools::meshes::ROBOT_MESHES_TOPIC,
             ]
             .contains(&t.as_str()),
             "{t}"

@@ -28,6 +28,7 @@ fn every_message_is_recorded_and_rotation_splits_files() {
                 seconds: None,
             },
             Durability::default(),
+            None,
             &stop2,
             |e| {
                 if e == Event::Subscribed {

@@ -28,6 +28,10 @@ struct Cli {
     /// The top view as `png` or `svg`.
     #[arg(long, default_value = "png", value_parser = ["png", "svg"])]
     format: String,
+    /// Embed the robot's meshes in the recording for Foxglove's 3D panel: a
+    /// folder of `<link>.STL` files, e.g. `../shared/robots/g1/mjcf/meshes`.
+    #[arg(long, value_name = "DIR")]
+    meshes: Option<PathBuf>,
 }
 
 fn main() -> Result<()> {
@@ -59,6 +63,7 @@ fn main() -> Result<()> {
         ticks: cli.ticks,
         bin_dir,
         format: bk_trainer::plot::Format::parse(&cli.format).context("--format: png or svg")?,
+        meshes: cli.meshes,
     })?;
     println!("{report}");
     Ok(())

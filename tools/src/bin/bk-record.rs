@@ -37,6 +37,11 @@ struct Cli {
     /// complete MCAP file OUT with summary and indexes, then exit.
     #[arg(long, num_args = 2, value_names = ["IN", "OUT"])]
     recover: Option<Vec<PathBuf>>,
+    /// Embed the robot's meshes for Foxglove's 3D panel: a folder of
+    /// `<link>.STL` files (Unitree's G1 `meshes/`), written once at the start
+    /// of every file on /viz/robot_meshes (about 19 MB for the G1's 36).
+    #[arg(long, value_name = "DIR")]
+    meshes: Option<PathBuf>,
 }
 
 fn main() -> Result<()> {
@@ -72,11 +77,30 @@ fn main() -> Result<()> {
         bytes: cli.rotate_mib.map(|m| m << 20),
         seconds: cli.rotate_s,
     };
+    let meshes = match &cli.meshes {
+        Some(dir) => {
+            let m = bk_tools::meshes::load(&bk_trainer::model::Model::builtin_g1(), dir)?;
+            eprintln!(
+                "bk-record: {} meshes ({:.1} MB) from {}{}",
+                m.meshes.len(),
+                m.bytes() as f64 / 1e6,
+                dir.display(),
+                if m.missing.is_empty() {
+                    String::new()
+                } else {
+                    format!("; links without a mesh: {}", m.missing.join(", "))
+                }
+            );
+            Some(m)
+        }
+        None => None,
+    };
     let files = record(
         &config.services,
         &cli.output,
         rotation,
         durability,
+        meshes.as_ref(),
         &stop,
         |e| {
             // Printed once subscribed: a caller waiting for this line misses nothing.
