@@ -154,10 +154,50 @@ pub fn sim_run_folder(tag: &str) -> (PathBuf, PathBuf) {
     (dir, config)
 }
 
+/// Foxglove's own JSON Schemas (`foxglove.NAME.json` each), dumped once per
+/// test process from the `@foxglove/schemas` npm package by `node`: the
+/// package under `$BK_FOXGLOVE_NODE_MODULES` (default
+/// `/opt/bk-foxglove/node_modules`, where `.ci/run` installs it). `None`, with
+/// a printed reason, where node or the package is missing (an error under CI).
+pub fn foxglove_schemas() -> Option<&'static std::path::Path> {
+    static DIR: std::sync::OnceLock<Option<PathBuf>> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let modules = std::env::var_os("BK_FOXGLOVE_NODE_MODULES")
+            .map_or_else(|| PathBuf::from("/opt/bk-foxglove/node_modules"), PathBuf::from);
+        let package = modules.join("@foxglove/schemas/jsonschema");
+        let out = std::env::temp_dir().join(format!("bk-foxglove-schemas-{}", std::process::id()));
+        std::fs::create_dir_all(&out).ok()?;
+        let dump = "const s = require(process.argv[1]); const fs = require('fs'); \
+                    for (const v of Object.values(s)) \
+                    fs.writeFileSync(process.argv[2] + '/' + v.title + '.json', JSON.stringify(v));";
+        let ok = std::process::Command::new("node")
+            .args(["-e", dump])
+            .arg(&package)
+            .arg(&out)
+            .output()
+            .is_ok_and(|o| o.status.success())
+            && out.join("foxglove.SceneUpdate.json").exists();
+        if !ok {
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "CI must install @foxglove/schemas (.ci/run: npm install --prefix /opt/bk-foxglove)"
+            );
+            println!(
+                "SKIPPED: Foxglove's schemas not found ({}: npm install --prefix /opt/bk-foxglove @foxglove/schemas@2.1.0)",
+                package.display()
+            );
+            return None;
+        }
+        Some(out)
+    })
+    .as_deref()
+}
+
 /// Reads `mcap` with the reference Python reader (`tests/python/validate_mcap.py`:
 /// the `mcap` package, every JSON message validated with `jsonschema`) and
 /// returns what it printed, after asserting it succeeded; `None` (printed)
-/// where python3 lacks either package.
+/// where python3 lacks either package. Messages of Foxglove's types are also
+/// validated against Foxglove's own schemas ([`foxglove_schemas`]) where found.
 pub fn validate_mcap(mcap: &std::path::Path) -> Option<String> {
     if !(python_module_available("mcap", "pip install mcap==1.2.2")
         && python_module_available("jsonschema", "pip install jsonschema==4.26.0"))
@@ -165,11 +205,12 @@ pub fn validate_mcap(mcap: &std::path::Path) -> Option<String> {
         return None;
     }
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python/validate_mcap.py");
-    let out = std::process::Command::new("python3")
-        .arg(&script)
-        .arg(mcap)
-        .output()
-        .expect("python3 runs");
+    let mut cmd = std::process::Command::new("python3");
+    cmd.arg(&script).arg(mcap);
+    if let Some(dir) = foxglove_schemas() {
+        cmd.arg("--foxglove-schemas").arg(dir);
+    }
+    let out = cmd.output().expect("python3 runs");
     let text = String::from_utf8_lossy(&out.stdout).into_owned();
     assert!(
         out.status.success(),

@@ -262,6 +262,20 @@ fn sim_runtime_and_recorder_then_a_bit_exact_replay() {
         if meshes.is_some() {
             assert!(text.contains("/viz/robot_meshes 1"), "{text}");
         }
+        // Every 3-D, transform and log message is valid by Foxglove's own
+        // schemas, not only by the ones this file carries.
+        if bk_tests::foxglove_schemas().is_some() {
+            let line = text.lines().find(|l| l.starts_with("foxglove: ")).unwrap();
+            for t in [
+                "foxglove.FrameTransforms",
+                "foxglove.SceneUpdate",
+                "foxglove.PoseInFrame",
+                "foxglove.Log",
+            ] {
+                assert!(line.contains(t), "{t}: {line}");
+            }
+            println!("{line}");
+        }
     }
 
     // The runtime ran the reference: soft start, running, and the kick reached the ball.

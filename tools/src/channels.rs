@@ -272,15 +272,14 @@ pub fn robot_scene_json(model: &bk_trainer::model::Model, ns: u64) -> Vec<u8> {
                     points.push(json!({"x": t.x, "y": t.y, "z": t.z}));
                 }
             }
-            json!({
-                "timestamp": stamp(ns), "frame_id": b.name, "id": format!("link/{}", b.name),
-                "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": true,
+            scene_entity(ns, &b.name, &format!("link/{}", b.name), true, json!({
                 "spheres": [{"pose": identity, "size": {"x": 0.05, "y": 0.05, "z": 0.05},
                              "color": {"r": 0.2, "g": 0.45, "b": 0.85, "a": 1.0}}],
                 // type 2: LINE_LIST (pairs of points)
                 "lines": [{"type": 2, "pose": identity, "thickness": 0.035, "scale_invariant": false,
-                           "points": points, "color": {"r": 0.55, "g": 0.6, "b": 0.68, "a": 1.0}}]
-            })
+                           "points": points, "color": {"r": 0.55, "g": 0.6, "b": 0.68, "a": 1.0},
+                           "colors": [], "indices": []}]
+            }))
         })
         .collect();
     serde_json::to_vec(&json!({"deletions": [], "entities": entities})).expect("serialises")
@@ -383,6 +382,24 @@ pub fn scene_update_schema() -> Value {
     }})
 }
 
+/// A `foxglove.SceneEntity` stamped `ns` that never expires, with every field
+/// Foxglove's schema requires: the primitive arrays and `metadata` of `parts`
+/// (an object such as `{"spheres": [...]}`), the others empty.
+pub fn scene_entity(ns: u64, frame_id: &str, id: &str, frame_locked: bool, parts: Value) -> Value {
+    let mut e = json!({
+        "timestamp": stamp(ns), "frame_id": frame_id, "id": id,
+        "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": frame_locked, "metadata": [],
+        "arrows": [], "cubes": [], "spheres": [], "cylinders": [], "lines": [],
+        "triangles": [], "texts": [], "models": []
+    });
+    if let Value::Object(parts) = parts {
+        for (k, v) in parts {
+            e[k] = v;
+        }
+    }
+    e
+}
+
 fn stamp(ns: u64) -> Value {
     json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
 }
@@ -409,18 +426,17 @@ pub fn ball_scene_json(t: &SimTruth, radius: f32, path: &[[f32; 3]]) -> Vec<u8> 
         .collect();
     serde_json::to_vec(&json!({
         "deletions": [],
-        "entities": [{
-            "timestamp": stamp(t.timestamp_ns), "frame_id": "world", "id": "ball",
-            "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": false,
+        "entities": [scene_entity(t.timestamp_ns, "world", "ball", false, json!({
             "spheres": [{
                 "pose": {"position": {"x": bx, "y": by, "z": bz}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
                 "size": {"x": d, "y": d, "z": d}, "color": {"r": 1.0, "g": 0.85, "b": 0.1, "a": 1.0}
             }],
             "lines": [{
                 "type": 0, "pose": identity, "thickness": 0.01, "scale_invariant": false,
-                "points": points, "color": {"r": 1.0, "g": 0.5, "b": 0.0, "a": 0.8}
+                "points": points, "color": {"r": 1.0, "g": 0.5, "b": 0.0, "a": 0.8},
+                "colors": [], "indices": []
             }]
-        }]
+        }))]
     }))
     .expect("serialises")
 }

@@ -199,15 +199,22 @@ impl RobotMeshes {
                         })
                     })
                     .collect();
-                json!({
-                    "timestamp": {"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000},
-                    "frame_id": body, "id": format!("mesh:{body}"),
-                    "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": true,
-                    "metadata": [{"key": "links", "value": self.meshes.iter()
-                        .filter(|m| m.body == *body).map(|m| m.link.as_str())
-                        .collect::<Vec<_>>().join(", ")}],
-                    "models": models,
-                })
+                let links: Vec<&str> = self
+                    .meshes
+                    .iter()
+                    .filter(|m| m.body == *body)
+                    .map(|m| m.link.as_str())
+                    .collect();
+                crate::channels::scene_entity(
+                    ns,
+                    body,
+                    &format!("mesh:{body}"),
+                    true,
+                    json!({
+                        "metadata": [{"key": "links", "value": links.join(", ")}],
+                        "models": models,
+                    }),
+                )
             })
             .collect();
         serde_json::to_vec(&json!({"deletions": [], "entities": entities})).expect("serialises")
