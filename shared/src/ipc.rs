@@ -993,53 +993,57 @@ mod tests {
         extern crate std;
         use fault::*;
         use std::string::ToString;
-        let words = |t: Trip| t.to_string();
-        assert_eq!(
-            words(Trip::of(JOINT_VELOCITY, 9, -25.3, 20.0)),
-            "JOINT_VELOCITY: right_knee_joint at -25.30 rad/s, limit ±20.00 rad/s"
-        );
-        // left_knee_joint's upper limit 2.8798 + the 0.2 margin.
-        assert_eq!(
-            words(Trip::of(OUT_OF_RANGE, 3, 3.2, 3.0798)),
-            "OUT_OF_RANGE: left_knee_joint at 3.200 rad, past its plausible bound 3.080 rad"
-        );
-        assert_eq!(
-            words(Trip::of(OUT_OF_RANGE, SUBJECT_IMU_QUAT, 0.44, 0.2)),
-            "OUT_OF_RANGE: IMU quaternion with |q|² − 1 = 0.440, tolerance ±0.200"
-        );
-        // 0.6 rad = 34.38°, 0.7 rad = 40.11°.
-        assert_eq!(
-            words(Trip::of(BAD_ORIENTATION, SUBJECT_NONE, 0.7, 0.6)),
-            "BAD_ORIENTATION: base tilted 40.1°, limit 34.4°"
-        );
-        assert_eq!(
-            words(Trip::of(BASE_ANG_VEL, SUBJECT_IMU_ANG_VEL, 7.25, 6.0)),
-            "BASE_ANG_VEL: base turning at 7.25 rad/s, limit 6.00 rad/s"
-        );
-        assert_eq!(
-            words(Trip::of(STALE_LOW_STATE, SUBJECT_NONE, 55.0, 50.0)),
-            "STALE_LOW_STATE: no fresh low state for 55 ms, watchdog 50 ms"
-        );
-        assert_eq!(
-            words(Trip::of(NON_FINITE, 0, f32::NAN, 0.0)),
-            "NON_FINITE: left_hip_pitch_joint reads NaN"
-        );
-        assert_eq!(
-            words(Trip::of(NON_FINITE, SUBJECT_POLICY, f32::NAN, 0.0)),
-            "NON_FINITE: the policy's output is not finite"
-        );
+        // left_knee_joint's upper limit 2.8798 + the 0.2 margin = 3.0798;
+        // 0.6 rad = 34.38°, 0.7 rad = 40.11°; subject 99 is no joint (the
+        // fault's meaning stands in).
         let many = tick_flags::MANY_BALL_STATE_SOURCES | tick_flags::MANY_OPERATOR_SOURCES;
-        assert_eq!(
-            words(Trip::of(SECOND_SOURCE, many, 0.0, 0.0)),
-            "SECOND_SOURCE: more than one publisher on ball state, operator"
-        );
-        assert_eq!(words(Trip::bare(ESTOP)), "ESTOP: an operator stop");
-        assert_eq!(words(Trip::NONE), "none");
-        // A joint fault whose subject is no joint falls back to the meaning.
-        assert_eq!(
-            words(Trip::of(JOINT_VELOCITY, 99, 1.0, 1.0)),
-            "JOINT_VELOCITY: a joint moved faster than its safety limit"
-        );
+        let cases = [
+            (
+                Trip::of(JOINT_VELOCITY, 9, -25.3, 20.0),
+                "JOINT_VELOCITY: right_knee_joint at -25.30 rad/s, limit ±20.00 rad/s",
+            ),
+            (
+                Trip::of(OUT_OF_RANGE, 3, 3.2, 3.0798),
+                "OUT_OF_RANGE: left_knee_joint at 3.200 rad, past its plausible bound 3.080 rad",
+            ),
+            (
+                Trip::of(OUT_OF_RANGE, SUBJECT_IMU_QUAT, 0.44, 0.2),
+                "OUT_OF_RANGE: IMU quaternion with |q|² − 1 = 0.440, tolerance ±0.200",
+            ),
+            (
+                Trip::of(BAD_ORIENTATION, SUBJECT_NONE, 0.7, 0.6),
+                "BAD_ORIENTATION: base tilted 40.1°, limit 34.4°",
+            ),
+            (
+                Trip::of(BASE_ANG_VEL, SUBJECT_IMU_ANG_VEL, 7.25, 6.0),
+                "BASE_ANG_VEL: base turning at 7.25 rad/s, limit 6.00 rad/s",
+            ),
+            (
+                Trip::of(STALE_LOW_STATE, SUBJECT_NONE, 55.0, 50.0),
+                "STALE_LOW_STATE: no fresh low state for 55 ms, watchdog 50 ms",
+            ),
+            (
+                Trip::of(NON_FINITE, 0, f32::NAN, 0.0),
+                "NON_FINITE: left_hip_pitch_joint reads NaN",
+            ),
+            (
+                Trip::of(NON_FINITE, SUBJECT_POLICY, f32::NAN, 0.0),
+                "NON_FINITE: the policy's output is not finite",
+            ),
+            (
+                Trip::of(SECOND_SOURCE, many, 0.0, 0.0),
+                "SECOND_SOURCE: more than one publisher on ball state, operator",
+            ),
+            (Trip::bare(ESTOP), "ESTOP: an operator stop"),
+            (Trip::NONE, "none"),
+            (
+                Trip::of(JOINT_VELOCITY, 99, 1.0, 1.0),
+                "JOINT_VELOCITY: a joint moved faster than its safety limit",
+            ),
+        ];
+        for (trip, words) in cases {
+            assert_eq!(trip.to_string(), words);
+        }
     }
 
     #[test]
