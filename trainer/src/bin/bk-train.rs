@@ -798,11 +798,16 @@ fn crosscheck(
         };
         let n = c.rapier.q.len().min(c.mujoco.q.len());
         use bk_trainer::plot::{Figure, Series, Style};
+        let gains = if i < bk_shared::joints::NUM_JOINTS {
+            "the joint table's gains"
+        } else {
+            "the standing gains (the table's cannot hold it up)"
+        };
         let caption = format!(
-            "explicit PD at the table's gains, physics {:.1} ms, ticks {:.1} ms; {}",
+            "explicit PD at {gains}, physics {:.1} ms, ticks {:.1} ms; MuJoCo on {}",
             c.scenario.physics_dt * 1e3,
             dt * 1e3,
-            mjcf.display()
+            mjcf.file_name().map_or(mjcf.into(), std::path::Path::new).display()
         );
         let (name, fig) = if i < bk_shared::joints::NUM_JOINTS {
             let joint = bk_shared::joints::JOINTS[i].name;
