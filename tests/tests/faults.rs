@@ -684,3 +684,79 @@ fn a_second_publisher_on_an_input_damps_the_runtime() {
     interrupt(sim, "bk-sim");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The operator's view in a terminal (a pseudo-terminal made by util-linux's
+/// `script`): the runtime redraws one status line in place, and once the
+/// simulator is killed that line says it damps and what tripped it, with the
+/// time since the last state and the watchdog. On a pipe it draws nothing.
+#[test]
+fn in_a_terminal_the_live_status_line_says_what_damped_the_runtime() {
+    use bk_shared::ipc::RuntimeMode;
+    if Command::new("script").arg("--version").output().is_err() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must install util-linux"
+        );
+        println!("SKIPPED: util-linux's script not found");
+        return;
+    }
+    let (dir, config) = setup("tty");
+    let cfg = config.to_str().unwrap();
+    let mut console = Console::open(&config);
+    let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
+    std::thread::sleep(Duration::from_millis(300));
+    let runtime = format!(
+        "{} --config {cfg} --max-ticks 1400 --log warn",
+        bin("bk-runtime").display()
+    );
+    let tty = Command::new("script")
+        .args(["-qec", &runtime, "/dev/null"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    console.wait_for(RuntimeMode::SoftStart, 30);
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(&sim, "-KILL");
+    let _ = wait_output(sim, "bk-sim (killed)", Duration::from_secs(10));
+    let (out, _) = ok(tty, "bk-runtime in a terminal", 60);
+    let lines: Vec<&str> = out
+        .split(['\r', '\n'])
+        .filter(|l| l.starts_with("bk-runtime: "))
+        .collect();
+    assert!(lines.len() >= 3, "redrawn in place: {out:?}");
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains("SoftStart") || l.contains("Hold")),
+        "{lines:?}"
+    );
+    let damped = lines
+        .iter()
+        .find(|l| l.contains("Damping"))
+        .unwrap_or_else(|| panic!("{lines:?}"));
+    assert!(
+        damped.contains("faults STALE_LOW_STATE")
+            && damped.contains("damped by STALE_LOW_STATE: no fresh low state for")
+            && damped.contains("ms, watchdog"),
+        "{damped}"
+    );
+    println!("{damped}");
+    // The stop line says it too.
+    assert!(out.contains("; damped by STALE_LOW_STATE: "), "{out}");
+    // Not on a pipe: the stop line only.
+    let (_, piped, _) = wait_output(
+        spawn(
+            "bk-runtime",
+            &["--config", cfg, "--max-ticks", "100", "--log", "warn"],
+        ),
+        "bk-runtime on a pipe",
+        Duration::from_secs(30),
+    );
+    assert!(
+        !piped.contains('\r') && piped.starts_with("stopped after 100 ticks"),
+        "{piped:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

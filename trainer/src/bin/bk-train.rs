@@ -807,7 +807,9 @@ fn crosscheck(
             "explicit PD at {gains}, physics {:.1} ms, ticks {:.1} ms; MuJoCo on {}",
             c.scenario.physics_dt * 1e3,
             dt * 1e3,
-            mjcf.file_name().map_or(mjcf.into(), std::path::Path::new).display()
+            mjcf.file_name()
+                .map_or(mjcf.into(), std::path::Path::new)
+                .display()
         );
         let (name, fig) = if i < bk_shared::joints::NUM_JOINTS {
             let joint = bk_shared::joints::JOINTS[i].name;
