@@ -808,7 +808,7 @@ fn crosscheck(
             c.scenario.physics_dt * 1e3,
             dt * 1e3,
             mjcf.file_name()
-                .map_or(mjcf.into(), std::path::Path::new)
+                .map_or(mjcf, std::path::Path::new)
                 .display()
         );
         let (name, fig) = if i < bk_shared::joints::NUM_JOINTS {
