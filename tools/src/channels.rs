@@ -404,12 +404,17 @@ fn stamp(ns: u64) -> Value {
     json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
 }
 
-/// The pelvis pose of a [`SimTruth`] as `foxglove.PoseInFrame` JSON.
-pub fn base_pose_json(t: &SimTruth) -> Vec<u8> {
-    let [w, x, y, z] = t.base_quat;
-    let [px, py, pz] = t.base_position;
+/// The height the base is drawn at when only the robot's own sensors are
+/// recorded (no ground truth): the G1's pelvis standing in its default pose
+/// (ASAP's MJCF starts it at 0.793 m). The IMU gives the orientation.
+pub const IMU_BASE_HEIGHT_M: f32 = 0.793;
+
+/// A pelvis pose (`[w, x, y, z]` quaternion) as `foxglove.PoseInFrame` JSON in `world`.
+pub fn base_pose_json(ns: u64, position: [f32; 3], quat: [f32; 4]) -> Vec<u8> {
+    let [w, x, y, z] = quat;
+    let [px, py, pz] = position;
     serde_json::to_vec(&json!({
-        "timestamp": stamp(t.timestamp_ns), "frame_id": "world",
+        "timestamp": stamp(ns), "frame_id": "world",
         "pose": {"position": {"x": px, "y": py, "z": pz}, "orientation": {"x": x, "y": y, "z": z, "w": w}}
     }))
     .expect("serialises")

@@ -366,32 +366,14 @@ impl McapFile {
     ) -> Result<(), RecordError> {
         let t = truth.timestamp_ns;
         if let Some(q) = q {
-            let tf = channels::frame_transforms_json(
-                &self.model,
-                truth.base_position,
-                truth.base_quat,
-                q,
-                t,
-            );
-            self.put(self.frames.0, channels::FRAMES_TOPIC, log_time_ns, t, &tf)?;
-            if self.frames_written.is_multiple_of(200) {
-                let robot = channels::robot_scene_json(&self.model, t);
-                self.put(
-                    self.frames.1,
-                    channels::ROBOT_SCENE_TOPIC,
-                    log_time_ns,
-                    t,
-                    &robot,
-                )?;
-            }
-            self.frames_written += 1;
+            self.write_robot(truth.base_position, truth.base_quat, q, t, log_time_ns)?;
         }
         self.put(
             self.viz.0,
             channels::BASE_POSE_TOPIC,
             log_time_ns,
             t,
-            &channels::base_pose_json(truth),
+            &channels::base_pose_json(t, truth.base_position, truth.base_quat),
         )?;
         let scene = channels::ball_scene_json(truth, BALL_RADIUS, path);
         self.put(
@@ -401,6 +383,52 @@ impl McapFile {
             t,
             &scene,
         )
+    }
+
+    /// Writes the robot's views from a low state alone, as on the robot, where
+    /// no ground truth exists: the base at [`channels::IMU_BASE_HEIGHT_M`]
+    /// above the world origin, turned as the IMU says, every link's frame from
+    /// the measured joint angles, and the pelvis pose.
+    pub fn write_views_from_imu(
+        &mut self,
+        low: &LowState,
+        log_time_ns: u64,
+    ) -> Result<(), RecordError> {
+        let (t, base) = (low.timestamp_ns, [0.0, 0.0, channels::IMU_BASE_HEIGHT_M]);
+        self.write_robot(base, low.imu_quat, &low.joint_pos, t, log_time_ns)?;
+        self.put(
+            self.viz.0,
+            channels::BASE_POSE_TOPIC,
+            log_time_ns,
+            t,
+            &channels::base_pose_json(t, base, low.imu_quat),
+        )
+    }
+
+    /// `/tf` for a base pose and joint angles, and the link primitives with
+    /// the first and every 200th.
+    fn write_robot(
+        &mut self,
+        base_position: [f32; 3],
+        base_quat: [f32; 4],
+        q: &[f32; bk_shared::joints::NUM_JOINTS],
+        t: u64,
+        log_time_ns: u64,
+    ) -> Result<(), RecordError> {
+        let tf = channels::frame_transforms_json(&self.model, base_position, base_quat, q, t);
+        self.put(self.frames.0, channels::FRAMES_TOPIC, log_time_ns, t, &tf)?;
+        if self.frames_written.is_multiple_of(200) {
+            let robot = channels::robot_scene_json(&self.model, t);
+            self.put(
+                self.frames.1,
+                channels::ROBOT_SCENE_TOPIC,
+                log_time_ns,
+                t,
+                &robot,
+            )?;
+        }
+        self.frames_written += 1;
+        Ok(())
     }
 
     /// Embeds the robot's meshes ([`crate::meshes`]) on
@@ -478,7 +506,14 @@ pub enum Event {
     Message(Kind),
 }
 
-/// Subscribes to every service and records until `stop`; returns each file's summary.
+/// Low states without any ground truth after which the 3-D views are drawn
+/// from the robot's IMU and joint angles ([`McapFile::write_views_from_imu`]):
+/// a simulator publishes its truth from its first step, the robot never.
+pub const IMU_GRACE: u32 = 100;
+
+/// Subscribes to every service and records until `stop`; returns each file's
+/// summary. The 3-D views come from the simulator's ground truth, or, where
+/// none arrives (the robot), from the IMU's orientation at a fixed height.
 pub fn record(
     services: &ServiceNames,
     output: &Path,
@@ -561,6 +596,9 @@ pub fn record(
     let mut file = open(index)?;
     let mut path: Vec<[f32; 3]> = Vec::with_capacity(BALL_PATH);
     let mut joints: Option<[f32; bk_shared::joints::NUM_JOINTS]> = None;
+    // Where the 3-D views come from: the simulator's ground truth while there
+    // is one; on the robot (no truth after IMU_GRACE low states) the IMU.
+    let (mut truth_seen, mut lows_without_truth) = (false, 0u32);
     let mut failed: Option<RecordError> = None;
     loop {
         // Drain everything that arrived, then look at the stop flag: what was
@@ -578,10 +616,17 @@ pub fn record(
                         && let Ok(s) = LowState::from_bytes(raw)
                     {
                         joints = Some(s.joint_pos);
+                        if !truth_seen {
+                            lows_without_truth = lows_without_truth.saturating_add(1);
+                            if lows_without_truth > IMU_GRACE {
+                                file.write_views_from_imu(&s, now)?;
+                            }
+                        }
                     }
                     if kind == Kind::SimTruth
                         && let Ok(t) = SimTruth::from_bytes(raw)
                     {
+                        truth_seen = true;
                         if path.len() == BALL_PATH {
                             path.remove(0);
                         }

@@ -47,9 +47,15 @@ fn every_message_is_recorded_and_rotation_splits_files() {
     let low = publisher::<LowState>(&node, &services.low_state).unwrap();
     let rec = publisher::<TickRecord>(&node, &services.tick_record).unwrap();
     let cmd = publisher::<JointCommand>(&node, &services.joint_command).unwrap();
+    // A robot's low state: tilted 0.2 rad about x, the left knee bent.
+    let tilt = [0.1f32.cos(), 0.1f32.sin(), 0.0, 0.0];
     for k in 1..=600u64 {
         let mut l = LowState::new();
         l.sequence = k;
+        l.timestamp_ns = k * 5_000_000;
+        l.imu_quat = tilt;
+        l.joint_pos = bk_shared::joints::DEFAULT_POSE;
+        l.joint_pos[3] = 0.8;
         low.send_copy(l).unwrap();
         let mut r = TickRecord::new();
         r.sequence = k;
@@ -79,5 +85,40 @@ fn every_message_is_recorded_and_rotation_splits_files() {
     let seqs: Vec<u64> = r.records.iter().map(|x| x.sequence).collect();
     assert_eq!(seqs, (1..=600).collect::<Vec<_>>(), "in order, none lost");
     assert_eq!(r.counts["/bk/low_state"], 600);
+    // No ground truth (as on the robot): after IMU_GRACE low states the views
+    // come from the IMU at a fixed height and the measured joint angles.
+    let imu_views = 600 - bk_tools::record::IMU_GRACE as u64;
+    assert_eq!(r.counts["/tf"], imu_views);
+    assert_eq!(r.counts["/viz/base_pose"], imu_views);
+    assert!(!r.counts.contains_key("/viz/ball"), "no ball without truth");
+    let v: serde_json::Value = paths
+        .iter()
+        .find_map(|p| {
+            let bytes = std::fs::read(p).unwrap();
+            mcap::MessageStream::new(&bytes)
+                .unwrap()
+                .map(|m| m.unwrap())
+                .find(|m| m.channel.topic == "/tf")
+                .map(|m| serde_json::from_slice(&m.data).unwrap())
+        })
+        .expect("a /tf message");
+    let base = v["transforms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["parent_frame_id"] == "world")
+        .unwrap();
+    let near = |a: &serde_json::Value, b: f32| (a.as_f64().unwrap() - b as f64).abs() < 1e-6;
+    assert!(near(
+        &base["translation"]["z"],
+        bk_tools::channels::IMU_BASE_HEIGHT_M
+    ));
+    assert!(near(&base["translation"]["x"], 0.0) && near(&base["translation"]["y"], 0.0));
+    let rot = &base["rotation"];
+    assert!(
+        near(&rot["w"], tilt[0]) && near(&rot["x"], tilt[1]),
+        "{rot}"
+    );
+    assert_eq!(base["child_frame_id"], "pelvis");
     let _ = std::fs::remove_dir_all(&dir);
 }
