@@ -420,6 +420,24 @@ pub fn base_pose_json(ns: u64, position: [f32; 3], quat: [f32; 4]) -> Vec<u8> {
     .expect("serialises")
 }
 
+/// A ball the robot's estimator sees ([`bk_shared::ipc::BallState`]: its
+/// centre in the pelvis frame) as a `foxglove.SceneUpdate` sphere in frame
+/// `pelvis`: on the robot, where no ground truth draws it.
+pub fn estimated_ball_scene_json(b: &bk_shared::ipc::BallState, radius: f32) -> Vec<u8> {
+    let [bx, by, bz] = b.position;
+    let d = 2.0 * radius;
+    serde_json::to_vec(&json!({
+        "deletions": [],
+        "entities": [scene_entity(b.timestamp_ns, "pelvis", "ball", false, json!({
+            "spheres": [{
+                "pose": {"position": {"x": bx, "y": by, "z": bz}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
+                "size": {"x": d, "y": d, "z": d}, "color": {"r": 1.0, "g": 0.85, "b": 0.1, "a": 1.0}
+            }]
+        }))]
+    }))
+    .expect("serialises")
+}
+
 /// The ball of a [`SimTruth`] and its path so far as `foxglove.SceneUpdate` JSON.
 pub fn ball_scene_json(t: &SimTruth, radius: f32, path: &[[f32; 3]]) -> Vec<u8> {
     let [bx, by, bz] = t.ball_position;

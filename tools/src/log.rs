@@ -894,8 +894,8 @@ mod tests {
     #[test]
     fn a_recording_made_before_the_trip_fields_still_reads() {
         // Recorded with bk.RuntimeStatus.v1 (48 bytes, no trip).
-        let old =
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fuzz/corpus/recording/status-v1.mcap");
+        let old = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../tests/fuzz/corpus/recording/status-v1.mcap");
         let r = read(&[old]).unwrap();
         assert!(!r.status.is_empty());
         assert!(r.status.iter().all(|s| s.version == RuntimeStatus::VERSION

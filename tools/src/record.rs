@@ -405,6 +405,24 @@ impl McapFile {
         )
     }
 
+    /// The ball as the robot's estimator sees it, in the pelvis frame (on the
+    /// robot, where no ground truth draws it).
+    pub fn write_estimated_ball(
+        &mut self,
+        ball: &BallState,
+        log_time_ns: u64,
+    ) -> Result<(), RecordError> {
+        let scene = channels::estimated_ball_scene_json(ball, BALL_RADIUS);
+        let t = ball.timestamp_ns;
+        self.put(
+            self.viz.1,
+            channels::BALL_SCENE_TOPIC,
+            log_time_ns,
+            t,
+            &scene,
+        )
+    }
+
     /// `/tf` for a base pose and joint angles, and the link primitives with
     /// the first and every 200th.
     fn write_robot(
@@ -622,6 +640,14 @@ pub fn record(
                                 file.write_views_from_imu(&s, now)?;
                             }
                         }
+                    }
+                    if kind == Kind::BallState
+                        && !truth_seen
+                        && lows_without_truth > IMU_GRACE
+                        && let Ok(b) = BallState::from_bytes(raw)
+                        && b.valid == 1
+                    {
+                        file.write_estimated_ball(&b, now)?;
                     }
                     if kind == Kind::SimTruth
                         && let Ok(t) = SimTruth::from_bytes(raw)

@@ -4,7 +4,7 @@
 
 use bk_firmware_config::ServiceNames;
 use bk_runtime::ipc::{create_node, publisher};
-use bk_shared::ipc::{JointCommand, LowState, TickRecord};
+use bk_shared::ipc::{BallState, JointCommand, LowState, TickRecord};
 use bk_tools::record::{Durability, Event, Rotation, record, rotated_path};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -47,6 +47,7 @@ fn every_message_is_recorded_and_rotation_splits_files() {
     let low = publisher::<LowState>(&node, &services.low_state).unwrap();
     let rec = publisher::<TickRecord>(&node, &services.tick_record).unwrap();
     let cmd = publisher::<JointCommand>(&node, &services.joint_command).unwrap();
+    let ball = publisher::<BallState>(&node, &services.ball_state).unwrap();
     // A robot's low state: tilted 0.2 rad about x, the left knee bent.
     let tilt = [0.1f32.cos(), 0.1f32.sin(), 0.0, 0.0];
     for k in 1..=600u64 {
@@ -63,6 +64,13 @@ fn every_message_is_recorded_and_rotation_splits_files() {
         let mut c = JointCommand::new();
         c.sequence = k;
         cmd.send_copy(c).unwrap();
+        // The estimator's ball, 0.4 m ahead of the pelvis, every other tick.
+        if k % 2 == 0 {
+            let mut b = BallState::new();
+            (b.valid, b.sequence, b.timestamp_ns) = (1, k, l.timestamp_ns);
+            b.position = [0.4, -0.1, -0.68];
+            ball.send_copy(b).unwrap();
+        }
         if k.is_multiple_of(50) {
             std::thread::sleep(Duration::from_millis(5));
         }
@@ -90,7 +98,28 @@ fn every_message_is_recorded_and_rotation_splits_files() {
     let imu_views = 600 - bk_tools::record::IMU_GRACE as u64;
     assert_eq!(r.counts["/tf"], imu_views);
     assert_eq!(r.counts["/viz/base_pose"], imu_views);
-    assert!(!r.counts.contains_key("/viz/ball"), "no ball without truth");
+    // The estimator's ball, drawn in the pelvis frame once the IMU draws the robot.
+    // (every ball after the 100th low state: 250 of 300, a few more when the
+    // recorder took a burst of low states before the balls beside them)
+    let balls = r.counts["/viz/ball"];
+    assert!((250..=300).contains(&balls), "{balls}");
+    let scene: serde_json::Value = paths
+        .iter()
+        .find_map(|p| {
+            let bytes = std::fs::read(p).unwrap();
+            mcap::MessageStream::new(&bytes)
+                .unwrap()
+                .map(|m| m.unwrap())
+                .find(|m| m.channel.topic == "/viz/ball")
+                .map(|m| serde_json::from_slice(&m.data).unwrap())
+        })
+        .unwrap();
+    let e = &scene["entities"][0];
+    assert_eq!(e["frame_id"], "pelvis");
+    assert_eq!(
+        e["spheres"][0]["pose"]["position"]["x"].as_f64().unwrap() as f32,
+        0.4
+    );
     let v: serde_json::Value = paths
         .iter()
         .find_map(|p| {
