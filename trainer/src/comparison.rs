@@ -95,8 +95,181 @@ pub struct Comparison {
     pub config: CompareConfig,
     /// The prior on the same contexts (a reference row).
     pub prior: MethodRow,
-    /// The methods.
+    /// The methods (with [`Scope::Collect`], those with a finished run).
     pub rows: Vec<MethodRow>,
+    /// Runs of the grid left out because they had not finished
+    /// ([`Scope::Collect`]): `(method, seed)`.
+    #[serde(default)]
+    pub missing: Vec<(Method, u64)>,
+}
+
+/// Which runs [`compare`] trains.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Scope {
+    /// Every method × seed: run (or resume) each, then tabulate.
+    All,
+    /// Train nothing: evaluate and tabulate the runs that have finished
+    /// (a cluster's job array wrote them); the others are listed as missing.
+    Collect,
+}
+
+/// The grid's runs in task order, method by method, seed by seed: task `k`
+/// of a job array is `tasks(cfg)[k]` ([`run_task`]).
+pub fn tasks(cfg: &CompareConfig) -> Vec<(Method, u64)> {
+    cfg.methods
+        .iter()
+        .flat_map(|&m| cfg.seeds.iter().map(move |&s| (m, s)))
+        .collect()
+}
+
+/// One task of the grid (`tasks(cfg)[k]`), as a job-array task runs it: the
+/// run (resumed if its folder has one) and its terminal evaluation, cached in
+/// the run folder for [`Scope::Collect`]. `None` if `stop` interrupted it.
+pub fn run_task(
+    dir: &Path,
+    cfg: &CompareConfig,
+    prior: &Path,
+    k: usize,
+    mut progress: impl FnMut(CompareProgress<'_>),
+    stop: impl Fn() -> bool,
+) -> Result<Option<RunResult>, AdaptError> {
+    let all = tasks(cfg);
+    let &(method, seed) = all.get(k).ok_or_else(|| {
+        AdaptError::Config(format!(
+            "task {k}: the grid has {} tasks (0 to {}: {} methods × {} seeds)",
+            all.len(),
+            all.len().saturating_sub(1),
+            cfg.methods.len(),
+            cfg.seeds.len()
+        ))
+    })?;
+    let task = default_task();
+    let contexts = Context::bank(cfg.eval_contexts, cfg.eval_seed, cfg.template.context_range);
+    let rd = run_dir(dir, method, seed);
+    let rc = AdaptConfig {
+        method,
+        seed,
+        ..cfg.template.clone()
+    };
+    progress(CompareProgress::Start(method, seed));
+    let state = run(
+        &rd,
+        &rc,
+        prior,
+        true,
+        |p| progress(CompareProgress::Run(p)),
+        &stop,
+    )?;
+    let Some(finished) = state.finished.clone() else {
+        return Ok(None);
+    };
+    progress(CompareProgress::Evaluating(method, seed));
+    let bytes = std::fs::read(rd.join("final.bkp")).map_err(io(&rd))?;
+    let (_, _, eval_s) = cached_evaluation(&rd, seed, &bytes, &task, &contexts)?;
+    Ok(Some(run_result(&state, finished, eval_s)))
+}
+
+/// The configuration a comparison folder was started with
+/// (`compare-config.json`: the settings and the prior), so that a job-array
+/// task and `--collect` use exactly those.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GridFile {
+    /// The comparison's settings.
+    pub config: CompareConfig,
+    /// The prior's checkpoint every run starts from.
+    pub prior: PathBuf,
+}
+
+impl GridFile {
+    /// The file's name in a comparison folder.
+    pub const NAME: &'static str = "compare-config.json";
+
+    /// Writes it into `dir`.
+    pub fn write(&self, dir: &Path) -> Result<(), AdaptError> {
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let p = dir.join(Self::NAME);
+        crate::durable::write_atomic(&p, &serde_json::to_vec_pretty(self).expect("plain data"))
+            .map_err(io(&p))
+    }
+
+    /// Reads it from `dir`, if it is there.
+    pub fn read(dir: &Path) -> Result<Option<GridFile>, AdaptError> {
+        let p = dir.join(Self::NAME);
+        if !p.exists() {
+            return Ok(None);
+        }
+        let text = std::fs::read_to_string(&p).map_err(io(&p))?;
+        serde_json::from_str(&text)
+            .map(Some)
+            .map_err(|e| AdaptError::State {
+                path: p,
+                what: e.to_string(),
+            })
+    }
+}
+
+/// What each array task of [`slurm_script`] asks the scheduler for.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SlurmResources {
+    /// CPU cores per task (the trainer's collection and update use them all).
+    pub cpus: u32,
+    /// Memory per task, GiB.
+    pub mem_gib: u32,
+    /// Wall-clock limit per task, hours (a task that hits it resumes when
+    /// resubmitted: runs are resumable).
+    pub hours: u32,
+}
+
+/// A Slurm job-array script for the grid in `dir`: one array task per
+/// method × seed ([`tasks`]), each running `bk-train compare --out DIR
+/// --task $SLURM_ARRAY_TASK_ID` with the binary at `bk_train` (`$BK_TRAIN`
+/// overrides it), on a filesystem every node shares. `sbatch` it, then
+/// `bk-train compare --out DIR --collect`.
+pub fn slurm_script(
+    dir: &Path,
+    cfg: &CompareConfig,
+    bk_train: &Path,
+    res: &SlurmResources,
+) -> String {
+    let n = tasks(cfg).len();
+    let list: Vec<String> = tasks(cfg)
+        .iter()
+        .enumerate()
+        .map(|(k, (m, s))| format!("#   {k:>3}  {} seed {s}", m.name()))
+        .collect();
+    let q = |p: &Path| format!("'{}'", p.display().to_string().replace('\'', "'\\''"));
+    format!(
+        r#"#!/bin/bash
+# The paper's comparison grid as a Slurm job array, written by `bk-train compare --emit-slurm`.
+# Submit:   sbatch {script}
+# Then:     bk-train compare --out {dir} --collect
+# Each task resumes its run folder under {dir} (which every node must see) and
+# caches its terminal evaluation there; a task that hits the time limit
+# continues where it stopped when resubmitted (sbatch --array=K {script}).
+# Tasks (SLURM_ARRAY_TASK_ID: method, seed):
+{list}
+#SBATCH --job-name=bk-compare
+#SBATCH --array=0-{last}
+#SBATCH --cpus-per-task={cpus}
+#SBATCH --mem={mem}G
+#SBATCH --time={hours}:00:00
+#SBATCH --output={log}
+set -euo pipefail
+: "${{SLURM_ARRAY_TASK_ID:?set by Slurm (or by hand, to run one task here)}}"
+BK_TRAIN="${{BK_TRAIN:-{bin}}}"
+exec "$BK_TRAIN" compare --out {qdir} --task "$SLURM_ARRAY_TASK_ID"
+"#,
+        script = dir.join("compare.sbatch").display(),
+        dir = dir.display(),
+        list = list.join("\n"),
+        last = n.saturating_sub(1),
+        cpus = res.cpus,
+        mem = res.mem_gib,
+        hours = res.hours,
+        log = dir.join("slurm-%A_%a.log").display(),
+        bin = bk_train.display(),
+        qdir = q(dir),
+    )
 }
 
 /// One flight's figures.
@@ -222,6 +395,35 @@ fn cached_evaluation(
     Ok((responses, flights, Some(secs)))
 }
 
+/// The pairs of responses on the same (seed, context) rows of two runs'
+/// tables (`n` contexts a seed, seeds in the order given): the seeds both have.
+pub fn matched_rows<'a>(
+    a: &'a [Response],
+    a_seeds: &[u64],
+    b: &'a [Response],
+    b_seeds: &[u64],
+    n: usize,
+) -> Vec<(&'a Response, &'a Response)> {
+    b_seeds
+        .iter()
+        .enumerate()
+        .filter_map(|(j, s)| Some((a_seeds.iter().position(|x| x == s)?, j)))
+        .flat_map(|(i, j)| {
+            let (x, y) = (a.get(i * n..(i + 1) * n), b.get(j * n..(j + 1) * n));
+            x.zip(y).into_iter().flat_map(|(x, y)| x.iter().zip(y))
+        })
+        .collect()
+}
+
+/// A run folder's state if that run has finished and left its policy.
+fn finished_run(rd: &Path) -> Result<Option<AdaptState>, AdaptError> {
+    if !rd.join("state.json").exists() || !rd.join("final.bkp").exists() {
+        return Ok(None);
+    }
+    let state = crate::adaptation::load_state(rd)?;
+    Ok(state.finished.is_some().then_some(state))
+}
+
 /// The run folder of `method` and `seed`.
 pub fn run_dir(dir: &Path, method: Method, seed: u64) -> PathBuf {
     dir.join(format!("{}-s{seed}", method.name()))
@@ -248,6 +450,7 @@ pub fn compare(
     dir: &Path,
     cfg: &CompareConfig,
     prior: &Path,
+    scope: Scope,
     mut progress: impl FnMut(CompareProgress<'_>),
     stop: impl Fn() -> bool,
 ) -> Result<Option<Comparison>, AdaptError> {
@@ -263,24 +466,36 @@ pub fn compare(
     let (prior_resp, prior_flights, _) =
         cached_evaluation(&dir.join("prior"), 0, &prior_bytes, &task, &contexts)?;
     let mut per_method: Vec<MethodRuns> = Vec::new();
+    let mut missing = Vec::new();
     for &method in &cfg.methods {
         let (mut responses, mut flights, mut runs) = (Vec::new(), Vec::new(), Vec::new());
         for &seed in &cfg.seeds {
             let rd = run_dir(dir, method, seed);
-            let rc = AdaptConfig {
-                method,
-                seed,
-                ..cfg.template.clone()
+            let state = match scope {
+                Scope::All => {
+                    let rc = AdaptConfig {
+                        method,
+                        seed,
+                        ..cfg.template.clone()
+                    };
+                    progress(CompareProgress::Start(method, seed));
+                    run(
+                        &rd,
+                        &rc,
+                        prior,
+                        true,
+                        |p| progress(CompareProgress::Run(p)),
+                        &stop,
+                    )?
+                }
+                Scope::Collect => match finished_run(&rd)? {
+                    Some(state) => state,
+                    None => {
+                        missing.push((method, seed));
+                        continue;
+                    }
+                },
             };
-            progress(CompareProgress::Start(method, seed));
-            let state = run(
-                &rd,
-                &rc,
-                prior,
-                true,
-                |p| progress(CompareProgress::Run(p)),
-                &stop,
-            )?;
             let Some(finished) = state.finished.clone() else {
                 return Ok(None);
             };
@@ -291,10 +506,13 @@ pub fn compare(
             flights.extend(f);
             runs.push(run_result(&state, finished, eval_s));
         }
-        let rows: Vec<(u64, u64, Response)> = cfg
-            .seeds
+        if runs.is_empty() {
+            continue; // Scope::Collect: nothing of this method has finished
+        }
+        let rows: Vec<(u64, u64, Response)> = runs
             .iter()
-            .flat_map(|&s| (0..cfg.eval_contexts as u64).map(move |c| (s, c)))
+            .map(|r: &RunResult| r.seed)
+            .flat_map(|s| (0..cfg.eval_contexts as u64).map(move |c| (s, c)))
             .zip(&responses)
             .map(|((s, c), r)| (s, c, *r))
             .collect();
@@ -309,22 +527,34 @@ pub fn compare(
         BootstrapConfig::default(),
     );
     // RISE's win rate over a row: the share of matched (seed, context) rows where
-    // RISE scores higher. The prior is evaluated once (seed-independent), so it
-    // is matched with RISE's first seed, the leading rows.
-    let score = |r: &[Response]| -> Vec<f64> { r.iter().map(|y| c.j_eval(y)).collect() };
-    let rise_scores = per_method
-        .iter()
-        .find(|m| m.0 == Method::Rise)
-        .map(|m| score(&m.1));
+    // RISE scores higher, over the seeds both ran. The prior is evaluated once
+    // (seed-independent), so it is matched with RISE's first seed.
+    let n = cfg.eval_contexts;
+    let score = |r: &Response| c.j_eval(r);
+    let rise = per_method.iter().find(|m| m.0 == Method::Rise).map(|m| {
+        (
+            m.1.clone(),
+            m.3.iter().map(|r| r.seed).collect::<Vec<u64>>(),
+        )
+    });
     let row = |method: Option<Method>,
                r: &[Response],
                f: &[FlightFigures],
                runs: Vec<RunResult>| {
         let mut summary = summarize(r, None, &c, &th, &boot);
-        summary.win_pct = rise_scores
+        summary.win_pct = rise
             .as_ref()
-            .filter(|rs| method != Some(Method::Rise) && rs.len() >= r.len())
-            .map(|rs| 100.0 * win_rate(&rs[..r.len()], &score(r)));
+            .filter(|_| method != Some(Method::Rise))
+            .and_then(|(rs, rise_seeds)| {
+                let seeds: Vec<u64> = match method {
+                    None => rise_seeds.iter().take(1).copied().collect(),
+                    Some(_) => runs.iter().map(|x| x.seed).collect(),
+                };
+                let pairs = matched_rows(rs, rise_seeds, r, &seeds, n);
+                let (a, b): (Vec<f64>, Vec<f64>) =
+                    pairs.iter().map(|(x, y)| (score(x), score(y))).unzip();
+                (!a.is_empty()).then(|| 100.0 * win_rate(&a, &b))
+            });
         MethodRow {
             method,
             summary,
@@ -343,6 +573,7 @@ pub fn compare(
         config: cfg.clone(),
         prior: prior_row,
         rows,
+        missing,
     };
     let p = dir.join("comparison.json");
     crate::durable::write_atomic(&p, &serde_json::to_vec_pretty(&out).expect("plain data"))
@@ -415,8 +646,17 @@ pub fn figures(
         c.config.eval_contexts,
         c.config.eval_seed
     );
+    // The finished runs' seeds per method (all of the grid, unless collected
+    // part-way): figures show what is there.
+    let seeds_of = |m: Method| -> Vec<u64> {
+        c.rows
+            .iter()
+            .filter(|r| r.method == Some(m))
+            .flat_map(|r| r.runs.iter().map(|x| x.seed))
+            .collect()
+    };
     // fig:response-evolution: normalised mean responses over accepted checkpoints.
-    if c.config.methods.contains(&Method::Rise) {
+    if seeds_of(Method::Rise).contains(&seed) {
         let state = crate::adaptation::load_state(&run_dir(dir, Method::Rise, seed))?;
         let fig = Figure::new(
             "Response evolution across accepted RISE checkpoints (fig:response-evolution)",
@@ -563,11 +803,19 @@ pub fn figures(
             out.push((p, "fig:geom (a): patch-channel excitation over sigma_patch in {0.02, 0.06, 0.10} m, one line per round".into()));
         }
     }
-    // fig:flight: 20 kicks, the prior vs each method's terminal policy (seed 0).
+    // fig:flight: 20 kicks, the prior vs the first method's terminal policy
+    // (its first seed).
+    let Some((best, seed)) = c
+        .rows
+        .iter()
+        .find_map(|r| Some((r.method?, r.runs.first()?.seed)))
+    else {
+        return Ok(out); // nothing finished yet
+    };
     let task = default_task();
     let contexts = Context::bank(20, c.config.eval_seed, c.config.template.context_range);
     let prior_bytes = crate::prior::export(
-        &crate::ppo::Ppo::load(&run_dir(dir, c.config.methods[0], seed).join("prior.bkppo"))?,
+        &crate::ppo::Ppo::load(&run_dir(dir, best, seed).join("prior.bkppo"))?,
         &task,
     )?;
     let flights = |bytes: &[u8]| -> Result<Vec<Vec<[f64; 4]>>, AdaptError> {
@@ -576,9 +824,7 @@ pub fn figures(
             .filter_map(|e| e.flight.map(|f| f.samples))
             .collect())
     };
-    let final_of = |m: Method| std::fs::read(run_dir(dir, m, seed).join("final.bkp"));
-    let best = c.config.methods.first().copied().unwrap_or(Method::Rise);
-    let bytes = final_of(best).map_err(io(dir))?;
+    let bytes = std::fs::read(run_dir(dir, best, seed).join("final.bkp")).map_err(io(dir))?;
     let (a, b) = (flights(&prior_bytes)?, flights(&bytes)?);
     let p = file("flight");
     let final_name = format!("{} seed {seed}", best.label());
@@ -609,9 +855,9 @@ pub fn figures(
                     .map(f)
                     .collect(),
             )];
-            for &m in &c.config.methods {
+            for m in c.rows.iter().filter_map(|r| r.method) {
                 let mut all = Vec::new();
-                for &s in &c.config.seeds {
+                for s in seeds_of(m) {
                     all.extend(
                         read_flights(&run_dir(dir, m, s).join("eval.flights.csv"))?
                             .iter()
@@ -656,9 +902,10 @@ pub fn figures(
             .responses())
     };
     let mut by_method: Vec<(Method, Vec<Response>)> = Vec::new();
-    for &m in &c.config.methods {
+    for m in c.rows.iter().filter_map(|r| r.method) {
         by_method.push((m, table(dir.join(format!("responses-{}.csv", m.name())))?));
     }
+    let n = c.config.eval_contexts;
     // fig:five-outcomes: the score and regret distributions of each method.
     for (name, title, what, f) in [
         (
@@ -699,9 +946,8 @@ pub fn figures(
         let groups: Vec<(String, Vec<f64>)> = others
             .iter()
             .map(|(m, rs)| {
-                let d = rise
-                    .iter()
-                    .zip(rs)
+                let d = matched_rows(rise, &seeds_of(Method::Rise), rs, &seeds_of(*m), n)
+                    .into_iter()
                     .map(|(a, b)| k.j_eval(a) - k.j_eval(b))
                     .collect();
                 (format!("RISE - {}", m.label()), d)
@@ -730,9 +976,8 @@ pub fn figures(
         .caption(format!("matched (seed, context) rows; {conditions}"))
         .mark(0.0, "");
         for (i, (m, rs)) in others.iter().enumerate() {
-            let pts = rise
-                .iter()
-                .zip(rs)
+            let pts = matched_rows(rise, &seeds_of(Method::Rise), rs, &seeds_of(*m), n)
+                .into_iter()
                 .map(|(a, b)| (100.0 * (b.e_patch - a.e_patch), a.spin - b.spin))
                 .collect();
             fig = fig.with(Series::new(m.label(), pts, Style::Dots, i));
@@ -809,6 +1054,17 @@ pub fn tables(c: &Comparison) -> String {
         c.config.template.budget_iterations,
         c.config.template.inner_iterations
     );
+    if !c.missing.is_empty() {
+        let runs: Vec<String> = c
+            .missing
+            .iter()
+            .map(|(m, seed)| format!("{} seed {seed}", m.label()))
+            .collect();
+        s.push_str(&format!(
+            "Not finished, left out of the tables: {}\n\n",
+            runs.join(", ")
+        ));
+    }
     s.push_str(
         "Table tab:matched (fixed evaluation score eq:common-score; win: RISE over the row)\n",
     );
@@ -872,6 +1128,77 @@ mod tests {
     use super::*;
 
     #[test]
+    fn rows_are_matched_by_seed_not_by_position() {
+        let r = |x: f64| Response {
+            e_patch: x,
+            v_tan: 0.0,
+            spin: 0.0,
+            spin_total: 0.0,
+            v_ball: 0.0,
+            alignment: 1.0,
+            correct_foot: true,
+        };
+        // a: seeds 1, 2, 3; b: seeds 3, 1 (2 contexts each).
+        let a = [r(1.0), r(1.1), r(2.0), r(2.1), r(3.0), r(3.1)];
+        let b = [r(30.0), r(30.1), r(10.0), r(10.1)];
+        let got: Vec<(f64, f64)> = matched_rows(&a, &[1, 2, 3], &b, &[3, 1], 2)
+            .into_iter()
+            .map(|(x, y)| (x.e_patch, y.e_patch))
+            .collect();
+        assert_eq!(got, [(3.0, 30.0), (3.1, 30.1), (1.0, 10.0), (1.1, 10.1)]);
+        assert!(matched_rows(&a, &[1, 2, 3], &b, &[7, 8], 2).is_empty());
+        // a table shorter than its seeds say is not read past its end
+        assert_eq!(matched_rows(&a[..3], &[1, 2], &b, &[3, 1], 2).len(), 2);
+    }
+
+    #[test]
+    fn the_grid_is_method_by_method_and_the_slurm_script_maps_tasks_to_it() {
+        let cfg = CompareConfig {
+            methods: vec![Method::Rise, Method::LpCurriculum, Method::DirectPpo],
+            seeds: vec![4, 5],
+            template: AdaptConfig::cpu(Method::Rise, 0),
+            eval_contexts: 8,
+            eval_seed: 1,
+        };
+        let t = tasks(&cfg);
+        assert_eq!(t.len(), 6);
+        assert_eq!(
+            (t[0], t[1], t[5]),
+            ((Method::Rise, 4), (Method::Rise, 5), (Method::DirectPpo, 5))
+        );
+        let res = SlurmResources {
+            cpus: 4,
+            mem_gib: 16,
+            hours: 12,
+        };
+        let s = slurm_script(
+            Path::new("/shared/grid"),
+            &cfg,
+            Path::new("/opt/bk/bk-train"),
+            &res,
+        );
+        assert!(s.starts_with("#!/bin/bash\n"));
+        for want in [
+            "#SBATCH --array=0-5\n",
+            "#SBATCH --cpus-per-task=4\n",
+            "#SBATCH --mem=16G\n",
+            "#SBATCH --time=12:00:00\n",
+            "#SBATCH --output=/shared/grid/slurm-%A_%a.log\n",
+            "#     2  lp seed 4\n",
+            "BK_TRAIN=\"${BK_TRAIN:-/opt/bk/bk-train}\"",
+            "exec \"$BK_TRAIN\" compare --out '/shared/grid' --task \"$SLURM_ARRAY_TASK_ID\"",
+        ] {
+            assert!(s.contains(want), "{want:?} in\n{s}");
+        }
+        // every #SBATCH line before the first command (sbatch stops reading at it)
+        let first_cmd = s.lines().position(|l| l.starts_with("set ")).unwrap();
+        assert!(s.lines().skip(first_cmd).all(|l| !l.starts_with("#SBATCH")));
+        // a quote in the path stays inside the quoting
+        let odd = slurm_script(Path::new("/a'b"), &cfg, Path::new("x"), &res);
+        assert!(odd.contains("--out '/a'\\''b'"), "{odd}");
+    }
+
+    #[test]
     fn a_small_comparison_tabulates_resumes_and_plots() {
         let base = std::env::temp_dir().join(format!("bk-compare-{}", std::process::id()));
         let prior = crate::prior::tiny_prior(&base.join("prior"));
@@ -888,7 +1215,7 @@ mod tests {
             eval_seed: 9,
         };
         let dir = base.join("cmp");
-        let c = compare(&dir, &cfg, &prior, |_| {}, || false)
+        let c = compare(&dir, &cfg, &prior, Scope::All, |_| {}, || false)
             .unwrap()
             .unwrap();
         assert_eq!(c.rows.len(), 2);
@@ -914,7 +1241,7 @@ mod tests {
             assert!(text.contains(want), "{want} missing from\n{text}");
         }
         // A second call reuses every run and evaluation: the same tables.
-        let again = compare(&dir, &cfg, &prior, |_| {}, || false)
+        let again = compare(&dir, &cfg, &prior, Scope::All, |_| {}, || false)
             .unwrap()
             .unwrap();
         assert_eq!(again.rows[0].summary, c.rows[0].summary);
@@ -958,6 +1285,7 @@ mod tests {
                     ..cfg
                 },
                 &prior,
+                Scope::All,
                 |_| {},
                 || false
             ),

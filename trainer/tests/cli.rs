@@ -696,6 +696,103 @@ fn prior_export_and_play_end_to_end() {
         assert!(text.contains(want), "{want}: {text}");
     }
     assert!(cmp.join("comparison.json").exists() && cmp.join("responses-direct.csv").exists());
+    // The same grid on a cluster: a Slurm job array whose two tasks run here by
+    // hand (SLURM_ARRAY_TASK_ID set as Slurm sets it), collected as they finish.
+    let (grid, slurm) = (dir.join("grid"), dir.join("slurm"));
+    let mut args = vec![
+        "compare",
+        "--out",
+        grid.to_str().unwrap(),
+        "--methods",
+        "rise,direct",
+        "--seeds",
+        "1",
+        "--budget",
+        "1",
+        "--contexts",
+        "3",
+        "--emit-slurm",
+        slurm.to_str().unwrap(),
+        "--hours",
+        "2",
+    ];
+    args.extend(small);
+    let text = succeeds(&args);
+    assert!(
+        text.contains("a job array of 2 tasks (2 methods × 1 seeds)"),
+        "{text}"
+    );
+    let script_path = slurm.join("compare.sbatch");
+    let script = std::fs::read_to_string(&script_path).unwrap();
+    for want in [
+        "#SBATCH --array=0-1",
+        "#SBATCH --cpus-per-task=2",
+        "#SBATCH --time=2:00:00",
+        "#     0  rise seed 1",
+        "#     1  direct seed 1",
+        "--task \"$SLURM_ARRAY_TASK_ID\"",
+    ] {
+        assert!(script.contains(want), "{want}: {script}");
+    }
+    let array_task = |k: Option<&str>| {
+        let mut c = std::process::Command::new("bash");
+        c.arg(&script_path)
+            .env("BK_TRAIN", env!("CARGO_BIN_EXE_bk-train"))
+            .env_remove("SLURM_ARRAY_TASK_ID");
+        if let Some(k) = k {
+            c.env("SLURM_ARRAY_TASK_ID", k);
+        }
+        c.output().unwrap()
+    };
+    let collect = || succeeds(&["compare", "--out", grid.to_str().unwrap(), "--collect"]);
+    let out = array_task(Some("1"));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("task 1: Direct PPO seed 1") && text.contains("task 1 finished"),
+        "{text}"
+    );
+    let text = collect();
+    assert!(
+        text.contains("Not finished, left out of the tables: RISE seed 1")
+            && text.contains("Direct PPO"),
+        "{text}"
+    );
+    let out = array_task(Some("0"));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = collect();
+    assert!(
+        !text.contains("Not finished") && text.contains("RISE") && text.contains("Direct PPO"),
+        "{text}"
+    );
+    let c: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(grid.join("comparison.json")).unwrap())
+            .unwrap();
+    assert_eq!(c["rows"].as_array().unwrap().len(), 2);
+    // the tasks' runs are the grid's: the same as the local comparison's
+    for m in ["rise", "direct"] {
+        let a = std::fs::read(grid.join(format!("{m}-s1/final.bkp"))).unwrap();
+        let b = std::fs::read(cmp.join(format!("{m}-s1/final.bkp"))).unwrap();
+        assert!(
+            a == b,
+            "{m}: the array task trained another policy than the local run"
+        );
+    }
+    // a task past the grid, and a script run outside Slurm, say so
+    let out = array_task(Some("2"));
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("the grid has 2 tasks"));
+    let out = array_task(None);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("SLURM_ARRAY_TASK_ID"));
     let out = bk_train(&[
         "score",
         "--responses",

@@ -256,6 +256,28 @@ enum Command {
         /// Matched evaluation contexts for the terminal policies.
         #[arg(long, default_value_t = 4096)]
         contexts: usize,
+        /// Cluster runs: write a Slurm job-array script (DIR/compare.sbatch, one
+        /// task per method × seed) and the grid's settings (--out's
+        /// compare-config.json), then exit.
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["task", "collect"])]
+        emit_slurm: Option<PathBuf>,
+        /// Run one task of the grid (method × seed, in the order the script
+        /// lists) with --out's compare-config.json, and cache its evaluation.
+        #[arg(long, value_name = "K", conflicts_with = "collect")]
+        task: Option<usize>,
+        /// Train nothing: evaluate and tabulate the runs in --out that have
+        /// finished (with its compare-config.json when there is one).
+        #[arg(long)]
+        collect: bool,
+        /// --emit-slurm: CPU cores per task.
+        #[arg(long, default_value_t = 2)]
+        cpus: u32,
+        /// --emit-slurm: memory per task, GiB.
+        #[arg(long, default_value_t = 8)]
+        mem_gib: u32,
+        /// --emit-slurm: wall-clock limit per task, hours.
+        #[arg(long, default_value_t = 24)]
+        hours: u32,
     },
     /// Retarget a human motion (`*.human.csv`: 24 SMPL joint positions) to the G1 by
     /// inverse kinematics; compare with the robot reference beside it.
@@ -955,17 +977,28 @@ fn adapt_run(
     Ok(state)
 }
 
+/// How `compare` spreads its grid over a cluster (`--emit-slurm`, `--task`, `--collect`).
+struct Grid {
+    emit_slurm: Option<PathBuf>,
+    task: Option<usize>,
+    collect: bool,
+    resources: bk_trainer::comparison::SlurmResources,
+}
+
 fn compare_cmd(
     out: &std::path::Path,
     methods: &str,
     seeds: &str,
     run: &RunArgs,
     contexts: usize,
+    grid: &Grid,
     fmt: bk_trainer::plot::Format,
 ) -> Result<()> {
-    let (prior, inner, budget, bank) = (&run.prior, run.inner, run.budget, run.bank);
     use bk_trainer::adaptation::{Method, Progress};
-    use bk_trainer::comparison::{CompareConfig, CompareProgress, compare, figures, tables};
+    use bk_trainer::comparison::{
+        CompareConfig, CompareProgress, GridFile, Scope, compare, figures, run_task, slurm_script,
+        tables, tasks,
+    };
     let methods = methods
         .split(',')
         .map(|m| {
@@ -982,26 +1015,138 @@ fn compare_cmd(
                 .with_context(|| format!("--seeds: {s:?} is not a whole number"))
         })
         .collect::<Result<Vec<_>>>()?;
-    let cfg = CompareConfig {
+    let mut cfg = CompareConfig {
         template: run.config(Method::Rise, 0)?,
         methods,
         seeds,
         eval_contexts: contexts,
         eval_seed: 2026,
     };
+    let mut prior = run.prior.clone();
+    // A task or a collection uses the settings the grid was started with.
+    if grid.task.is_some() || grid.collect {
+        match GridFile::read(out)? {
+            Some(g) => {
+                println!(
+                    "settings from {} (the options given here are not used)",
+                    out.join(GridFile::NAME).display()
+                );
+                (cfg, prior) = (g.config, g.prior);
+            }
+            None if grid.task.is_some() => anyhow::bail!(
+                "--task: no {} in {}: write the grid's settings with --emit-slurm first",
+                GridFile::NAME,
+                out.display()
+            ),
+            None => {}
+        }
+    }
+    let (inner, budget, bank) = (
+        cfg.template.inner_iterations,
+        cfg.template.budget_iterations,
+        cfg.template.bank_size,
+    );
+    let contexts = cfg.eval_contexts;
+    if let Some(dir) = &grid.emit_slurm {
+        let out = std::path::absolute(out).with_context(|| out.display().to_string())?;
+        let prior = std::path::absolute(&prior).with_context(|| prior.display().to_string())?;
+        GridFile {
+            config: cfg.clone(),
+            prior,
+        }
+        .write(&out)?;
+        std::fs::create_dir_all(dir).with_context(|| dir.display().to_string())?;
+        let exe = std::env::current_exe().context("locating bk-train")?;
+        let script = dir.join("compare.sbatch");
+        std::fs::write(&script, slurm_script(&out, &cfg, &exe, &grid.resources))
+            .with_context(|| format!("writing {}", script.display()))?;
+        println!(
+            "{}: a job array of {} tasks ({} methods × {} seeds), {} cores, {} GiB, {} h each; settings in {}",
+            script.display(),
+            tasks(&cfg).len(),
+            cfg.methods.len(),
+            cfg.seeds.len(),
+            grid.resources.cpus,
+            grid.resources.mem_gib,
+            grid.resources.hours,
+            out.join(GridFile::NAME).display()
+        );
+        println!(
+            "submit: sbatch {}; then: bk-train compare --out {} --collect",
+            script.display(),
+            out.display()
+        );
+        return Ok(());
+    }
+    let stop = stop_flag()?;
+    if let Some(k) = grid.task {
+        let (method, seed) = *tasks(&cfg).get(k).with_context(|| {
+            format!(
+                "--task {k}: the grid has {} tasks (0 to {})",
+                tasks(&cfg).len(),
+                tasks(&cfg).len().saturating_sub(1)
+            )
+        })?;
+        println!("task {k}: {} seed {seed}", method.label());
+        let bar = bar(budget);
+        let r = run_task(
+            out,
+            &cfg,
+            &prior,
+            k,
+            |p| match p {
+                CompareProgress::Run(Progress::Iteration {
+                    round, stats, used, ..
+                }) => {
+                    bar.set_position(used);
+                    bar.set_message(format!("round {round}: reward {:.3}", stats.mean_reward));
+                }
+                CompareProgress::Run(Progress::Round(r)) => bar.suspend(|| println!("  {r}")),
+                CompareProgress::Evaluating(..) => {
+                    bar.set_message(format!("evaluating on {contexts} contexts"))
+                }
+                CompareProgress::Start(..) => {}
+            },
+            || stop.load(std::sync::atomic::Ordering::Relaxed),
+        )?;
+        bar.finish_and_clear();
+        match r {
+            Some(r) => println!(
+                "task {k} finished ({}): {} rounds, {} accepted; evaluation cached in {}",
+                r.finished,
+                r.rounds,
+                r.accepted,
+                bk_trainer::comparison::run_dir(out, method, seed).display()
+            ),
+            None => println!("task {k} interrupted; run it again to continue"),
+        }
+        return Ok(());
+    }
+    if !grid.collect {
+        GridFile {
+            config: cfg.clone(),
+            prior: prior.clone(),
+        }
+        .write(out)?;
+    }
     println!(
         "{} methods × {} seed(s) (the paper: 5 seeds; fewer here for 2 CPU cores), {budget} PPO iterations each in rounds of {inner}, bank {bank}, {contexts} evaluation contexts",
         cfg.methods.len(),
         cfg.seeds.len()
     );
-    let stop = stop_flag()?;
     let total = budget * (cfg.methods.len() * cfg.seeds.len()) as u64;
     let bar = bar(total);
     let mut done_runs = 0u64;
+    let scope = if grid.collect {
+        Scope::Collect
+    } else {
+        Scope::All
+    };
     let result = compare(
         out,
         &cfg,
-        prior,
+        &prior,
+        scope,
         |p| match p {
             CompareProgress::Start(m, s) => {
                 bar.set_position(done_runs * budget);
@@ -1240,7 +1385,25 @@ fn main() -> Result<()> {
             seeds,
             run,
             contexts,
-        } => compare_cmd(&out, &methods, &seeds, &run, contexts, fmt)?,
+            emit_slurm,
+            task,
+            collect,
+            cpus,
+            mem_gib,
+            hours,
+        } => {
+            let grid = Grid {
+                emit_slurm,
+                task,
+                collect,
+                resources: bk_trainer::comparison::SlurmResources {
+                    cpus,
+                    mem_gib,
+                    hours,
+                },
+            };
+            compare_cmd(&out, &methods, &seeds, &run, contexts, &grid, fmt)?
+        }
         Command::Adapt {
             method,
             out,
