@@ -103,34 +103,14 @@ fn every_message_is_recorded_and_rotation_splits_files() {
     // recorder took a burst of low states before the balls beside them)
     let balls = r.counts["/viz/ball"];
     assert!((250..=300).contains(&balls), "{balls}");
-    let scene: serde_json::Value = paths
-        .iter()
-        .find_map(|p| {
-            let bytes = std::fs::read(p).unwrap();
-            mcap::MessageStream::new(&bytes)
-                .unwrap()
-                .map(|m| m.unwrap())
-                .find(|m| m.channel.topic == "/viz/ball")
-                .map(|m| serde_json::from_slice(&m.data).unwrap())
-        })
-        .unwrap();
+    let scene = first_message(&paths, "/viz/ball");
     let e = &scene["entities"][0];
     assert_eq!(e["frame_id"], "pelvis");
     assert_eq!(
         e["spheres"][0]["pose"]["position"]["x"].as_f64().unwrap() as f32,
         0.4
     );
-    let v: serde_json::Value = paths
-        .iter()
-        .find_map(|p| {
-            let bytes = std::fs::read(p).unwrap();
-            mcap::MessageStream::new(&bytes)
-                .unwrap()
-                .map(|m| m.unwrap())
-                .find(|m| m.channel.topic == "/tf")
-                .map(|m| serde_json::from_slice(&m.data).unwrap())
-        })
-        .expect("a /tf message");
+    let v = first_message(&paths, "/tf");
     let base = v["transforms"]
         .as_array()
         .unwrap()
@@ -150,4 +130,19 @@ fn every_message_is_recorded_and_rotation_splits_files() {
     );
     assert_eq!(base["child_frame_id"], "pelvis");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The first JSON message on `topic` in a recording's files.
+fn first_message(paths: &[std::path::PathBuf], topic: &str) -> serde_json::Value {
+    paths
+        .iter()
+        .find_map(|p| {
+            let bytes = std::fs::read(p).unwrap();
+            mcap::MessageStream::new(&bytes)
+                .unwrap()
+                .map(|m| m.unwrap())
+                .find(|m| m.channel.topic == topic)
+                .map(|m| serde_json::from_slice(&m.data).unwrap())
+        })
+        .unwrap_or_else(|| panic!("no {topic} message"))
 }

@@ -146,20 +146,7 @@ pub fn run_task(
     let task = default_task();
     let contexts = Context::bank(cfg.eval_contexts, cfg.eval_seed, cfg.template.context_range);
     let rd = run_dir(dir, method, seed);
-    let rc = AdaptConfig {
-        method,
-        seed,
-        ..cfg.template.clone()
-    };
-    progress(CompareProgress::Start(method, seed));
-    let state = run(
-        &rd,
-        &rc,
-        prior,
-        true,
-        |p| progress(CompareProgress::Run(p)),
-        &stop,
-    )?;
+    let state = train(dir, cfg, prior, (method, seed), &mut progress, &stop)?;
     let Some(finished) = state.finished.clone() else {
         return Ok(None);
     };
@@ -167,6 +154,31 @@ pub fn run_task(
     let bytes = std::fs::read(rd.join("final.bkp")).map_err(io(&rd))?;
     let (_, _, eval_s) = cached_evaluation(&rd, seed, &bytes, &task, &contexts)?;
     Ok(Some(run_result(&state, finished, eval_s)))
+}
+
+/// Runs (or resumes) one method × seed of the grid in its run folder.
+fn train(
+    dir: &Path,
+    cfg: &CompareConfig,
+    prior: &Path,
+    (method, seed): (Method, u64),
+    progress: &mut dyn FnMut(CompareProgress<'_>),
+    stop: &dyn Fn() -> bool,
+) -> Result<AdaptState, AdaptError> {
+    let rc = AdaptConfig {
+        method,
+        seed,
+        ..cfg.template.clone()
+    };
+    progress(CompareProgress::Start(method, seed));
+    run(
+        &run_dir(dir, method, seed),
+        &rc,
+        prior,
+        true,
+        |p| progress(CompareProgress::Run(p)),
+        stop,
+    )
 }
 
 /// The configuration a comparison folder was started with
@@ -472,22 +484,7 @@ pub fn compare(
         for &seed in &cfg.seeds {
             let rd = run_dir(dir, method, seed);
             let state = match scope {
-                Scope::All => {
-                    let rc = AdaptConfig {
-                        method,
-                        seed,
-                        ..cfg.template.clone()
-                    };
-                    progress(CompareProgress::Start(method, seed));
-                    run(
-                        &rd,
-                        &rc,
-                        prior,
-                        true,
-                        |p| progress(CompareProgress::Run(p)),
-                        &stop,
-                    )?
-                }
+                Scope::All => train(dir, cfg, prior, (method, seed), &mut progress, &stop)?,
                 Scope::Collect => match finished_run(&rd)? {
                     Some(state) => state,
                     None => {

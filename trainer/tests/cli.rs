@@ -672,20 +672,19 @@ fn prior_export_and_play_end_to_end() {
     assert!(text.contains("finished ("), "{text}");
     assert!(adapt.join("final.bkp").exists() && adapt.join("state.json").exists());
     let cmp = dir.join("compare");
-    let mut args = vec![
-        "compare",
-        "--out",
-        cmp.to_str().unwrap(),
-        "--methods",
-        "rise,direct",
-        "--seeds",
-        "1",
-        "--budget",
-        "1",
-        "--contexts",
-        "3",
-    ];
-    args.extend(small);
+    // the grid: two methods, one seed, one iteration each
+    let grid_args = |out: &std::path::Path| -> Vec<String> {
+        let mut a: Vec<String> = ["compare", "--out", out.to_str().unwrap()]
+            .into_iter()
+            .chain(["--methods", "rise,direct", "--seeds", "1"])
+            .chain(["--budget", "1", "--contexts", "3"])
+            .map(String::from)
+            .collect();
+        a.extend(small.iter().map(|s| s.to_string()));
+        a
+    };
+    let args = grid_args(&cmp);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let text = succeeds(&args);
     for want in [
         "Table tab:matched",
@@ -699,24 +698,9 @@ fn prior_export_and_play_end_to_end() {
     // The same grid on a cluster: a Slurm job array whose two tasks run here by
     // hand (SLURM_ARRAY_TASK_ID set as Slurm sets it), collected as they finish.
     let (grid, slurm) = (dir.join("grid"), dir.join("slurm"));
-    let mut args = vec![
-        "compare",
-        "--out",
-        grid.to_str().unwrap(),
-        "--methods",
-        "rise,direct",
-        "--seeds",
-        "1",
-        "--budget",
-        "1",
-        "--contexts",
-        "3",
-        "--emit-slurm",
-        slurm.to_str().unwrap(),
-        "--hours",
-        "2",
-    ];
-    args.extend(small);
+    let mut args = grid_args(&grid);
+    args.extend(["--emit-slurm", slurm.to_str().unwrap(), "--hours", "2"].map(String::from));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let text = succeeds(&args);
     assert!(
         text.contains("a job array of 2 tasks (2 methods × 1 seeds)"),
