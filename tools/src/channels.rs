@@ -424,24 +424,26 @@ pub fn base_pose_json(ns: u64, position: [f32; 3], quat: [f32; 4]) -> Vec<u8> {
 /// centre in the pelvis frame) as a `foxglove.SceneUpdate` sphere in frame
 /// `pelvis`: on the robot, where no ground truth draws it.
 pub fn estimated_ball_scene_json(b: &bk_shared::ipc::BallState, radius: f32) -> Vec<u8> {
-    let [bx, by, bz] = b.position;
-    let d = 2.0 * radius;
     serde_json::to_vec(&json!({
         "deletions": [],
         "entities": [scene_entity(b.timestamp_ns, "pelvis", "ball", false, json!({
-            "spheres": [{
-                "pose": {"position": {"x": bx, "y": by, "z": bz}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
-                "size": {"x": d, "y": d, "z": d}, "color": {"r": 1.0, "g": 0.85, "b": 0.1, "a": 1.0}
-            }]
+            "spheres": [ball_sphere(b.position, radius)]
         }))]
     }))
     .expect("serialises")
 }
 
+/// The ball as a `foxglove.SpherePrimitive` centred at `position` in its frame.
+fn ball_sphere([x, y, z]: [f32; 3], radius: f32) -> Value {
+    let d = 2.0 * radius;
+    json!({
+        "pose": {"position": {"x": x, "y": y, "z": z}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
+        "size": {"x": d, "y": d, "z": d}, "color": {"r": 1.0, "g": 0.85, "b": 0.1, "a": 1.0}
+    })
+}
+
 /// The ball of a [`SimTruth`] and its path so far as `foxglove.SceneUpdate` JSON.
 pub fn ball_scene_json(t: &SimTruth, radius: f32, path: &[[f32; 3]]) -> Vec<u8> {
-    let [bx, by, bz] = t.ball_position;
-    let d = 2.0 * radius;
     let identity = json!({"position": {"x": 0, "y": 0, "z": 0}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}});
     let points: Vec<Value> = path
         .iter()
@@ -450,10 +452,7 @@ pub fn ball_scene_json(t: &SimTruth, radius: f32, path: &[[f32; 3]]) -> Vec<u8> 
     serde_json::to_vec(&json!({
         "deletions": [],
         "entities": [scene_entity(t.timestamp_ns, "world", "ball", false, json!({
-            "spheres": [{
-                "pose": {"position": {"x": bx, "y": by, "z": bz}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
-                "size": {"x": d, "y": d, "z": d}, "color": {"r": 1.0, "g": 0.85, "b": 0.1, "a": 1.0}
-            }],
+            "spheres": [ball_sphere(t.ball_position, radius)],
             "lines": [{
                 "type": 0, "pose": identity, "thickness": 0.01, "scale_invariant": false,
                 "points": points, "color": {"r": 1.0, "g": 0.5, "b": 0.0, "a": 0.8},

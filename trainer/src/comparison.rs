@@ -145,15 +145,32 @@ pub fn run_task(
     })?;
     let task = default_task();
     let contexts = Context::bank(cfg.eval_contexts, cfg.eval_seed, cfg.template.context_range);
-    let rd = run_dir(dir, method, seed);
     let state = train(dir, cfg, prior, (method, seed), &mut progress, &stop)?;
+    let evaluated = evaluate_run(dir, &state, &task, &contexts, &mut progress)?;
+    Ok(evaluated.map(|(run, _, _)| run))
+}
+
+/// A run's result with its terminal responses and flights.
+type EvaluatedRun = (RunResult, Vec<Response>, Vec<FlightFigures>);
+
+/// A finished run's terminal policy on the matched contexts (cached in its
+/// folder): its result, responses and flights; `None` if it has not finished.
+fn evaluate_run(
+    dir: &Path,
+    state: &AdaptState,
+    task: &Arc<KickTask>,
+    contexts: &[Context],
+    progress: &mut dyn FnMut(CompareProgress<'_>),
+) -> Result<Option<EvaluatedRun>, AdaptError> {
     let Some(finished) = state.finished.clone() else {
         return Ok(None);
     };
+    let (method, seed) = (state.config.method, state.config.seed);
+    let rd = run_dir(dir, method, seed);
     progress(CompareProgress::Evaluating(method, seed));
     let bytes = std::fs::read(rd.join("final.bkp")).map_err(io(&rd))?;
-    let (_, _, eval_s) = cached_evaluation(&rd, seed, &bytes, &task, &contexts)?;
-    Ok(Some(run_result(&state, finished, eval_s)))
+    let (r, f, eval_s) = cached_evaluation(&rd, seed, &bytes, task, contexts)?;
+    Ok(Some((run_result(state, finished, eval_s), r, f)))
 }
 
 /// Runs (or resumes) one method × seed of the grid in its run folder.
@@ -482,10 +499,9 @@ pub fn compare(
     for &method in &cfg.methods {
         let (mut responses, mut flights, mut runs) = (Vec::new(), Vec::new(), Vec::new());
         for &seed in &cfg.seeds {
-            let rd = run_dir(dir, method, seed);
             let state = match scope {
                 Scope::All => train(dir, cfg, prior, (method, seed), &mut progress, &stop)?,
-                Scope::Collect => match finished_run(&rd)? {
+                Scope::Collect => match finished_run(&run_dir(dir, method, seed))? {
                     Some(state) => state,
                     None => {
                         missing.push((method, seed));
@@ -493,15 +509,13 @@ pub fn compare(
                     }
                 },
             };
-            let Some(finished) = state.finished.clone() else {
+            let Some((run, r, f)) = evaluate_run(dir, &state, &task, &contexts, &mut progress)?
+            else {
                 return Ok(None);
             };
-            progress(CompareProgress::Evaluating(method, seed));
-            let bytes = std::fs::read(rd.join("final.bkp")).map_err(io(&rd))?;
-            let (r, f, eval_s) = cached_evaluation(&rd, seed, &bytes, &task, &contexts)?;
             responses.extend(r);
             flights.extend(f);
-            runs.push(run_result(&state, finished, eval_s));
+            runs.push(run);
         }
         if runs.is_empty() {
             continue; // Scope::Collect: nothing of this method has finished
