@@ -28,19 +28,19 @@ fn main() {
     let x: Vec<f32> = (0..batch * OBS_DIM).map(|_| rng.normal() as f32).collect();
     let mut step_ms = Vec::new();
     let mut fwd_ms = Vec::new();
+    // One tape per network, reused across minibatches (as the PPO update does).
+    let (mut ta, mut tc) = (Tape::default(), Tape::default());
     for _ in 0..12 {
         let t = Instant::now();
-        let mut ta = Tape::default();
         actor.forward(&pa, &x, batch, &mut ta);
         fwd_ms.push(t.elapsed().as_secs_f64() * 1e3);
-        let mut tc = Tape::default();
         critic.forward(&pc, &x, batch, &mut tc);
         let d_a: Vec<f32> = ta.output.iter().map(|y| y / batch as f32).collect();
         let d_c: Vec<f32> = tc.output.iter().map(|y| y / batch as f32).collect();
         let mut ga = vec![0.0; pa.len()];
         let mut gc = vec![0.0; pc.len()];
-        actor.backward(&pa, &ta, &d_a, &mut ga);
-        critic.backward(&pc, &tc, &d_c, &mut gc);
+        actor.backward(&pa, &mut ta, &d_a, &mut ga);
+        critic.backward(&pc, &mut tc, &d_c, &mut gc);
         adam_a.step(&mut pa, &mut ga, 1e-4, 1.0);
         adam_c.step(&mut pc, &mut gc, 1e-4, 1.0);
         step_ms.push(t.elapsed().as_secs_f64() * 1e3);

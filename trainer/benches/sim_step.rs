@@ -15,6 +15,12 @@ use std::time::Instant;
 /// robot, drivers' PD, 5 ms step), µs per physics step side by side.
 fn vs_mujoco(mjcf: &str) {
     use bk_trainer::mujoco::{Trajectory, run_mujoco, run_rapier, standing, tilt};
+    if !std::path::Path::new(mjcf).is_file() {
+        eprintln!(
+            "--vs-mujoco: no MJCF file at {mjcf} (a relative path is taken from the trainer's folder, where cargo runs benches)"
+        );
+        std::process::exit(2);
+    }
     let ticks = 2000;
     let ours = run_rapier(&standing(ticks, 0.005));
     let scenarios = [standing(ticks, 0.005), standing(ticks, 0.001)];

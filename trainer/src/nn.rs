@@ -74,7 +74,10 @@ pub struct Mlp {
     pub widths: Vec<usize>,
 }
 
-/// What a batched forward pass keeps for the backward pass.
+/// What a batched forward pass keeps for the backward pass, and the backward
+/// pass's scratch: keep one per network and pass it to every minibatch, so the
+/// buffers are allocated once (fresh multi-megabyte buffers per call cost page
+/// faults and zeroing: 6 % of an update in the profile).
 #[derive(Clone, Debug, Default)]
 pub struct Tape {
     /// Batch size.
@@ -83,6 +86,9 @@ pub struct Tape {
     inputs: Vec<Vec<f32>>,
     /// The output (`batch × widths[last]`).
     pub output: Vec<f32>,
+    /// The backward pass's gradient at a layer's output, then at its input.
+    dz: Vec<f32>,
+    dx: Vec<f32>,
 }
 
 impl Mlp {
@@ -132,7 +138,8 @@ impl Mlp {
         p
     }
 
-    /// Batched forward pass of `x` (`batch × n_in`, row-major) into `tape`.
+    /// Batched forward pass of `x` (`batch × n_in`, row-major) into `tape`
+    /// (its buffers reused).
     pub fn forward(&self, params: &[f32], x: &[f32], batch: usize, tape: &mut Tape) {
         let layers = self.widths.len() - 1;
         tape.batch = batch;
@@ -146,10 +153,17 @@ impl Mlp {
             let b = &params[off + n_in * n_out..off + n_in * n_out + n_out];
             off += n_in * n_out + n_out;
             let last = l + 1 == layers;
-            let mut y = vec![0.0f32; batch * n_out];
+            let (before, after) = tape.inputs.split_at_mut(l + 1);
+            let x = &before[l];
+            let y = if last {
+                &mut tape.output
+            } else {
+                &mut after[0]
+            };
+            y.resize(batch * n_out, 0.0);
             // Row blocks on both cores: each row's value is independent of the split.
             y.par_chunks_mut(BLOCK_ROWS * n_out)
-                .zip(tape.inputs[l].par_chunks(BLOCK_ROWS * n_in))
+                .zip(x.par_chunks(BLOCK_ROWS * n_in))
                 .for_each(|(y, x)| {
                     let rows = y.len() / n_out;
                     for row in y.chunks_exact_mut(n_out) {
@@ -172,74 +186,44 @@ impl Mlp {
                         elu_in_place(y);
                     }
                 });
-            if last {
-                tape.output = y;
-            } else {
-                tape.inputs[l + 1] = y;
-            }
         }
     }
 
     /// Backward pass: given `d_out` (`batch × n_out`, the loss gradient at the
     /// output of the forward pass recorded in `tape`), adds the parameter
-    /// gradient into `grad` (same layout as the parameters).
-    pub fn backward(&self, params: &[f32], tape: &Tape, d_out: &[f32], grad: &mut [f32]) {
+    /// gradient into `grad` (same layout as the parameters). Uses the tape's
+    /// scratch buffers.
+    pub fn backward(&self, params: &[f32], tape: &mut Tape, d_out: &[f32], grad: &mut [f32]) {
         let layers = self.widths.len() - 1;
         let batch = tape.batch;
-        let mut offsets = Vec::with_capacity(layers);
-        let mut off = 0;
-        for l in 0..layers {
-            offsets.push(off);
-            off += self.widths[l] * self.widths[l + 1] + self.widths[l + 1];
-        }
-        let mut dz = d_out[..batch * self.n_out()].to_vec();
-        let ones = vec![1.0f32; BLOCK_ROWS.min(batch)];
-        let blocks = batch.div_ceil(BLOCK_ROWS);
+        let mut off = self.param_count();
+        let Tape { inputs, dz, dx, .. } = tape;
+        dz.clear();
+        dz.extend_from_slice(&d_out[..batch * self.n_out()]);
         for l in (0..layers).rev() {
             let (n_in, n_out) = (self.widths[l], self.widths[l + 1]);
-            let o = offsets[l];
-            let x = &tape.inputs[l];
             let n_layer = n_in * n_out + n_out;
-            // Per row block, its share of dW (out × in) = dZᵀ · X and db = 1ᵀ · dZ,
-            // on both cores; then the shares are added in block order (the sum
-            // depends on the batch size only, not on the threads).
-            let mut shares = vec![0.0f32; blocks * n_layer];
-            shares
-                .par_chunks_mut(n_layer)
-                .zip(dz.par_chunks(BLOCK_ROWS * n_out))
-                .zip(x.par_chunks(BLOCK_ROWS * n_in))
-                .for_each(|((share, dz), x)| {
-                    let rows = dz.len() / n_out;
-                    let (dw, db) = share.split_at_mut(n_in * n_out);
-                    gemm(
-                        n_out,
-                        rows,
-                        n_in,
-                        dz,
-                        (1, n_out as isize),
-                        x,
-                        (n_in as isize, 1),
-                        0.0,
-                        dw,
-                        (n_in as isize, 1),
-                    );
-                    gemm(
-                        1,
-                        rows,
-                        n_out,
-                        &ones[..rows],
-                        (rows as isize, 1),
-                        dz,
-                        (n_out as isize, 1),
-                        0.0,
-                        db,
-                        (n_out as isize, 1),
-                    );
-                });
-            let g = &mut grad[o..o + n_layer];
-            for share in shares.chunks_exact(n_layer) {
-                for (g, s) in g.iter_mut().zip(share) {
-                    *g += s;
+            off -= n_layer;
+            let x = &inputs[l];
+            let (dw, db) = grad[off..off + n_layer].split_at_mut(n_in * n_out);
+            // dW (out × in) += dZᵀ · X over the whole batch: one GEMM, split over
+            // its outputs only, so every sum has one order whatever the threads.
+            gemm(
+                n_out,
+                batch,
+                n_in,
+                dz,
+                (1, n_out as isize),
+                x,
+                (n_in as isize, 1),
+                1.0,
+                dw,
+                (n_in as isize, 1),
+            );
+            // db += 1ᵀ · dZ, rows in order.
+            for row in dz.chunks_exact(n_out) {
+                for (g, d) in db.iter_mut().zip(row) {
+                    *g += d;
                 }
             }
             if l == 0 {
@@ -247,8 +231,8 @@ impl Mlp {
             }
             // dX (batch × in) = dZ (batch × out) · W (out × in), then through ELU:
             // for y = elu(z), dy/dz = 1 (z > 0) or y + 1.
-            let w = &params[o..o + n_in * n_out];
-            let mut dx = vec![0.0f32; batch * n_in];
+            let w = &params[off..off + n_in * n_out];
+            dx.resize(batch * n_in, 0.0);
             dx.par_chunks_mut(BLOCK_ROWS * n_in)
                 .zip(dz.par_chunks(BLOCK_ROWS * n_out))
                 .zip(x.par_chunks(BLOCK_ROWS * n_in))
@@ -270,7 +254,7 @@ impl Mlp {
                         *d *= if *y <= 0.0 { y + 1.0 } else { 1.0 };
                     }
                 });
-            dz = dx;
+            std::mem::swap(dz, dx);
         }
     }
 }
@@ -394,7 +378,7 @@ mod tests {
             .map(|(y, t)| y - t)
             .collect();
         let mut grad = vec![0.0; p.len()];
-        net.backward(&p, &tape, &d_out, &mut grad);
+        net.backward(&p, &mut tape, &d_out, &mut grad);
         let eps = 1e-3f32;
         let mut worst = 0.0f64;
         for i in (0..p.len()).step_by(3) {
@@ -408,6 +392,50 @@ mod tests {
             worst = worst.max(err);
         }
         assert!(worst < 2e-2, "worst relative error {worst}");
+    }
+
+    #[test]
+    fn gradients_have_the_same_bits_on_any_number_of_threads_and_with_a_reused_tape() {
+        // More rows than one block and layers wide enough for the GEMMs to split.
+        let net = Mlp::new(&[40, 256, 96, 5]);
+        let mut rng = SplitMix64::new(5);
+        let p = net.init(&mut rng, 1.0);
+        let batch = 1100;
+        let x: Vec<f32> = (0..batch * 40).map(|_| rng.normal() as f32).collect();
+        let d: Vec<f32> = (0..batch * 5).map(|_| rng.normal() as f32).collect();
+        let run = |threads: usize, tape: &mut Tape| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                net.forward(&p, &x, batch, tape);
+                let mut grad = vec![0.0f32; p.len()];
+                net.backward(&p, tape, &d, &mut grad);
+                (tape.output.clone(), grad)
+            })
+        };
+        let mut tape = Tape::default();
+        let one = run(1, &mut tape);
+        assert!(one.1.iter().any(|g| *g != 0.0));
+        for threads in [2, 3] {
+            let mut fresh = Tape::default();
+            let other = run(threads, &mut fresh);
+            assert_eq!(bits(&one.0), bits(&other.0), "outputs on {threads} threads");
+            assert_eq!(
+                bits(&one.1),
+                bits(&other.1),
+                "gradients on {threads} threads"
+            );
+        }
+        // The same tape again, after a smaller batch used it: same bits.
+        net.forward(&p, &x, 7, &mut tape);
+        let again = run(2, &mut tape);
+        assert_eq!(bits(&one.1), bits(&again.1));
+    }
+
+    fn bits(v: &[f32]) -> Vec<u32> {
+        v.iter().map(|x| x.to_bits()).collect()
     }
 
     #[test]

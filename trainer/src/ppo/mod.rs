@@ -383,6 +383,7 @@ impl Ppo {
         let (pa, pb) = self.split();
         let (mut sur_sum, mut val_sum, mut count, mut kl_last) = (0.0f64, 0.0f64, 0usize, 0.0f32);
         let old_std: Vec<f32> = self.action_std();
+        let (mut at, mut ct) = (Tape::default(), Tape::default());
         for _ in 0..cfg.epochs {
             for m in 0..cfg.minibatches {
                 let idx = &perm[m * mb..(m + 1) * mb];
@@ -390,18 +391,18 @@ impl Ppo {
                 for &i in idx {
                     obs.extend_from_slice(&r.obs[i * od..(i + 1) * od]);
                 }
-                let mut at = Tape::default();
                 self.actor.forward(&self.params[..pa], &obs, mb, &mut at);
-                let mut ct = Tape::default();
                 self.critic.forward(&self.params[pb..], &obs, mb, &mut ct);
                 let log_std: Vec<f32> = self.params[pa..pb].to_vec();
                 let std: Vec<f32> = log_std.iter().map(|l| l.exp()).collect();
                 // KL(old ‖ new), then the adaptive learning rate (before the step).
+                // Per action: ln(σ/σ_old) − ½ + (σ_old² + d²)/(2σ²), the log once per action.
+                let log_ratio: Vec<f32> = (0..ad).map(|j| (std[j] / old_std[j]).ln()).collect();
                 let mut kl = 0.0f64;
                 for (k, &i) in idx.iter().enumerate() {
                     for j in 0..ad {
                         let d = r.mu[i * ad + j] - at.output[k * ad + j];
-                        kl += ((std[j] / old_std[j]).ln()
+                        kl += (log_ratio[j]
                             + (old_std[j] * old_std[j] + d * d) / (2.0 * std[j] * std[j])
                             - 0.5) as f64;
                     }
@@ -456,10 +457,10 @@ impl Ppo {
                 }
                 let mut grad = vec![0.0f32; self.params.len()];
                 self.actor
-                    .backward(&self.params[..pa], &at, &d_mu, &mut grad[..pa]);
+                    .backward(&self.params[..pa], &mut at, &d_mu, &mut grad[..pa]);
                 grad[pa..pb].copy_from_slice(&d_logstd);
                 self.critic
-                    .backward(&self.params[pb..], &ct, &d_v, &mut grad[pb..]);
+                    .backward(&self.params[pb..], &mut ct, &d_v, &mut grad[pb..]);
                 // rsl_rl clips the actor's and the critic's gradients separately,
                 // so a large value gradient cannot starve the policy's step.
                 clip_norm(&mut grad[..pb], cfg.max_grad_norm);

@@ -52,7 +52,18 @@ pub struct WorldConfig {
     pub drives: [JointDrive; NUM_JOINTS],
     /// Model the motors' armature and friction (per-DoF engine terms).
     pub motor_inertia_and_friction: bool,
+    /// Give rapier a joint's limit constraint only in the steps where the joint
+    /// is within reach of a limit ([`LIMIT_REACH_RAD`] plus twice this step's
+    /// travel). rapier builds one per limited joint and step, each with a solve
+    /// against the multibody's mass matrix, and one whose joint is inside its
+    /// range has impulse bounds [0, 0]: it does nothing. The same motion, 7 % of a
+    /// step less (the profile, issue 16); `false` builds all 23, as rapier would.
+    pub limits_near_only: bool,
 }
+
+/// How close to a limit (rad), beyond twice the step's travel at the current
+/// speed, a joint gets its limit constraint (see [`WorldConfig::limits_near_only`]).
+pub const LIMIT_REACH_RAD: f32 = 0.05;
 
 impl Default for WorldConfig {
     fn default() -> Self {
@@ -68,6 +79,7 @@ impl Default for WorldConfig {
             ground_contact_hz: 240.0,
             drives: g1_drives(),
             motor_inertia_and_friction: true,
+            limits_near_only: true,
         }
     }
 }
@@ -127,6 +139,10 @@ pub struct G1World {
     pub ball: Option<BallBody>,
     /// Physics steps taken.
     pub steps: u64,
+    /// Physics step, s.
+    dt: f32,
+    /// See [`WorldConfig::limits_near_only`].
+    limits_near_only: bool,
 }
 
 fn pose(iso: &Isometry3<f64>) -> Pose3 {
@@ -421,6 +437,8 @@ impl G1World {
             sole: (cfg.sole_half_extents, cfg.sole_center),
             ball: None,
             steps: 0,
+            dt: cfg.dt,
+            limits_near_only: cfg.limits_near_only,
         }
     }
 
@@ -484,9 +502,7 @@ impl G1World {
     /// The actuators: each driver's explicit PD torque from the current joint
     /// state, clipped to its envelope, applied as a torque pair about the joint
     /// axis (child +τ a, parent −τ a: a generalised force τ on that joint alone).
-    fn apply_actuators(&mut self) {
-        let q = self.joint_positions();
-        let dq = self.joint_velocities();
+    fn apply_actuators(&mut self, q: &[f32; NUM_JOINTS], dq: &[f32; NUM_JOINTS]) {
         for h in &self.links {
             self.world.bodies[*h].reset_torques(false);
         }
@@ -555,7 +571,11 @@ impl G1World {
     /// One physics step: the actuators' torques, the ball's forces, the step,
     /// the foot–ball impact model.
     pub fn step(&mut self) {
-        self.apply_actuators();
+        let (q, dq) = (self.joint_positions(), self.joint_velocities());
+        self.apply_actuators(&q, &dq);
+        if self.limits_near_only {
+            self.gate_limits(&q, &dq);
+        }
         if let Some(b) = self.ball.as_mut() {
             b.before_step(&mut self.world);
         }
@@ -568,6 +588,22 @@ impl G1World {
         ];
         if let Some(b) = self.ball.as_mut() {
             b.after_step(&mut self.world, feet, self.steps);
+        }
+    }
+
+    /// Switches each joint's limit constraint on where the joint is within
+    /// reach of a limit this step and off elsewhere ([`WorldConfig::limits_near_only`]).
+    fn gate_limits(&mut self, q: &[f32; NUM_JOINTS], dq: &[f32; NUM_JOINTS]) {
+        for t in 0..NUM_JOINTS {
+            let reach = LIMIT_REACH_RAD + 2.0 * dq[t].abs() * self.dt;
+            let spec = &JOINTS[t];
+            // Not finite: leave the limit on (`<` and `>` are false for NaN).
+            let inside = q[t] > spec.lower + reach && q[t] < spec.upper - reach;
+            if let Some((mb, link)) = self.world.multibody_joints.get_mut(self.joints[t])
+                && let Some(l) = mb.link_mut(link)
+            {
+                l.joint.data.limit_axes.set(JointAxesMask::ANG_X, !inside);
+            }
         }
     }
 
@@ -754,6 +790,63 @@ mod tests {
             highest < upper + 0.4,
             "elbow reached {highest}, limit {upper}"
         );
+    }
+
+    #[test]
+    fn limit_constraints_only_near_a_limit_give_the_same_motion_bit_for_bit() {
+        // Every joint driven by large alternating feed-forward torques, so that
+        // many hit their limits, on a free robot that falls: the world that builds
+        // limit constraints only near a limit moves exactly as the one that builds
+        // all 23 every step, at one solver iteration and at three.
+        let model = Model::builtin_g1();
+        for iters in [1usize, 3] {
+            let run = |near_only: bool| {
+                let cfg = WorldConfig {
+                    solver_iterations: iters,
+                    limits_near_only: near_only,
+                    ..WorldConfig::default()
+                };
+                let mut w = G1World::new(&model, &cfg, &G1World::default_pose());
+                let mut trace = Vec::new();
+                let mut at_limit = 0;
+                for k in 0..300 {
+                    let mut c = *w.commands();
+                    for (t, c) in c.iter_mut().enumerate() {
+                        let sign = if (k / (20 + 3 * t)) % 2 == 0 {
+                            1.0
+                        } else {
+                            -1.0
+                        };
+                        *c = MotorCommand {
+                            kp: 0.0,
+                            kd: 0.0,
+                            tau_ff: sign * 40.0,
+                            ..*c
+                        };
+                    }
+                    w.set_commands(&c);
+                    w.step();
+                    let q = w.joint_positions();
+                    at_limit += (0..NUM_JOINTS)
+                        .filter(|t| q[*t] <= JOINTS[*t].lower || q[*t] >= JOINTS[*t].upper)
+                        .count();
+                    for l in 0..w.links.len() {
+                        let p = *w.world.bodies[w.links[l]].position();
+                        trace.extend(p.translation.to_array().map(f32::to_bits));
+                        trace.extend(p.rotation.to_array().map(f32::to_bits));
+                    }
+                }
+                (trace, at_limit)
+            };
+            let (all, hits) = run(false);
+            let (near, _) = run(true);
+            assert!(
+                hits > 300,
+                "{iters} iterations: joints at a limit {hits} times"
+            );
+            let first = all.iter().zip(&near).position(|(a, b)| a != b);
+            assert_eq!(first, None, "{iters} iterations: first differing value");
+        }
     }
 
     #[test]
