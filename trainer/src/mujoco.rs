@@ -325,11 +325,17 @@ fn iso(w: &G1World) -> Isometry3<f64> {
 
 /// Plays `s` in our rapier world.
 pub fn run_rapier(s: &Scenario) -> Trajectory {
+    run_rapier_with(s, &WorldConfig::default())
+}
+
+/// [`run_rapier`] on a world with other settings (`cfg`; the scenario's motor
+/// terms and ground friction still apply): e.g. another ground contact.
+pub fn run_rapier_with(s: &Scenario, cfg: &WorldConfig) -> Trajectory {
     let model = Model::builtin_g1();
     let cfg = WorldConfig {
         motor_inertia_and_friction: s.motor_inertia_and_friction,
         ground_friction: s.ground_friction,
-        ..WorldConfig::default()
+        ..*cfg
     };
     let [w, x, y, z] = s.base_quat;
     let base = Isometry3::from_parts(

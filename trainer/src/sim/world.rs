@@ -954,6 +954,32 @@ mod tests {
     }
 
     #[test]
+    fn on_a_soft_ground_contact_the_pd_standing_robot_rolls_onto_its_toes() {
+        // The default pose under the standing gains leans the centre of mass to
+        // within ~1.3 cm of the soles' toe edge. At our 240 Hz contact the soles
+        // stay flat and the lean turns back; at 30 Hz (softer than MuJoCo's, which
+        // falls between 30 and 60: examples/standing_fall.rs) the loaded sole
+        // rolls onto its toe and the robot tips over, as MuJoCo's does.
+        let model = Model::builtin_g1();
+        let tilt_after = |hz: f32| {
+            let cfg = WorldConfig {
+                gains: G1World::standing_gains(),
+                ground_contact_hz: hz,
+                ..WorldConfig::default()
+            };
+            let mut w = G1World::new(&model, &cfg, &G1World::default_pose());
+            w.set_targets(&DEFAULT_POSE);
+            for _ in 0..400 {
+                w.step();
+            }
+            base_height_and_tilt(&w.base_pose()).1
+        };
+        let (stiff, soft) = (tilt_after(240.0), tilt_after(30.0));
+        assert!(stiff < 0.1, "240 Hz: tilt {stiff}");
+        assert!(soft > 0.5, "30 Hz: tilt {soft}");
+    }
+
+    #[test]
     fn the_g1_stands_five_seconds_under_pd() {
         let model = Model::builtin_g1();
         let cfg = WorldConfig {
