@@ -187,6 +187,8 @@ class G1:
         self.m = mujoco.MjModel.from_xml_string(xml)
         m = self.m
         m.opt.timestep = c["physics_dt"]
+        for k, v in json.loads(os.environ.get("BK_MUJOCO_OPT", "{}")).items():
+            setattr(m.opt, k, v)
         self.sub = int(round(c["tick_dt"] / c["physics_dt"]))
         self.ball_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ball")
         self.soles = only_soles_collide(m, c["ground_friction"], self.ball_geom)

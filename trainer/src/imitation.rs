@@ -53,8 +53,10 @@ use std::sync::Arc;
 /// The feet's links (left, right).
 const FEET: [&str; 2] = ["left_ankle_roll_link", "right_ankle_roll_link"];
 
-/// Reward weights and scales.
+/// Reward weights and scales. Read from JSON, a missing field keeps its
+/// default (`bk-train prior --weights FILE`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct ImitationWeights {
     /// Joint-pose tracking weight and scale.
     pub pose: (f32, f32),
@@ -223,8 +225,27 @@ impl ImitationEnv {
         context_range: f64,
         randomisation: Randomisation,
     ) -> ImitationEnv {
+        Self::with_settings(
+            task,
+            n,
+            seed,
+            context_range,
+            randomisation,
+            ImitationWeights::default(),
+        )
+    }
+
+    /// As [`ImitationEnv::with_randomisation`] with the given reward weights
+    /// (which also set the episodes' start mix).
+    pub fn with_settings(
+        task: Arc<KickTask>,
+        n: usize,
+        seed: u64,
+        context_range: f64,
+        randomisation: Randomisation,
+        weights: ImitationWeights,
+    ) -> ImitationEnv {
         let mut rng = SplitMix64::new(seed);
-        let weights = ImitationWeights::default();
         let envs = (0..n)
             .map(|_| reset(&task, &mut rng, context_range, &weights, &randomisation))
             .collect();
@@ -536,5 +557,33 @@ mod tests {
         let mut rew2 = vec![0.0; 2];
         env2.step(&wild, &mut rew2, &mut done, &mut to);
         assert!(rew2[0] < rew[0], "{rew2:?} vs {rew:?}");
+    }
+
+    #[test]
+    fn the_weights_a_run_gives_are_the_ones_its_reward_pays() {
+        // The same episodes (seed) and actions; only the root term's weight
+        // differs: w_r e^{..} with w_r 0.2 → 1.2 adds up to 1.0 per step.
+        let task = default_task();
+        let step = |weights: ImitationWeights| {
+            let mut env =
+                ImitationEnv::with_settings(task.clone(), 2, 1, 0.0, Randomisation::off(), weights);
+            let (mut rew, mut done, mut to) = (vec![0.0; 2], vec![false; 2], vec![false; 2]);
+            env.step(&[0.0; 2 * ACTION_DIM], &mut rew, &mut done, &mut to);
+            rew
+        };
+        let base = step(ImitationWeights::default());
+        let heavier = step(ImitationWeights {
+            root: (1.2, 40.0, 5.0),
+            ..ImitationWeights::default()
+        });
+        for (a, b) in base.iter().zip(&heavier) {
+            let gain = b - a;
+            assert!(gain > 0.3 && gain <= 1.0 + 1e-4, "{base:?} -> {heavier:?}");
+        }
+        // A JSON file names only what changes.
+        let w: ImitationWeights = serde_json::from_str(r#"{"fall": 12.0}"#).unwrap();
+        assert_eq!(w.fall, 12.0);
+        assert_eq!(w.root, ImitationWeights::default().root);
+        assert!(serde_json::from_str::<ImitationWeights>(r#"{"fal": 1}"#).is_err());
     }
 }

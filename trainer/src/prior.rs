@@ -44,6 +44,10 @@ pub struct PriorConfig {
     /// (every dimension; [`Ppo::set_action_std`]) instead of the checkpoint's.
     #[serde(default)]
     pub init_action_std: Option<f32>,
+    /// The reward's weights and scales (and the episodes' start mix); runs
+    /// before this field existed used the defaults.
+    #[serde(default)]
+    pub weights: crate::imitation::ImitationWeights,
 }
 
 /// Why training failed.
@@ -87,12 +91,13 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> PriorError + '_ {
 /// environments reset themselves every episode, so a resumed run starts them
 /// afresh from a seed derived from the iteration (the same in both runs).
 fn environments(task: &Arc<KickTask>, cfg: &PriorConfig, iteration: u64) -> ImitationEnv {
-    ImitationEnv::with_randomisation(
+    ImitationEnv::with_settings(
         task.clone(),
         cfg.ppo.num_envs,
         cfg.ppo.seed ^ iteration.wrapping_mul(0x9E37_79B9_7F4A_7C15),
         cfg.context_range,
         cfg.randomisation.clone(),
+        cfg.weights.clone(),
     )
 }
 
@@ -153,6 +158,7 @@ pub fn train(
         if saved.ppo != cfg.ppo
             || saved.context_range != cfg.context_range
             || saved.randomisation != cfg.randomisation
+            || saved.weights != cfg.weights
         {
             return Err(PriorError::Mismatch {
                 path: config_path,
@@ -375,6 +381,7 @@ pub(crate) fn tiny_config() -> PriorConfig {
         randomisation: crate::sim::Randomisation::default(),
         init: None,
         init_action_std: None,
+        weights: crate::imitation::ImitationWeights::default(),
     }
 }
 
@@ -421,6 +428,16 @@ mod tests {
         // other settings are refused on resume
         let other = PriorConfig {
             context_range: 0.01,
+            ..cfg.clone()
+        };
+        assert!(matches!(
+            train(&b, &other, true, |_, _| {}, || false),
+            Err(PriorError::Mismatch { .. })
+        ));
+        let mut weights = crate::imitation::ImitationWeights::default();
+        weights.root.2 = 20.0;
+        let other = PriorConfig {
+            weights,
             ..cfg.clone()
         };
         assert!(matches!(

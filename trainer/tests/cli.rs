@@ -497,8 +497,12 @@ fn prior_export_and_play_end_to_end() {
     // fine-tune from that checkpoint with other settings: more environments,
     // no randomisation; the config records both
     let tuned = dir.join("tuned");
+    let weights = dir.join("weights.json");
+    std::fs::write(&weights, "{\"root\": [0.5, 40.0, 20.0], \"fall\": 12.0}").unwrap();
     let out = bk_train(&[
         "prior",
+        "--weights",
+        weights.to_str().unwrap(),
         "--out",
         tuned.to_str().unwrap(),
         "--iterations",
@@ -534,6 +538,29 @@ fn prior_export_and_play_end_to_end() {
         "{cfg}"
     );
     assert!(cfg.contains("checkpoint.bkppo"), "{cfg}");
+    // the reward weights given, the defaults for the others
+    let saved: serde_json::Value = serde_json::from_str(&cfg).unwrap();
+    assert_eq!(
+        saved["weights"]["root"],
+        serde_json::json!([0.5, 40.0, 20.0])
+    );
+    assert_eq!(saved["weights"]["fall"], serde_json::json!(12.0));
+    assert_eq!(saved["weights"]["pose"], serde_json::json!([0.5, 2.0]));
+    // a misspelt field is refused with its file, line and column
+    std::fs::write(&weights, "{\n  \"rooot\": [0.5, 40.0, 20.0]\n}").unwrap();
+    let out = bk_train(&[
+        "prior",
+        "--out",
+        dir.join("misspelt").to_str().unwrap(),
+        "--weights",
+        weights.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(&format!("{}:2:", weights.display())) && err.contains("rooot"),
+        "{err}"
+    );
     let out = bk_train(&["prior", "--out", tuned.to_str().unwrap(), "--envs", "0"]);
     assert!(!out.status.success());
     // the std is for warm starts only, and must be positive

@@ -58,6 +58,21 @@ impl RunArgs {
     }
 }
 
+/// The reward weights a `--weights FILE` names: the fields given, the
+/// defaults for the others; an unknown field is an error (file:line:column).
+fn imitation_weights(path: &std::path::Path) -> Result<bk_trainer::imitation::ImitationWeights> {
+    let shown = path.display();
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("--weights {shown}: expected a readable JSON file"))?;
+    serde_json::from_str(&text).map_err(|e| {
+        anyhow::anyhow!(
+            "{shown}:{}:{}: {e} (expected fields of a run's config.json `weights`)",
+            e.line(),
+            e.column()
+        )
+    })
+}
+
 /// The randomisation a `--randomisation on|off|FILE` names: the default
 /// ranges, none, or a JSON file of ranges (every field of
 /// `bk_trainer::sim::Randomisation`; `null` switches a term off).
@@ -201,6 +216,11 @@ enum Command {
         /// larger, less noisy minibatches.
         #[arg(long)]
         minibatches: Option<usize>,
+        /// The reward's weights and scales: a JSON file of the fields to change
+        /// (the `weights` object of a run's config.json; the others keep their
+        /// defaults). Give it again with --resume.
+        #[arg(long)]
+        weights: Option<PathBuf>,
     },
     /// Write RUN/report.html: a prior, adaptation or comparison run's settings,
     /// tables, every figure inline and the commands that reproduce it (one
@@ -706,6 +726,7 @@ fn prior_cmd(
     entropy_coef: Option<f32>,
     steps_per_env: Option<usize>,
     minibatches: Option<usize>,
+    weights: Option<&std::path::Path>,
     fmt: bk_trainer::plot::Format,
 ) -> Result<()> {
     use bk_trainer::ppo::PpoConfig;
@@ -755,6 +776,10 @@ fn prior_cmd(
         randomisation: randomisation(randomisation_flag)?,
         init: init.map(|p| p.display().to_string()),
         init_action_std,
+        weights: match weights {
+            Some(path) => imitation_weights(path)?,
+            None => Default::default(),
+        },
     };
     let stop = stop_flag()?;
     let bar = bar(iterations);
@@ -1352,6 +1377,7 @@ fn main() -> Result<()> {
             entropy_coef,
             steps_per_env,
             minibatches,
+            weights,
         } => prior_cmd(
             &out,
             &preset,
@@ -1366,6 +1392,7 @@ fn main() -> Result<()> {
             entropy_coef,
             steps_per_env,
             minibatches,
+            weights.as_deref(),
             fmt,
         )?,
         Command::Export {
