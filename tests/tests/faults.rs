@@ -14,8 +14,25 @@ fn setup(tag: &str) -> (PathBuf, PathBuf) {
     bk_tests::sim_run_folder(&format!("faults-{tag}"))
 }
 
+/// The kernel kills (SIGKILL) the process `c` starts when the thread that
+/// started it ends: a test that panics leaves no simulator, runtime or
+/// recorder running to disturb the next (they had).
+fn die_with_test(c: &mut Command) -> &mut Command {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: between fork and exec the closure calls only prctl, which is
+    // async-signal-safe, and allocates nothing.
+    unsafe {
+        c.pre_exec(|| {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        })
+    }
+}
+
 fn spawn(program: &str, args: &[&str]) -> Child {
-    Command::new(bin(program))
+    die_with_test(&mut Command::new(bin(program)))
         .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -79,7 +96,7 @@ fn a_recorder_killed_mid_run_leaves_a_recording_that_replays_and_recovers() {
     let cfg = config.to_str().unwrap();
     let cut = dir.join("cut.mcap");
     let flush_ms = 200;
-    let mut recorder = Command::new(bin("bk-record"))
+    let mut recorder = die_with_test(&mut Command::new(bin("bk-record")))
         .args(["--config", cfg, "--output", cut.to_str().unwrap()])
         .args(["--flush-ms", &flush_ms.to_string()])
         .stdout(Stdio::piped())
@@ -446,7 +463,7 @@ fn a_simulator_killed_and_restarted_damps_the_runtime_which_runs_again_after_a_r
     let (dir, config) = setup("simkill");
     let cfg = config.to_str().unwrap();
     let mcap = dir.join("run.mcap");
-    let mut recorder = Command::new(bin("bk-record"))
+    let mut recorder = die_with_test(&mut Command::new(bin("bk-record")))
         .args(["--config", cfg, "--output", mcap.to_str().unwrap()])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
