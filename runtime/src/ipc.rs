@@ -413,8 +413,7 @@ impl Outputs for Outbox {
 /// work, the faults in words (`bk_shared::ipc::fault`) and, once damped by a
 /// fault, what tripped it: which joint or sensor, its value and the limit.
 pub fn status_line(status: &RuntimeStatus) -> String {
-    let mode = bk_shared::ipc::RuntimeMode::from_code(status.mode)
-        .map_or_else(|| format!("mode {}", status.mode), |m| format!("{m:?}"));
+    let mode = bk_shared::ipc::ModeName(status.mode).to_string();
     let mut line = format!(
         "bk-runtime: {mode:<16} tick {:>8}  overruns {}  worst tick {:.0} µs  faults {}",
         status.sequence,

@@ -259,6 +259,20 @@ impl RuntimeMode {
     }
 }
 
+/// A stored mode code in words: the mode's name (`Running`), or `mode N` for a
+/// code no mode has (the status line, the recording's events).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ModeName(pub u32);
+
+impl core::fmt::Display for ModeName {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match RuntimeMode::from_code(self.0) {
+            Some(m) => write!(f, "{m:?}"),
+            None => write!(f, "mode {}", self.0),
+        }
+    }
+}
+
 /// What an operator asks of the runtime.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u32)]
@@ -958,6 +972,15 @@ default_new!(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_mode_code_in_words() {
+        extern crate std;
+        use std::string::ToString;
+        assert_eq!(ModeName(RuntimeMode::Running as u32).to_string(), "Running");
+        assert_eq!(ModeName(RuntimeMode::Damping as u32).to_string(), "Damping");
+        assert_eq!(ModeName(9).to_string(), "mode 9");
+    }
 
     #[test]
     fn every_fault_bit_has_one_name() {

@@ -310,8 +310,7 @@ pub fn status_event_key(s: &RuntimeStatus) -> (u32, u32, u32, u32) {
 /// (an overrun), INFO otherwise.
 pub fn status_event_json(s: &RuntimeStatus) -> Vec<u8> {
     use bk_shared::ipc::fault::Words;
-    let mode = bk_shared::ipc::RuntimeMode::from_code(s.mode)
-        .map_or_else(|| format!("mode {}", s.mode), |m| format!("{m:?}"));
+    let mode = bk_shared::ipc::ModeName(s.mode);
     let trip = s.trip();
     let mut message = format!(
         "{mode} at tick {}; faults {}",
