@@ -58,19 +58,33 @@ impl RunArgs {
     }
 }
 
-/// The reward weights a `--weights FILE` names: the fields given, the
-/// defaults for the others; an unknown field is an error (file:line:column).
-fn imitation_weights(path: &std::path::Path) -> Result<bk_trainer::imitation::ImitationWeights> {
-    let shown = path.display();
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("--weights {shown}: expected a readable JSON file"))?;
+/// A settings object from the JSON file at `path`: `unreadable` says what the
+/// flag expected when the file cannot be read; a parse error names the file,
+/// line and column, then `expected`.
+fn json_file<T: serde::de::DeserializeOwned>(
+    path: &str,
+    unreadable: impl FnOnce() -> String,
+    expected: &str,
+) -> Result<T> {
+    let text = std::fs::read_to_string(path).with_context(unreadable)?;
     serde_json::from_str(&text).map_err(|e| {
         anyhow::anyhow!(
-            "{shown}:{}:{}: {e} (expected fields of a run's config.json `weights`)",
+            "{path}:{}:{}: {e} (expected {expected})",
             e.line(),
             e.column()
         )
     })
+}
+
+/// The reward weights a `--weights FILE` names: the fields given, the
+/// defaults for the others; an unknown field is an error (file:line:column).
+fn imitation_weights(path: &std::path::Path) -> Result<bk_trainer::imitation::ImitationWeights> {
+    let path = path.display().to_string();
+    json_file(
+        &path,
+        || format!("--weights {path}: expected a readable JSON file"),
+        "fields of a run's config.json `weights`",
+    )
 }
 
 /// The randomisation a `--randomisation on|off|FILE` names: the default
@@ -80,18 +94,11 @@ fn randomisation(flag: &str) -> Result<bk_trainer::sim::Randomisation> {
     match flag {
         "on" => Ok(bk_trainer::sim::Randomisation::default()),
         "off" => Ok(bk_trainer::sim::Randomisation::off()),
-        path => {
-            let text = std::fs::read_to_string(path).with_context(|| {
-                format!("--randomisation {path}: expected `on`, `off` or a readable JSON file")
-            })?;
-            serde_json::from_str(&text).map_err(|e| {
-                anyhow::anyhow!(
-                    "{path}:{}:{}: {e} (expected the ranges of a run's config.json `randomisation`)",
-                    e.line(),
-                    e.column()
-                )
-            })
-        }
+        path => json_file(
+            path,
+            || format!("--randomisation {path}: expected `on`, `off` or a readable JSON file"),
+            "the ranges of a run's config.json `randomisation`",
+        ),
     }
 }
 

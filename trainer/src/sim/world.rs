@@ -139,8 +139,6 @@ pub struct G1World {
     pub ball: Option<BallBody>,
     /// Physics steps taken.
     pub steps: u64,
-    /// Physics step, s.
-    dt: f32,
     /// See [`WorldConfig::limits_near_only`].
     limits_near_only: bool,
 }
@@ -437,7 +435,6 @@ impl G1World {
             sole: (cfg.sole_half_extents, cfg.sole_center),
             ball: None,
             steps: 0,
-            dt: cfg.dt,
             limits_near_only: cfg.limits_near_only,
         }
     }
@@ -594,8 +591,9 @@ impl G1World {
     /// Switches each joint's limit constraint on where the joint is within
     /// reach of a limit this step and off elsewhere ([`WorldConfig::limits_near_only`]).
     fn gate_limits(&mut self, q: &[f32; NUM_JOINTS], dq: &[f32; NUM_JOINTS]) {
+        let dt = self.world.integration_parameters.dt;
         for t in 0..NUM_JOINTS {
-            let reach = LIMIT_REACH_RAD + 2.0 * dq[t].abs() * self.dt;
+            let reach = LIMIT_REACH_RAD + 2.0 * dq[t].abs() * dt;
             let spec = &JOINTS[t];
             // Not finite: leave the limit on (`<` and `>` are false for NaN).
             let inside = q[t] > spec.lower + reach && q[t] < spec.upper - reach;
