@@ -60,6 +60,10 @@ pub struct SimSetup {
     /// the robot is let go (where a kick-window policy expects it), instead of
     /// at `ball`.
     pub ball_from_pelvis: Option<[f32; 2]>,
+    /// The ground contact's natural frequency, Hz (`None`: the world's default).
+    pub ground_contact_hz: Option<f32>,
+    /// rapier's solver iterations per step (`None`: the world's default).
+    pub solver_iterations: Option<usize>,
 }
 
 impl Default for SimSetup {
@@ -70,6 +74,8 @@ impl Default for SimSetup {
             place_ball: true,
             gantry: false,
             ball_from_pelvis: None,
+            ground_contact_hz: None,
+            solver_iterations: None,
         }
     }
 }
@@ -102,9 +108,12 @@ impl SimG1 {
     /// standing gains.
     pub fn new(setup: &SimSetup) -> SimG1 {
         let model = Model::builtin_g1();
+        let default = WorldConfig::default();
         let cfg = WorldConfig {
             gains: G1World::standing_gains(),
-            ..WorldConfig::default()
+            ground_contact_hz: setup.ground_contact_hz.unwrap_or(default.ground_contact_hz),
+            solver_iterations: setup.solver_iterations.unwrap_or(default.solver_iterations),
+            ..default
         };
         let mut world = G1World::new(&model, &cfg, &G1World::default_pose());
         if setup.gantry && !setup.pin_pelvis {

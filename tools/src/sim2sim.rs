@@ -106,6 +106,16 @@ pub struct Rapier {
 impl Rapier {
     /// On the gantry, the ball in front of it.
     pub fn new() -> Rapier {
+        Rapier::with_physics(None, None)
+    }
+
+    /// As [`Rapier::new`], with the ground contact's natural frequency (Hz)
+    /// and the solver's iterations set where given (to compare rapier's soft
+    /// contacts with MuJoCo's).
+    pub fn with_physics(
+        ground_contact_hz: Option<f32>,
+        solver_iterations: Option<usize>,
+    ) -> Rapier {
         // The ball where training puts it relative to the pelvis (as bk-demo
         // starts bk-sim), from the start: not under the robot.
         let n = bk_trainer::imitation::default_task().ball_nominal;
@@ -113,6 +123,8 @@ impl Rapier {
             sim: SimG1::new(&SimSetup {
                 gantry: true,
                 ball_from_pelvis: Some([n.x as f32, n.y as f32]),
+                ground_contact_hz,
+                solver_iterations,
                 ..SimSetup::default()
             }),
         }
@@ -727,7 +739,14 @@ pub fn run_with(
 /// flags, the pelvis (height, tilt from upright, velocity), then per joint the
 /// commanded angle, the measured angle and the applied torque.
 pub fn trace_header() -> String {
-    let mut h = String::from("tick,t_s,mode,faults,pelvis_z_m,tilt_rad,vx_mps,vy_mps,vz_mps");
+    let mut h = String::from(
+        "tick,t_s,mode,faults,pelvis_z_m,tilt_rad,vx_mps,vy_mps,vz_mps,pelvis_x_m,pelvis_y_m",
+    );
+    for foot in ["left", "right"] {
+        for c in ["x_m", "y_m", "z_m", "pitch_rad", "roll_rad"] {
+            h.push_str(&format!(",{foot}_foot_{c}"));
+        }
+    }
     for prefix in ["cmd_q", "q", "tau"] {
         for j in bk_shared::joints::JOINTS.iter() {
             h.push_str(&format!(",{prefix}_{}", j.name));
@@ -749,6 +768,7 @@ pub fn run_traced(
     let mut c = Controller::new(ControllerConfig::from_deployment(cfg), policy);
     let mut obs = KickObserver::new(plant.name(), ticks);
     let dt_ns = 5_000_000u64;
+    let model = Model::builtin_g1();
     for tick in 1..=ticks {
         let s = plant.state();
         let now = tick * dt_ns;
@@ -779,6 +799,15 @@ pub fn run_traced(
                 after.base_velocity[1],
                 after.base_velocity[2]
             );
+            row.push_str(&format!(
+                ",{:.4},{:.4}",
+                after.base_position[0], after.base_position[1]
+            ));
+            for foot in feet(&model, &after) {
+                for x in foot {
+                    row.push_str(&format!(",{x:.4}"));
+                }
+            }
             for q in &cmd.q {
                 row.push_str(&format!(",{q:.4}"));
             }
@@ -794,6 +823,36 @@ pub fn run_traced(
     let mut report = obs.finish(&plant.state(), ticks);
     report.damped_by = c.trip().is_some().then(|| c.trip().to_string());
     Ok(report)
+}
+
+/// Each foot's (ankle roll link's) world position and its pitch and roll
+/// (rad), by forward kinematics of the built-in model from a plant's base
+/// pose and joint angles: left, then right.
+fn feet(model: &Model, s: &PlantState) -> [[f64; 5]; 2] {
+    let q = s.base_quat;
+    let base = nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::from(Vector3::from(s.base_position)),
+        nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            q[0], q[1], q[2], q[3],
+        )),
+    );
+    let mut table = [0.0; bk_shared::NUM_JOINTS];
+    for (t, x) in table.iter_mut().zip(&s.q) {
+        *t = *x;
+    }
+    let Some(qm) = model.q_from_table(&table) else {
+        return [[f64::NAN; 5]; 2];
+    };
+    let poses = model.body_poses(&base, &qm);
+    ["left_ankle_roll_link", "right_ankle_roll_link"].map(|name| {
+        let Some(frame) = model.frame(name) else {
+            return [f64::NAN; 5];
+        };
+        let p = model.frame_pose(&poses, frame);
+        let (roll, pitch, _) = p.rotation.euler_angles();
+        let t = p.translation.vector;
+        [t.x, t.y, t.z, pitch, roll]
+    })
 }
 
 impl std::fmt::Display for Sim2SimReport {

@@ -1,6 +1,7 @@
 //! Reading the project's small CSV tables (responses, calibration data) with
-//! errors that name the file, the line and the reason. No quoting: fields are
-//! numbers or plain words separated by commas.
+//! errors that name the file, the line and the reason. Fields are separated
+//! by commas; a field may be enclosed in double quotes (then it may hold
+//! commas; a quote inside a quoted field is not supported).
 
 /// A defect in a CSV file.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -118,7 +119,7 @@ pub fn records<'a>(
         if l.trim().is_empty() {
             continue;
         }
-        let fields: Vec<&str> = l.split(',').map(str::trim).collect();
+        let fields = split_fields(l).map_err(|reason| err(line, reason))?;
         if fields.len() != columns.len() {
             return Err(err(
                 line,
@@ -136,6 +137,43 @@ pub fn records<'a>(
         return Err(err(header_line, "no data rows after the header".into()));
     }
     Ok(out)
+}
+
+/// The fields of one line: comma-separated, each trimmed; a field that starts
+/// with a double quote runs to the next one (its commas kept, the quotes
+/// dropped).
+fn split_fields(line: &str) -> Result<Vec<&str>, String> {
+    let mut out = Vec::new();
+    let mut rest = line;
+    loop {
+        let t = rest.trim_start();
+        if let Some(q) = t.strip_prefix('"') {
+            let Some(end) = q.find('"') else {
+                return Err("a quoted field has no closing quote".into());
+            };
+            out.push(&q[..end]);
+            let after = q[end + 1..].trim_start();
+            match after.strip_prefix(',') {
+                Some(next) => rest = next,
+                None if after.is_empty() => return Ok(out),
+                None => return Err(
+                    "text after a closing quote (a quote inside a quoted field is not supported)"
+                        .into(),
+                ),
+            }
+        } else {
+            match rest.find(',') {
+                Some(i) => {
+                    out.push(rest[..i].trim());
+                    rest = &rest[i + 1..];
+                }
+                None => {
+                    out.push(rest.trim());
+                    return Ok(out);
+                }
+            }
+        }
+    }
 }
 
 /// Reads a file for [`records`]: its text, or an error naming it.
@@ -184,6 +222,25 @@ mod tests {
         assert_eq!(
             records("a,b\n", "t.csv", &COLS).unwrap_err().reason,
             "no data rows after the header"
+        );
+    }
+
+    #[test]
+    fn quoted_fields_keep_their_commas() {
+        let r = records("a,b\n1,\"x, y\"\n\"2\" , z\n,\n", "t.csv", &COLS).unwrap();
+        assert_eq!(r[0].text(1), "x, y");
+        assert_eq!(r[1].number(0).unwrap(), 2.0);
+        assert_eq!(r[1].text(1), "z");
+        assert_eq!((r[2].text(0), r[2].text(1)), ("", ""));
+        assert_eq!(
+            records("a,b\n1,\"x\n", "t.csv", &COLS)
+                .unwrap_err()
+                .to_string(),
+            "t.csv:2: a quoted field has no closing quote"
+        );
+        assert_eq!(
+            records("a,b\n\"1\"2,x\n", "t.csv", &COLS).unwrap_err().line,
+            2
         );
     }
 }

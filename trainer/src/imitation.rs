@@ -12,6 +12,7 @@
 //!   + at the first foot contact: [right foot] kick(y) − w_l [left foot]
 //!   − c_ω ‖ω_base‖² − c_a ‖a − a_prev‖² − c_q̇ ‖q̇‖² − c_τ ‖τ‖²           (regularisers)
 //!   − w_lim Σ_j clamp((|q̇_j|/q̇max_j − 0.9)/0.1, 0, 1)                 (soft speed limit)
+//!   − w_slip Σ_{feet on the ground} ‖v_foot,xy‖                           (stance slip)
 //!   − w_fall  on an early termination (a fall, a tracking failure, a joint
 //!             past its velocity limit)
 //! ```
@@ -41,11 +42,14 @@ use crate::motion::Motion;
 use crate::ppo::VecEnv;
 use crate::rise::{Eta, FixedTerms, Response};
 use crate::rng::SplitMix64;
-use crate::sim::{BallSetup, Context, KickEnv, KickTask, Randomisation, Termination, WorldConfig};
+use crate::sim::{
+    BallSetup, Context, Foot, KickEnv, KickTask, Randomisation, Termination, WorldConfig,
+};
 use bk_shared::action::ACTION_DIM;
 use bk_shared::joints::{JOINTS, NUM_JOINTS};
 use bk_shared::observation::OBS_DIM;
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
+use rapier3d::glamx::Vec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -91,6 +95,9 @@ pub struct ImitationWeights {
     /// Penalty per joint for speed above 90 % of its velocity limit, reaching
     /// its full value at the limit (past it the episode ends as a fall).
     pub speed_limit: f32,
+    /// Penalty per m/s of horizontal speed of each foot that touches the
+    /// ground (a planted foot does not slide; 0: off, as the priors before).
+    pub stance_slip: f32,
 }
 
 impl Default for ImitationWeights {
@@ -109,6 +116,7 @@ impl Default for ImitationWeights {
             late_start_fraction: 0.2,
             late_start_frames: 20,
             speed_limit: 1.0,
+            stance_slip: 0.0,
         }
     }
 }
@@ -399,10 +407,33 @@ fn reward(
     let tau: f32 = env.world.applied_torques().iter().map(|t| t * t).sum();
     let dq2: f32 = dq.iter().map(|v| v * v).sum();
     let over = speed_over_limit(&dq);
+    let slip = if w.stance_slip > 0.0 {
+        stance_slip(
+            [Foot::Left, Foot::Right].map(|f| env.world.foot_on_ground(f)),
+            [Foot::Left, Foot::Right].map(|f| env.world.foot_velocity(f)),
+        )
+    } else {
+        0.0
+    };
     let [c_w, c_a, c_v, c_t] = w.regularisers;
-    r -= c_w * omega.length_squared() + c_a * rate + c_v * dq2 + c_t * tau + w.speed_limit * over;
+    r -= c_w * omega.length_squared()
+        + c_a * rate
+        + c_v * dq2
+        + c_t * tau
+        + w.speed_limit * over
+        + w.stance_slip * slip;
     let failed = (e_q / NUM_JOINTS as f32).sqrt() > w.max_tracking_rms;
     (r, failed)
+}
+
+/// The stance slip: the summed horizontal speed (m/s) of the feet that touch
+/// the ground (`on[i]` for foot `i`, its velocity `v[i]`, world frame).
+pub fn stance_slip(on: [bool; 2], v: [Vec3; 2]) -> f32 {
+    on.iter()
+        .zip(&v)
+        .filter(|(on, _)| **on)
+        .map(|(_, v)| (v.x * v.x + v.y * v.y).sqrt())
+        .sum()
 }
 
 /// The soft joint-speed limit: per joint 0 below 90 % of its velocity limit,
@@ -522,6 +553,17 @@ mod tests {
         assert_eq!(env.objective(), &KickObjective::Straight);
         env.set_objective(o);
         assert_eq!(env.objective(), &o);
+    }
+
+    #[test]
+    fn the_stance_slip_hand_computed() {
+        let v = [Vec3::new(0.3, -0.4, 2.0), Vec3::new(1.0, 0.0, -1.0)];
+        // Only grounded feet count, and only their horizontal speed: 0.5 and 1.
+        assert_eq!(stance_slip([false, false], v), 0.0);
+        assert!((stance_slip([true, false], v) - 0.5).abs() < 1e-6);
+        assert!((stance_slip([true, true], v) - 1.5).abs() < 1e-6);
+        // Off by default: the earlier priors' reward is unchanged.
+        assert_eq!(ImitationWeights::default().stance_slip, 0.0);
     }
 
     #[test]

@@ -12,6 +12,7 @@ pub mod adaptation;
 pub mod aero;
 pub mod ball;
 pub mod calibrate;
+pub mod calibration;
 pub mod comparison;
 pub mod contact;
 pub mod csv;

@@ -43,6 +43,13 @@ struct Args {
     /// release here (PNG, or SVG for a `.svg` name).
     #[arg(long, value_name = "FILE")]
     plot: Option<PathBuf>,
+    /// rapier's ground contact natural frequency, Hz (default: the world's,
+    /// 240; MuJoCo's default contact behaves like roughly 40-50).
+    #[arg(long, value_name = "HZ")]
+    rapier_contact_hz: Option<f32>,
+    /// rapier's solver iterations per 5 ms step (default: the world's).
+    #[arg(long, value_name = "N")]
+    rapier_solver_iterations: Option<usize>,
 }
 
 fn main() -> Result<()> {
@@ -55,7 +62,13 @@ fn main() -> Result<()> {
     let mut reports = Vec::new();
     let mut plants: Vec<(&str, Box<dyn Plant>)> = Vec::new();
     if a.only.as_deref() != Some("mujoco") {
-        plants.push(("rapier", Box::new(Rapier::new())));
+        plants.push((
+            "rapier",
+            Box::new(Rapier::with_physics(
+                a.rapier_contact_hz,
+                a.rapier_solver_iterations,
+            )),
+        ));
     }
     if a.only.as_deref() != Some("rapier") {
         plants.push(("mujoco", Box::new(Mujoco::new(&a.mjcf)?)));

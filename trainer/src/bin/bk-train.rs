@@ -143,13 +143,26 @@ enum Command {
         json: bool,
     },
     /// Fit the foot-ball contact parameters (restitution, its speed slope, friction,
-    /// tangential restitution) to measured kicks by least squares.
+    /// tangential restitution) to measured kicks by least squares (--data), or fit
+    /// a named contact set to the published figures and write its residual table
+    /// (--preset with --data-dir).
     ///
-    /// CSV: impact_speed_mps,impact_angle_deg,offset_m,foot_mass_kg,ball_speed_mps,ball_spin_radps,source
+    /// --data CSV: impact_speed_mps,impact_angle_deg,offset_m,foot_mass_kg,ball_speed_mps,ball_spin_radps,source
     Calibrate {
         /// Measurements.
-        #[arg(long)]
-        data: PathBuf,
+        #[arg(long, required_unless_present = "preset", conflicts_with = "preset")]
+        data: Option<PathBuf>,
+        /// A named contact set to fit: `literature` (impacts.csv) or `paper`
+        /// (g1-paper-responses.csv, with literature's restitution).
+        #[arg(long, value_parser = ["literature", "paper"], requires = "data_dir")]
+        preset: Option<String>,
+        /// The calibration data folder (impacts.csv, g1-paper-responses.csv).
+        #[arg(long, value_name = "DIR")]
+        data_dir: Option<PathBuf>,
+        /// With --preset: write the residual table (NAME.md) and the fit
+        /// (NAME.json) to this folder.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
         /// Curvature radius of the foot's striking surface, m.
         #[arg(long, default_value_t = 0.05)]
         foot_radius: f64,
@@ -503,6 +516,40 @@ fn flight(
             cd0,
             cl0
         );
+    }
+    Ok(())
+}
+
+fn calibrate_preset(
+    preset: &str,
+    dir: &std::path::Path,
+    out: Option<&std::path::Path>,
+    json: bool,
+) -> Result<()> {
+    use bk_trainer::calibration::{fit_literature, fit_paper, read_impacts, read_paper, table};
+    let impacts = read_impacts(&dir.join("impacts.csv"))?;
+    let literature = fit_literature(&impacts);
+    let c = if preset == "paper" {
+        fit_paper(
+            &read_paper(&dir.join("g1-paper-responses.csv"))?,
+            &literature.params,
+        )
+    } else {
+        literature
+    };
+    if let Some(out) = out {
+        std::fs::create_dir_all(out).with_context(|| format!("--out {}", out.display()))?;
+        let md = out.join(format!("{preset}.md"));
+        std::fs::write(&md, table(&c)).with_context(|| format!("{}", md.display()))?;
+        let js = out.join(format!("{preset}.json"));
+        std::fs::write(&js, serde_json::to_string_pretty(&c)? + "\n")
+            .with_context(|| format!("{}", js.display()))?;
+        eprintln!("wrote {} and {}", md.display(), js.display());
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&c)?);
+    } else {
+        print!("{}", table(&c));
     }
     Ok(())
 }
@@ -1496,9 +1543,18 @@ fn main() -> Result<()> {
         } => kick(&motion, &offset, distance, json)?,
         Command::Calibrate {
             data,
+            preset,
+            data_dir,
+            out,
             foot_radius,
             json,
-        } => calibrate(&data, foot_radius, json)?,
+        } => match (data, preset, data_dir) {
+            (Some(data), _, _) => calibrate(&data, foot_radius, json)?,
+            (None, Some(preset), Some(dir)) => {
+                calibrate_preset(&preset, &dir, out.as_deref(), json)?
+            }
+            _ => anyhow::bail!("calibrate: give --data FILE, or --preset NAME with --data-dir DIR"),
+        },
         Command::Crosscheck { mjcf, out } => crosscheck(&mjcf, &out, fmt)?,
         Command::Report { run } => {
             println!("report: {}", bk_trainer::run_report::write(&run)?.display());

@@ -638,6 +638,30 @@ impl G1World {
         *self.world.bodies[self.links[0]].position()
     }
 
+    /// Whether a foot's sole touched the ground in the last step (an active
+    /// contact between its colliders and the ground's).
+    pub fn foot_on_ground(&self, foot: Foot) -> bool {
+        let w = &self.world;
+        let (Some(f), Some(g)) = (
+            w.bodies.get(self.foot_link(foot)),
+            w.bodies.get(self.ground),
+        ) else {
+            return false;
+        };
+        f.colliders().iter().any(|&c| {
+            g.colliders().iter().any(|&gc| {
+                w.narrow_phase
+                    .contact_pair(c, gc)
+                    .is_some_and(|p| p.has_any_active_contact())
+            })
+        })
+    }
+
+    /// A foot's (ankle-roll link's) linear velocity at its centre of mass, world frame.
+    pub fn foot_velocity(&self, foot: Foot) -> Vec3 {
+        self.world.bodies[self.foot_link(foot)].linvel()
+    }
+
     /// Base linear and angular velocity, world frame.
     pub fn base_velocity(&self) -> (Vec3, Vec3) {
         let b = &self.world.bodies[self.links[0]];
@@ -1007,5 +1031,41 @@ mod tests {
                 targets[t]
             );
         }
+    }
+
+    #[test]
+    fn both_feet_touch_the_ground_standing_and_neither_on_the_gantry() {
+        let model = Model::builtin_g1();
+        let cfg = WorldConfig {
+            gains: G1World::standing_gains(),
+            ..WorldConfig::default()
+        };
+        let mut w = G1World::new(&model, &cfg, &G1World::default_pose());
+        w.set_targets(&DEFAULT_POSE);
+        for _ in 0..50 {
+            w.step();
+        }
+        assert!(w.foot_on_ground(Foot::Left) && w.foot_on_ground(Foot::Right));
+        // Standing still: the planted feet hardly move.
+        for f in [Foot::Left, Foot::Right] {
+            let v = w.foot_velocity(f);
+            assert!((v.x * v.x + v.y * v.y).sqrt() < 0.05, "{f:?} {v:?}");
+        }
+        // Lifted 10 cm and pinned: no sole touches.
+        let mut base = w.base_pose();
+        base.translation.z += 0.1;
+        let mut w = G1World::with_base(
+            &model,
+            &cfg,
+            &G1World::default_pose(),
+            &isometry(&base),
+            None,
+        );
+        w.set_root_pinned(true);
+        w.set_targets(&DEFAULT_POSE);
+        for _ in 0..20 {
+            w.step();
+        }
+        assert!(!w.foot_on_ground(Foot::Left) && !w.foot_on_ground(Foot::Right));
     }
 }
