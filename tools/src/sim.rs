@@ -64,6 +64,8 @@ pub struct SimSetup {
     pub ground_contact_hz: Option<f32>,
     /// rapier's solver iterations per step (`None`: the world's default).
     pub solver_iterations: Option<usize>,
+    /// The foot–ball contact set.
+    pub contact: bk_trainer::calibration::ContactPreset,
 }
 
 impl Default for SimSetup {
@@ -76,6 +78,7 @@ impl Default for SimSetup {
             ball_from_pelvis: None,
             ground_contact_hz: None,
             solver_iterations: None,
+            contact: bk_trainer::calibration::ContactPreset::Legacy,
         }
     }
 }
@@ -96,6 +99,8 @@ pub struct SimG1 {
     /// The ball to place when released from the gantry.
     pending_ball: Option<[f32; 3]>,
     ball_from_pelvis: Option<[f32; 2]>,
+    /// The ball's setup (its contact set).
+    ball: BallSetup,
 }
 
 fn v3(v: rapier3d::glamx::Vec3) -> [f32; 3] {
@@ -130,7 +135,7 @@ impl SimG1 {
         world.set_targets(&DEFAULT_POSE);
         let mut pending_ball = None;
         if setup.place_ball {
-            let ball = BallSetup::default();
+            let ball = setup.contact.ball_setup();
             let center = setup.ball.unwrap_or_else(|| {
                 let b = world.base_pose().translation;
                 let base = Isometry3::from_parts(
@@ -172,6 +177,7 @@ impl SimG1 {
             cfg,
             pending_ball,
             ball_from_pelvis: setup.ball_from_pelvis,
+            ball: setup.contact.ball_setup(),
         }
     }
 
@@ -191,9 +197,9 @@ impl SimG1 {
         if let Some(mut c) = self.pending_ball.take() {
             if let Some([dx, dy]) = self.ball_from_pelvis {
                 let b = world.base_pose().translation;
-                c = [b.x + dx, b.y + dy, BallSetup::default().ball.radius as f32];
+                c = [b.x + dx, b.y + dy, self.ball.ball.radius as f32];
             }
-            world.place_ball(BallSetup::default(), c);
+            world.place_ball(self.ball, c);
         }
         let c = self.command;
         self.world = world;

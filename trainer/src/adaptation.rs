@@ -30,7 +30,7 @@
 use crate::curriculum::{LpConfig, LpTeacher};
 use crate::evaluation::EvalConstants;
 use crate::evaluation::responses::ResponseTable;
-use crate::imitation::{ImitationEnv, KickObjective, Tally, default_task};
+use crate::imitation::{ImitationEnv, KickObjective, Tally};
 use crate::ppo::{IterationStats, Ppo};
 use crate::prior::{PriorError, evaluate_policy, export};
 use crate::rise::{Eta, MeanResponse, Response, Rise, RiseConfig, Step};
@@ -141,6 +141,9 @@ pub struct AdaptConfig {
     /// on the nominal robot).
     #[serde(default)]
     pub randomisation: Randomisation,
+    /// The foot–ball contact set (`legacy` for runs before the calibration).
+    #[serde(default)]
+    pub contact: crate::calibration::ContactPreset,
 }
 
 impl AdaptConfig {
@@ -160,6 +163,7 @@ impl AdaptConfig {
             rise: RiseConfig::default(),
             lp: LpConfig::default(),
             randomisation: Randomisation::default(),
+            contact: crate::calibration::ContactPreset::Legacy,
         }
     }
 }
@@ -542,7 +546,7 @@ pub fn run(
     }
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let _lock = RunLock::take(dir)?;
-    let task = default_task();
+    let task = crate::imitation::task_with_contact(cfg.contact);
     let bank = Context::bank(cfg.bank_size, cfg.bank_seed, cfg.context_range);
     let state_path = dir.join("state.json");
     let log_path = dir.join("log.csv");

@@ -18,7 +18,6 @@ use crate::evaluation::responses::ResponseTable;
 use crate::evaluation::score::win_rate;
 use crate::evaluation::summary::{Summary, table_header, table_row};
 use crate::evaluation::{EvalConstants, Thresholds, summarize};
-use crate::imitation::default_task;
 use crate::prior::evaluate_policy;
 use crate::rise::{MeanResponse, Response};
 use crate::sim::{Context, KickTask};
@@ -143,7 +142,7 @@ pub fn run_task(
             cfg.seeds.len()
         ))
     })?;
-    let task = default_task();
+    let task = crate::imitation::task_with_contact(cfg.template.contact);
     let contexts = Context::bank(cfg.eval_contexts, cfg.eval_seed, cfg.template.context_range);
     let state = train(dir, cfg, prior, (method, seed), &mut progress, &stop)?;
     let evaluated = evaluate_run(dir, &state, &task, &contexts, &mut progress)?;
@@ -489,7 +488,7 @@ pub fn compare(
         ));
     }
     std::fs::create_dir_all(dir).map_err(io(dir))?;
-    let task = default_task();
+    let task = crate::imitation::task_with_contact(cfg.template.contact);
     let contexts = Context::bank(cfg.eval_contexts, cfg.eval_seed, cfg.template.context_range);
     let prior_bytes = crate::prior::export(&crate::ppo::Ppo::load(prior)?, &task)?;
     let (prior_resp, prior_flights, _) =
@@ -823,7 +822,7 @@ pub fn figures(
     else {
         return Ok(out); // nothing finished yet
     };
-    let task = default_task();
+    let task = crate::imitation::task_with_contact(c.config.template.contact);
     let contexts = Context::bank(20, c.config.eval_seed, c.config.template.context_range);
     let prior_bytes = crate::prior::export(
         &crate::ppo::Ppo::load(&run_dir(dir, best, seed).join("prior.bkppo"))?,

@@ -37,14 +37,13 @@
 //! over iterations 300–500) while falls at the end of the window rose from 0 to
 //! 90 %; 10, above the kick bonus, keeps them out.)
 
+use crate::calibration::ContactPreset;
 use crate::model::Model;
 use crate::motion::Motion;
 use crate::ppo::VecEnv;
 use crate::rise::{Eta, FixedTerms, Response};
 use crate::rng::SplitMix64;
-use crate::sim::{
-    BallSetup, Context, Foot, KickEnv, KickTask, Randomisation, Termination, WorldConfig,
-};
+use crate::sim::{Context, Foot, KickEnv, KickTask, Randomisation, Termination, WorldConfig};
 use bk_shared::action::ACTION_DIM;
 use bk_shared::joints::{JOINTS, NUM_JOINTS};
 use bk_shared::observation::OBS_DIM;
@@ -204,10 +203,15 @@ pub const STAND_STEPS: usize = 100;
 /// 0.4 s return to the default stance ([`KickTask::return_to`]), then
 /// [`STAND_STEPS`] standing in it.
 pub fn default_task() -> Arc<KickTask> {
+    task_with_contact(ContactPreset::Legacy)
+}
+
+/// [`default_task`] with the foot–ball contact set `contact` (`--contact`).
+pub fn task_with_contact(contact: ContactPreset) -> Arc<KickTask> {
     let mut task = KickTask::new(
         Model::builtin_g1(),
         WorldConfig::default(),
-        BallSetup::default(),
+        contact.ball_setup(),
         &Motion::embedded_kick(),
         0.5,
         0.9,

@@ -10,7 +10,7 @@
 //! uninterrupted run.
 
 use crate::durable::write_atomic;
-use crate::imitation::{ImitationEnv, Tally, default_task};
+use crate::imitation::{ImitationEnv, Tally};
 use crate::ppo::{IterationStats, Ppo, PpoConfig};
 use crate::sim::KickTask;
 use bk_shared::action::{ACTION_DIM, ActionOrigin, DEFAULT_ACTION_SCALE};
@@ -48,6 +48,9 @@ pub struct PriorConfig {
     /// before this field existed used the defaults.
     #[serde(default)]
     pub weights: crate::imitation::ImitationWeights,
+    /// The foot–ball contact set (`legacy` for runs before the calibration).
+    #[serde(default)]
+    pub contact: crate::calibration::ContactPreset,
 }
 
 /// Why training failed.
@@ -152,17 +155,18 @@ pub fn train(
     let config_path = dir.join("config.json");
     let checkpoint = dir.join("checkpoint.bkppo");
     let log_path = dir.join("log.csv");
-    let task = default_task();
+    let task = crate::imitation::task_with_contact(cfg.contact);
     let mut ppo = if resume && checkpoint.exists() {
         let saved = read_config(dir)?;
         if saved.ppo != cfg.ppo
             || saved.context_range != cfg.context_range
             || saved.randomisation != cfg.randomisation
             || saved.weights != cfg.weights
+            || saved.contact != cfg.contact
         {
             return Err(PriorError::Mismatch {
                 path: config_path,
-                what: "PPO settings, context range or randomisation".into(),
+                what: "PPO settings, context range, randomisation, weights or contact set".into(),
             });
         }
         Ppo::load(&checkpoint)?
@@ -382,6 +386,7 @@ pub(crate) fn tiny_config() -> PriorConfig {
         init: None,
         init_action_std: None,
         weights: crate::imitation::ImitationWeights::default(),
+        contact: crate::calibration::ContactPreset::Legacy,
     }
 }
 
@@ -445,7 +450,7 @@ mod tests {
             Err(PriorError::Mismatch { .. })
         ));
         // export: the shared reader accepts it, with the window as reference
-        let task = default_task();
+        let task = crate::imitation::default_task();
         let bytes = export(&straight, &task).unwrap();
         let view = bk_shared::policy::PolicyView::parse(&bytes).unwrap();
         assert_eq!(view.widths(), &[OBS_DIM, 16, ACTION_DIM]);

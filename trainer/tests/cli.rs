@@ -430,6 +430,28 @@ fn kick_plays_a_reference_and_reports_the_response() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["response"]["correct_foot"], true, "{v}");
     assert!(v["response"]["v_ball"].as_f64().unwrap() > 0.1, "{v}");
+    // The contact set reaches the simulator's ball: the same strike, another
+    // restitution and friction, another ball.
+    let out = bk_train(&[
+        "kick",
+        "--motion",
+        motion.to_str().unwrap(),
+        "--json",
+        "--contact",
+        "literature",
+    ]);
+    let lit: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let speed = |v: &serde_json::Value| v["response"]["v_ball"].as_f64().unwrap();
+    assert!((speed(&lit) - speed(&v)).abs() > 0.05, "{v} vs {lit}");
+    let out = bk_train(&[
+        "kick",
+        "--motion",
+        motion.to_str().unwrap(),
+        "--contact",
+        "soft",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("expected legacy, literature or paper"));
     let out = bk_train(&["kick", "--motion", "/nonexistent/kick.csv"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read"));
@@ -521,6 +543,8 @@ fn prior_export_and_play_end_to_end() {
         "2",
         "--init-action-std",
         "0.3",
+        "--contact",
+        "paper",
     ]);
     assert!(
         out.status.success(),
@@ -546,6 +570,11 @@ fn prior_export_and_play_end_to_end() {
     );
     assert_eq!(saved["weights"]["fall"], serde_json::json!(12.0));
     assert_eq!(saved["weights"]["pose"], serde_json::json!([0.5, 2.0]));
+    // the contact set is recorded, and a run before the field reads as legacy
+    assert_eq!(saved["contact"], serde_json::json!("paper"));
+    let base: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).unwrap()).unwrap();
+    assert_eq!(base["contact"], serde_json::json!("legacy"));
     // a misspelt field is refused with its file, line and column
     std::fs::write(&weights, "{\n  \"rooot\": [0.5, 40.0, 20.0]\n}").unwrap();
     let out = bk_train(&[

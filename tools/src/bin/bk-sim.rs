@@ -41,6 +41,11 @@ struct Cli {
     /// long soak must keep up; default: as fast as the runtime answers).
     #[arg(long, requires = "lockstep")]
     lockstep_hz: Option<f64>,
+    /// Foot-ball contact set: `literature` or `paper` (fitted by `bk-train
+    /// calibrate`), or `legacy` (the uncalibrated set the shipped policies
+    /// were trained on).
+    #[arg(long, default_value = "legacy", value_parser = |s: &str| s.parse::<bk_trainer::calibration::ContactPreset>())]
+    contact: bk_trainer::calibration::ContactPreset,
 }
 
 /// `N` comma-separated numbers.
@@ -67,6 +72,8 @@ fn main() -> Result<()> {
         place_ball: !cli.no_ball,
         gantry: cli.gantry,
         ball_from_pelvis: cli.ball_from_pelvis,
+        contact: cli.contact,
+        ..SimSetup::default()
     };
     let pace = if cli.lockstep {
         Pace::LockStep

@@ -40,6 +40,16 @@ struct RunArgs {
     /// file of ranges (the `randomisation` object of a run's config.json).
     #[arg(long, default_value = "on")]
     randomisation: String,
+    /// Foot-ball contact set: `literature` or `paper` (fitted by
+    /// `bk-train calibrate`, docs/calibration/), or `legacy` (the
+    /// uncalibrated set the shipped policies were trained on).
+    #[arg(long, default_value = "legacy", value_parser = parse_contact)]
+    contact: bk_trainer::calibration::ContactPreset,
+}
+
+/// `--contact NAME`.
+fn parse_contact(s: &str) -> Result<bk_trainer::calibration::ContactPreset, String> {
+    s.parse()
 }
 
 impl RunArgs {
@@ -53,6 +63,7 @@ impl RunArgs {
             budget_iterations: self.budget,
             bank_size: self.bank,
             randomisation: randomisation(&self.randomisation)?,
+            contact: self.contact,
             ..bk_trainer::adaptation::AdaptConfig::cpu(method, seed)
         })
     }
@@ -241,6 +252,11 @@ enum Command {
         /// defaults). Give it again with --resume.
         #[arg(long)]
         weights: Option<PathBuf>,
+        /// Foot-ball contact set: `literature` or `paper` (fitted by
+        /// `bk-train calibrate`, docs/calibration/), or `legacy` (the
+        /// uncalibrated set the shipped policies were trained on).
+        #[arg(long, default_value = "legacy", value_parser = parse_contact)]
+        contact: bk_trainer::calibration::ContactPreset,
     },
     /// Write RUN/report.html: a prior, adaptation or comparison run's settings,
     /// tables, every figure inline and the commands that reproduce it (one
@@ -377,6 +393,11 @@ enum Command {
         /// Or a JSON file of ranges (the `randomisation` object of a run's config.json).
         #[arg(long, default_value = "off")]
         randomisation: String,
+        /// Foot-ball contact set: `literature` or `paper` (fitted by
+        /// `bk-train calibrate`, docs/calibration/), or `legacy` (the
+        /// uncalibrated set the shipped policies were trained on).
+        #[arg(long, default_value = "legacy", value_parser = parse_contact)]
+        contact: bk_trainer::calibration::ContactPreset,
     },
     /// Play a kick reference through PD in the simulated world (pelvis pinned: no
     /// policy balances the robot yet) and report the kick's response and the
@@ -394,6 +415,11 @@ enum Command {
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
+        /// Foot-ball contact set: `literature` or `paper` (fitted by
+        /// `bk-train calibrate`, docs/calibration/), or `legacy` (the
+        /// uncalibrated set the shipped policies were trained on).
+        #[arg(long, default_value = "legacy", value_parser = parse_contact)]
+        contact: bk_trainer::calibration::ContactPreset,
     },
     /// Score kick responses with the paper's fixed evaluation protocol (Table II columns).
     ///
@@ -608,9 +634,15 @@ fn calibrate(data: &std::path::Path, foot_radius: f64, json: bool) -> Result<()>
     Ok(())
 }
 
-fn kick(motion: &std::path::Path, offset: &str, distance: f64, json: bool) -> Result<()> {
+fn kick(
+    motion: &std::path::Path,
+    offset: &str,
+    distance: f64,
+    json: bool,
+    contact: bk_trainer::calibration::ContactPreset,
+) -> Result<()> {
     use bk_trainer::motion::Motion;
-    use bk_trainer::sim::{BallSetup, Context, G1World, KickEnv, KickTask, WorldConfig};
+    use bk_trainer::sim::{Context, G1World, KickEnv, KickTask, WorldConfig};
     let parts: Vec<&str> = offset.split(',').map(str::trim).collect();
     anyhow::ensure!(
         parts.len() == 2,
@@ -638,7 +670,7 @@ fn kick(motion: &std::path::Path, offset: &str, distance: f64, json: bool) -> Re
     let task = std::sync::Arc::new(KickTask::new(
         Model::builtin_g1(),
         world,
-        BallSetup::default(),
+        contact.ball_setup(),
         &reference,
         0.5,
         0.3,
@@ -667,7 +699,7 @@ fn kick(motion: &std::path::Path, offset: &str, distance: f64, json: bool) -> Re
         return Ok(());
     }
     println!(
-        "{}: reference strike at frame {} (50 Hz), episode frames {}..{}, ball offset ({:+.3}, {:+.3}) m",
+        "{}: reference strike at frame {} (50 Hz), episode frames {}..{}, ball offset ({:+.3}, {:+.3}) m, contact {contact}",
         motion.display(),
         task.strike_frame,
         task.window.0,
@@ -781,6 +813,7 @@ fn prior_cmd(
     steps_per_env: Option<usize>,
     minibatches: Option<usize>,
     weights: Option<&std::path::Path>,
+    contact: bk_trainer::calibration::ContactPreset,
     fmt: bk_trainer::plot::Format,
 ) -> Result<()> {
     use bk_trainer::ppo::PpoConfig;
@@ -834,6 +867,7 @@ fn prior_cmd(
             Some(path) => imitation_weights(path)?,
             None => Default::default(),
         },
+        contact,
     };
     let stop = stop_flag()?;
     let bar = bar(iterations);
@@ -1363,11 +1397,12 @@ fn play_cmd(
     png: Option<&std::path::Path>,
     at_rest: bool,
     randomisation: &bk_trainer::sim::Randomisation,
+    contact: bk_trainer::calibration::ContactPreset,
 ) -> Result<()> {
     use bk_trainer::adaptation::{responses_csv, scored_response};
     use bk_trainer::rise::Response;
     let bytes = std::fs::read(policy).with_context(|| format!("reading {}", policy.display()))?;
-    let task = bk_trainer::imitation::default_task();
+    let task = bk_trainer::imitation::task_with_contact(contact);
     let bank = bk_trainer::sim::Context::bank(contexts, seed, 0.05);
     let scale = if at_rest { 0.0 } else { 1.0 };
     let episodes = bk_trainer::prior::evaluate_policy_varied(
@@ -1432,6 +1467,7 @@ fn main() -> Result<()> {
             steps_per_env,
             minibatches,
             weights,
+            contact,
         } => prior_cmd(
             &out,
             &preset,
@@ -1447,6 +1483,7 @@ fn main() -> Result<()> {
             steps_per_env,
             minibatches,
             weights.as_deref(),
+            contact,
             fmt,
         )?,
         Command::Export {
@@ -1526,6 +1563,7 @@ fn main() -> Result<()> {
             png,
             at_rest,
             randomisation: r,
+            contact,
         } => play_cmd(
             &policy,
             contexts,
@@ -1534,13 +1572,15 @@ fn main() -> Result<()> {
             png.as_deref(),
             at_rest,
             &randomisation(&r)?,
+            contact,
         )?,
         Command::Kick {
             motion,
             offset,
             distance,
             json,
-        } => kick(&motion, &offset, distance, json)?,
+            contact,
+        } => kick(&motion, &offset, distance, json, contact)?,
         Command::Calibrate {
             data,
             preset,
