@@ -75,6 +75,8 @@ pub struct DemoOptions {
     /// A folder of the robot's `<link>.STL` meshes to embed in the recording
     /// (`bk-record --meshes`), for Foxglove's 3D panel.
     pub meshes: Option<PathBuf>,
+    /// The foot–ball contact set of the simulated ball (`bk-sim --contact`).
+    pub contact: bk_trainer::calibration::ContactPreset,
 }
 
 /// The kick's figures.
@@ -323,6 +325,7 @@ pub fn run(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     if let Some([x, y, z]) = o.ball {
         sim_args.push(format!("--ball={x},{y},{z}"));
     }
+    sim_args.push(format!("--contact={}", o.contact));
     if !o.pin_pelvis {
         let task = bk_trainer::imitation::default_task();
         let (dx, dy) = (task.ball_nominal.x, task.ball_nominal.y);

@@ -17,6 +17,7 @@ use bk_runtime::{Controller, ControllerConfig, FrozenPolicy, TickInputs};
 use bk_shared::ipc::{BallState, CommandMode, JointCommand, LowState, RuntimeMode};
 use bk_shared::joints::{JOINTS, NUM_JOINTS};
 use bk_shared::rotation::{Quat, point_in_base, velocity_in_base};
+use bk_trainer::calibration::ContactPreset;
 use bk_trainer::model::Model;
 use bk_trainer::sim::{BallSetup, Foot, WorldConfig, env::flight_of};
 use nalgebra::Vector3;
@@ -106,15 +107,16 @@ pub struct Rapier {
 impl Rapier {
     /// On the gantry, the ball in front of it.
     pub fn new() -> Rapier {
-        Rapier::with_physics(None, None)
+        Rapier::with_physics(None, None, ContactPreset::Legacy)
     }
 
     /// As [`Rapier::new`], with the ground contact's natural frequency (Hz)
     /// and the solver's iterations set where given (to compare rapier's soft
-    /// contacts with MuJoCo's).
+    /// contacts with MuJoCo's), and the foot–ball contact set `contact`.
     pub fn with_physics(
         ground_contact_hz: Option<f32>,
         solver_iterations: Option<usize>,
+        contact: ContactPreset,
     ) -> Rapier {
         // The ball where training puts it relative to the pelvis (as bk-demo
         // starts bk-sim), from the start: not under the robot.
@@ -125,6 +127,7 @@ impl Rapier {
                 ball_from_pelvis: Some([n.x as f32, n.y as f32]),
                 ground_contact_hz,
                 solver_iterations,
+                contact,
                 ..SimSetup::default()
             }),
         }
@@ -238,6 +241,12 @@ struct InitBall {
 impl Mujoco {
     /// Starts MuJoCo on `mjcf` with the robot on the gantry in the default pose.
     pub fn new(mjcf: &Path) -> Result<Mujoco, Sim2SimError> {
+        Mujoco::with_contact(mjcf, ContactPreset::Legacy)
+    }
+
+    /// As [`Mujoco::new`], the ball's friction from the contact set `contact`
+    /// (MuJoCo resolves the foot–ball contact itself).
+    pub fn with_contact(mjcf: &Path, contact: ContactPreset) -> Result<Mujoco, Sim2SimError> {
         let dir = std::env::temp_dir().join(format!("bk-sim2sim-{}", std::process::id()));
         std::fs::create_dir_all(&dir).map_err(|source| Sim2SimError::Io {
             path: dir.clone(),
@@ -259,7 +268,7 @@ impl Mujoco {
         let stdin = child.stdin.take().expect("piped");
         let stdout = BufReader::new(child.stdout.take().expect("piped"));
         let cfg = WorldConfig::default();
-        let ball = BallSetup::default();
+        let ball = contact.ball_setup();
         let mjcf = std::fs::canonicalize(mjcf).map_err(|source| Sim2SimError::Io {
             path: mjcf.to_path_buf(),
             source,

@@ -32,6 +32,11 @@ struct Cli {
     /// folder of `<link>.STL` files, e.g. `../shared/robots/g1/mjcf/meshes`.
     #[arg(long, value_name = "DIR")]
     meshes: Option<PathBuf>,
+    /// Foot-ball contact set of the simulated ball: `literature` or `paper`
+    /// (fitted by `bk-train calibrate`), or `legacy` (the uncalibrated set
+    /// the shipped policies were trained on).
+    #[arg(long, default_value = "legacy", value_parser = |s: &str| s.parse::<bk_trainer::calibration::ContactPreset>())]
+    contact: bk_trainer::calibration::ContactPreset,
 }
 
 fn main() -> Result<()> {
@@ -64,6 +69,7 @@ fn main() -> Result<()> {
         bin_dir,
         format: bk_trainer::plot::Format::parse(&cli.format).context("--format: png or svg")?,
         meshes: cli.meshes,
+        contact: cli.contact,
     })?;
     println!("{report}");
     Ok(())

@@ -50,6 +50,11 @@ struct Args {
     /// rapier's solver iterations per 5 ms step (default: the world's).
     #[arg(long, value_name = "N")]
     rapier_solver_iterations: Option<usize>,
+    /// Foot-ball contact set: `literature` or `paper` (fitted by `bk-train
+    /// calibrate`), or `legacy` (the uncalibrated set the shipped policies
+    /// were trained on); MuJoCo takes its friction.
+    #[arg(long, default_value = "legacy", value_parser = |s: &str| s.parse::<bk_trainer::calibration::ContactPreset>())]
+    contact: bk_trainer::calibration::ContactPreset,
 }
 
 fn main() -> Result<()> {
@@ -67,11 +72,15 @@ fn main() -> Result<()> {
             Box::new(Rapier::with_physics(
                 a.rapier_contact_hz,
                 a.rapier_solver_iterations,
+                a.contact,
             )),
         ));
     }
     if a.only.as_deref() != Some("rapier") {
-        plants.push(("mujoco", Box::new(Mujoco::new(&a.mjcf)?)));
+        plants.push((
+            "mujoco",
+            Box::new(Mujoco::with_contact(&a.mjcf, a.contact)?),
+        ));
     }
     if let Some(dir) = &a.trace {
         std::fs::create_dir_all(dir).with_context(|| format!("--trace {}", dir.display()))?;
