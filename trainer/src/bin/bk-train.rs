@@ -1389,20 +1389,31 @@ fn export_cmd(
     Ok(())
 }
 
+/// Where `play` kicks: the start, the robots and balls drawn, the contact set.
+struct PlayConditions {
+    at_rest: bool,
+    randomisation: bk_trainer::sim::Randomisation,
+    contact: bk_trainer::calibration::ContactPreset,
+}
+
 fn play_cmd(
     policy: &std::path::Path,
     contexts: usize,
     seed: u64,
     responses: Option<&std::path::Path>,
     png: Option<&std::path::Path>,
-    at_rest: bool,
-    randomisation: &bk_trainer::sim::Randomisation,
-    contact: bk_trainer::calibration::ContactPreset,
+    conditions: &PlayConditions,
 ) -> Result<()> {
     use bk_trainer::adaptation::{responses_csv, scored_response};
     use bk_trainer::rise::Response;
+    let PlayConditions {
+        at_rest,
+        randomisation,
+        contact,
+    } = conditions;
+    let at_rest = *at_rest;
     let bytes = std::fs::read(policy).with_context(|| format!("reading {}", policy.display()))?;
-    let task = bk_trainer::imitation::task_with_contact(contact);
+    let task = bk_trainer::imitation::task_with_contact(*contact);
     let bank = bk_trainer::sim::Context::bank(contexts, seed, 0.05);
     let scale = if at_rest { 0.0 } else { 1.0 };
     let episodes = bk_trainer::prior::evaluate_policy_varied(
@@ -1432,7 +1443,7 @@ fn play_cmd(
         bk_trainer::plot::top_view(
             &format!("Ball paths from above: {}", policy.display()),
             &format!(
-                "{} of {} kicks, contexts seed {seed}{}, randomisation {}",
+                "{} of {} kicks, contexts seed {seed}{}, randomisation {}, contact {contact}",
                 flights.len(),
                 episodes.len(),
                 if at_rest { ", from rest" } else { "" },
@@ -1570,9 +1581,11 @@ fn main() -> Result<()> {
             seed,
             responses.as_deref(),
             png.as_deref(),
-            at_rest,
-            &randomisation(&r)?,
-            contact,
+            &PlayConditions {
+                at_rest,
+                randomisation: randomisation(&r)?,
+                contact,
+            },
         )?,
         Command::Kick {
             motion,
