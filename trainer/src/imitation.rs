@@ -12,7 +12,7 @@
 //!   + at the first foot contact: [right foot] kick(y) − w_l [left foot]
 //!   − c_ω ‖ω_base‖² − c_a ‖a − a_prev‖² − c_q̇ ‖q̇‖² − c_τ ‖τ‖²           (regularisers)
 //!   − w_lim Σ_j clamp((|q̇_j|/q̇max_j − 0.9)/0.1, 0, 1)                 (soft speed limit)
-//!   − w_slip Σ_{feet on the ground} ‖v_foot,xy‖                           (stance slip)
+//!   − w_slip Σ_{feet on the ground or in the reference's stance} ‖v_foot,xy‖  (stance slip)
 //!   − w_fall  on an early termination (a fall, a tracking failure, a joint
 //!             past its velocity limit)
 //! ```
@@ -95,7 +95,8 @@ pub struct ImitationWeights {
     /// its full value at the limit (past it the episode ends as a fall).
     pub speed_limit: f32,
     /// Penalty per m/s of horizontal speed of each foot that touches the
-    /// ground (a planted foot does not slide; 0: off, as the priors before).
+    /// ground or stands in the reference ([`STANCE_HEIGHT_M`]): a planted foot
+    /// neither slides nor hops (0: off, as the priors before).
     pub stance_slip: f32,
 }
 
@@ -155,7 +156,14 @@ struct Targets {
     feet: Vec<[Vector3<f64>; 2]>,
     /// Pelvis height per frame (the window start's feet on the ground).
     height: Vec<f64>,
+    /// Per frame, whether each foot (left, right) stands in the reference:
+    /// within [`STANCE_HEIGHT_M`] of the ground.
+    stance: Vec<[bool; 2]>,
 }
+
+/// A reference foot this close to the ground (its height above the window
+/// start's lowest foot, m) is a stance foot.
+pub const STANCE_HEIGHT_M: f64 = 0.02;
 
 /// A batch of kick environments under the imitation reward.
 pub struct ImitationEnv {
@@ -326,6 +334,7 @@ fn targets(task: &KickTask) -> Targets {
     let feet_frames = FEET.map(|name| model.frame(name).expect("the G1 has feet"));
     let mut feet = Vec::with_capacity(frames.len());
     let mut height = Vec::with_capacity(frames.len());
+    let mut stance = Vec::with_capacity(frames.len());
     // Heights relative to the lowest foot of the window start's pose.
     let f0 = &frames[task.window.0];
     let base0 = Isometry3::from_parts(Translation3::from(f0.root_pos), f0.root_rot);
@@ -343,8 +352,16 @@ fn targets(task: &KickTask) -> Targets {
         };
         feet.push([rel(0), rel(1)]);
         height.push(f.root_pos.z - ground);
+        stance.push([0, 1].map(|i| {
+            (model.frame_pose(&poses, feet_frames[i]) * Point3::origin()).z - ground
+                < STANCE_HEIGHT_M
+        }));
     }
-    Targets { feet, height }
+    Targets {
+        feet,
+        height,
+        stance,
+    }
 }
 
 /// The reward of one step of `env` that took `action` after `prev_action`, and
@@ -412,8 +429,10 @@ fn reward(
     let dq2: f32 = dq.iter().map(|v| v * v).sum();
     let over = speed_over_limit(&dq);
     let slip = if w.stance_slip > 0.0 {
+        let stance = t.stance[k];
         stance_slip(
-            [Foot::Left, Foot::Right].map(|f| env.world.foot_on_ground(f)),
+            [Foot::Left, Foot::Right]
+                .map(|f| env.world.foot_on_ground(f) || stance[(f == Foot::Right) as usize]),
             [Foot::Left, Foot::Right].map(|f| env.world.foot_velocity(f)),
         )
     } else {
@@ -557,6 +576,15 @@ mod tests {
         assert_eq!(env.objective(), &KickObjective::Straight);
         env.set_objective(o);
         assert_eq!(env.objective(), &o);
+    }
+
+    #[test]
+    fn the_reference_stands_on_its_left_foot_through_the_kick() {
+        let task = default_task();
+        let t = targets(&task);
+        assert_eq!(t.stance[task.window.0], [true, true]);
+        assert_eq!(t.stance[task.strike_frame], [true, false]);
+        assert!(t.stance[task.window.0..=task.window.1].iter().all(|s| s[0]));
     }
 
     #[test]
