@@ -37,7 +37,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// A named contact parameter set.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum ContactPreset {
     /// The uncalibrated values every run before the calibration used.
@@ -107,17 +107,6 @@ impl std::fmt::Display for ContactPreset {
     }
 }
 
-impl std::str::FromStr for ContactPreset {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        ContactPreset::ALL
-            .into_iter()
-            .find(|p| p.name() == s)
-            .ok_or_else(|| {
-                format!("unknown contact set {s:?}: expected legacy, literature or paper")
-            })
-    }
-}
 
 /// The columns of `impacts.csv`, exactly.
 pub const IMPACT_COLUMNS: [&str; 15] = [
@@ -765,11 +754,12 @@ mod tests {
 
     #[test]
     fn presets_by_name_and_the_legacy_default() {
+        use clap::ValueEnum;
         for p in ContactPreset::ALL {
-            assert_eq!(p.name().parse::<ContactPreset>(), Ok(p));
+            assert_eq!(ContactPreset::from_str(p.name(), false), Ok(p));
             assert_eq!(serde_json::to_string(&p).unwrap(), format!("\"{p}\""));
         }
-        assert!("soft".parse::<ContactPreset>().is_err());
+        assert!(ContactPreset::from_str("soft", false).is_err());
         assert_eq!(ContactPreset::default().params(), ContactParams::default());
         assert_eq!(ContactPreset::Paper.ball_setup().contact, PAPER);
     }

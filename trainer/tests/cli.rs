@@ -451,7 +451,9 @@ fn kick_plays_a_reference_and_reports_the_response() {
         "soft",
     ]);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("expected legacy, literature or paper"));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("possible values: legacy, literature, paper")
+    );
     let out = bk_train(&["kick", "--motion", "/nonexistent/kick.csv"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read"));

@@ -44,7 +44,7 @@ struct Cli {
     /// Foot-ball contact set: `literature` or `paper` (fitted by `bk-train
     /// calibrate`), or `legacy` (the uncalibrated set the shipped policies
     /// were trained on).
-    #[arg(long, default_value = "legacy", value_parser = |s: &str| s.parse::<bk_trainer::calibration::ContactPreset>())]
+    #[arg(long, value_enum, default_value_t = bk_trainer::calibration::ContactPreset::Legacy)]
     contact: bk_trainer::calibration::ContactPreset,
 }
 

@@ -43,13 +43,8 @@ struct RunArgs {
     /// Foot-ball contact set: `literature` or `paper` (fitted by
     /// `bk-train calibrate`, docs/calibration/), or `legacy` (the
     /// uncalibrated set the shipped policies were trained on).
-    #[arg(long, default_value = "legacy", value_parser = parse_contact)]
+    #[arg(long, value_enum, default_value_t = bk_trainer::calibration::ContactPreset::Legacy)]
     contact: bk_trainer::calibration::ContactPreset,
-}
-
-/// `--contact NAME`.
-fn parse_contact(s: &str) -> Result<bk_trainer::calibration::ContactPreset, String> {
-    s.parse()
 }
 
 impl RunArgs {
@@ -255,7 +250,7 @@ enum Command {
         /// Foot-ball contact set: `literature` or `paper` (fitted by
         /// `bk-train calibrate`, docs/calibration/), or `legacy` (the
         /// uncalibrated set the shipped policies were trained on).
-        #[arg(long, default_value = "legacy", value_parser = parse_contact)]
+        #[arg(long, value_enum, default_value_t = bk_trainer::calibration::ContactPreset::Legacy)]
         contact: bk_trainer::calibration::ContactPreset,
     },
     /// Write RUN/report.html: a prior, adaptation or comparison run's settings,
@@ -396,7 +391,7 @@ enum Command {
         /// Foot-ball contact set: `literature` or `paper` (fitted by
         /// `bk-train calibrate`, docs/calibration/), or `legacy` (the
         /// uncalibrated set the shipped policies were trained on).
-        #[arg(long, default_value = "legacy", value_parser = parse_contact)]
+        #[arg(long, value_enum, default_value_t = bk_trainer::calibration::ContactPreset::Legacy)]
         contact: bk_trainer::calibration::ContactPreset,
     },
     /// Play a kick reference through PD in the simulated world (pelvis pinned: no
@@ -418,7 +413,7 @@ enum Command {
         /// Foot-ball contact set: `literature` or `paper` (fitted by
         /// `bk-train calibrate`, docs/calibration/), or `legacy` (the
         /// uncalibrated set the shipped policies were trained on).
-        #[arg(long, default_value = "legacy", value_parser = parse_contact)]
+        #[arg(long, value_enum, default_value_t = bk_trainer::calibration::ContactPreset::Legacy)]
         contact: bk_trainer::calibration::ContactPreset,
     },
     /// Score kick responses with the paper's fixed evaluation protocol (Table II columns).
