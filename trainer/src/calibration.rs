@@ -107,7 +107,6 @@ impl std::fmt::Display for ContactPreset {
     }
 }
 
-
 /// The columns of `impacts.csv`, exactly.
 pub const IMPACT_COLUMNS: [&str; 15] = [
     "source_id",

@@ -1085,11 +1085,12 @@ pub fn tables(c: &Comparison) -> String {
         s.push('\n');
     }
     s.push_str(&table_row("(prior, start)", &c.prior.summary, w));
-    s.push_str("\n\nTable tab:physical-outcomes (means over all rows; spin rad/s, patch error cm, speeds m/s)\n");
+    s.push_str("\n\nTable tab:physical-outcomes (means over all rows; sidespin |ω·z| (the paper's spin channel) and |ω| in rad/s, patch error cm, speeds m/s)\n");
     s.push_str(&format!(
-        "{:<w$} {:>8} {:>14} {:>17} {:>11} {:>10} {:>10} {:>12}\n",
+        "{:<w$} {:>8} {:>8} {:>14} {:>17} {:>11} {:>10} {:>10} {:>12}\n",
         "Method",
-        "Spin",
+        "Sidespin",
+        "|ω|",
         "Patch error ↓",
         "Tangential speed",
         "Ball speed",
@@ -1099,9 +1100,12 @@ pub fn tables(c: &Comparison) -> String {
     ));
     let line = |label: &str, r: &MethodRow| {
         format!(
-            "{:<w$} {:>8.3} {:>14.3} {:>17.3} {:>11.3} {:>10.3} {:>10.3} {:>12.1}\n",
+            "{:<w$} {:>8.3} {:>8} {:>14.3} {:>17.3} {:>11.3} {:>10.3} {:>10.3} {:>12.1}\n",
             label,
             r.mean.y[2],
+            r.mean
+                .spin_total
+                .map_or("-".to_string(), |v| format!("{v:.3}")),
             100.0 * r.mean.y[0],
             r.mean.y[1],
             r.mean.y[3],
@@ -1249,6 +1253,13 @@ mod tests {
             "2 seed(s) × 5",
         ] {
             assert!(text.contains(want), "{want} missing from\n{text}");
+        }
+        // Sidespin and |ω| side by side, |ω| from the responses (never below the sidespin).
+        assert!(text.contains("Sidespin") && text.contains("|ω|"), "{text}");
+        for r in c.rows.iter().chain([&c.prior]) {
+            let total = r.mean.spin_total.expect("kept");
+            assert!(total + 1e-9 >= r.mean.y[2], "{:?}", r.mean);
+            assert!(text.contains(&format!("{total:.3}")), "{total} in\n{text}");
         }
         // A second call reuses every run and evaluation: the same tables.
         let again = compare(&dir, &cfg, &prior, Scope::All, |_| {}, || false)

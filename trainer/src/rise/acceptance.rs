@@ -140,6 +140,7 @@ mod tests {
             alignment: 0.9,
             correct_foot_rate: q,
             n: 4096,
+            spin_total: None,
         }
     }
 

@@ -113,6 +113,10 @@ pub struct MeanResponse {
     pub correct_foot_rate: f64,
     /// Number of responses.
     pub n: usize,
+    /// Mean |ω| (spin about any axis) beside the sidespin channel `y[2]`,
+    /// rad/s; `None` in results written before it was kept.
+    #[serde(default)]
+    pub spin_total: Option<f64>,
 }
 
 impl MeanResponse {
@@ -122,7 +126,9 @@ impl MeanResponse {
         let mut y = [0.0; 4];
         let mut alignment = 0.0;
         let mut correct = 0usize;
+        let mut spin_total = 0.0;
         for r in responses {
+            spin_total += r.spin_total;
             for (acc, v) in y.iter_mut().zip(r.y()) {
                 *acc += v;
             }
@@ -135,6 +141,7 @@ impl MeanResponse {
             alignment: alignment / d,
             correct_foot_rate: correct as f64 / d,
             n,
+            spin_total: Some(spin_total / d),
         }
     }
 }
@@ -154,6 +161,7 @@ mod tests {
         assert_eq!(m.y[1..], [5.0, 5.0, 8.5]);
         assert_eq!(m.correct_foot_rate, 0.5);
         assert_eq!(m.n, 2);
+        assert_eq!(m.spin_total, Some(5.0));
         assert_eq!(MeanResponse::of(&[]).n, 0);
     }
 
