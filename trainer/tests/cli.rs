@@ -983,3 +983,37 @@ fn export_needs_a_checkpoint_or_a_policy_and_names_a_bad_file() {
     assert!(!onnx.exists(), "nothing written for a bad policy");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn calibrate_writes_a_named_sets_residual_table() {
+    let data =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/kick-calibration");
+    let out = std::env::temp_dir().join(format!("bk-calibrate-{}", std::process::id()));
+    let text = succeeds(&[
+        "calibrate",
+        "--preset",
+        "paper",
+        "--data-dir",
+        data.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(text.starts_with("# Contact set `paper`"), "{text}");
+    let md = std::fs::read_to_string(out.join("paper.md")).unwrap();
+    assert_eq!(md, text);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("paper.json")).unwrap()).unwrap();
+    assert_eq!(json["preset"], "paper");
+    assert_eq!(json["params"]["friction"], 0.104);
+    // A data folder without the files: the file named, nothing written.
+    let out2 = bk_train(&[
+        "calibrate",
+        "--preset",
+        "literature",
+        "--data-dir",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!out2.status.success());
+    assert!(String::from_utf8_lossy(&out2.stderr).contains("impacts.csv"));
+    let _ = std::fs::remove_dir_all(&out);
+}
