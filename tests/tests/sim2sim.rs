@@ -101,7 +101,11 @@ fn a_traced_run_writes_a_row_per_tick_and_reports_the_same() {
     let text = String::from_utf8(out).unwrap();
     let header = trace_header();
     let columns = header.split(',').count();
-    assert_eq!(columns, 9 + 3 * NUM_JOINTS);
+    // tick, time, mode, faults, pelvis z, tilt, velocity (3), pelvis x, y; each
+    // foot's position, pitch and roll; then the joints
+    assert_eq!(columns, 11 + 2 * 5 + 3 * NUM_JOINTS);
+    let col = |name: &str| header.split(',').position(|c| c == name).unwrap();
+    let (lz, rz) = (col("left_foot_z_m"), col("right_foot_z_m"));
     let rows: Vec<&str> = text.lines().collect();
     assert_eq!(rows.len(), 300);
     for (i, row) in rows.iter().enumerate() {
@@ -119,4 +123,13 @@ fn a_traced_run_writes_a_row_per_tick_and_reports_the_same() {
     let running = modes.iter().filter(|m| **m == "3").count();
     assert!(running > 0);
     assert_eq!(running as u64, traced.running_ticks, "{traced}");
+    // the feet by forward kinematics: hanging on the gantry, on the ground once let go
+    let z = |row: &str, c: usize| row.split(',').nth(c).unwrap().parse::<f64>().unwrap();
+    assert!(
+        z(rows[0], lz) > 0.08 && z(rows[0], rz) > 0.08,
+        "{}",
+        rows[0]
+    );
+    let last = rows[rows.len() - 1];
+    assert!(z(last, lz) < 0.06 || z(last, rz) < 0.06, "{last}");
 }
