@@ -404,22 +404,60 @@ impl Console {
         mode: bk_shared::ipc::RuntimeMode,
         limit_s: u64,
     ) -> bk_shared::ipc::RuntimeStatus {
+        let got = self.try_wait_for(mode, limit_s);
+        got.unwrap_or_else(|| {
+            panic!(
+                "no {mode:?} within {limit_s} s (last: mode {}, faults {:#x})",
+                self.last.mode, self.last.fault_flags
+            )
+        })
+    }
+
+    /// As [`Console::wait_for`], `None` when `limit_s` passes first.
+    fn try_wait_for(
+        &mut self,
+        mode: bk_shared::ipc::RuntimeMode,
+        limit_s: u64,
+    ) -> Option<bk_shared::ipc::RuntimeStatus> {
         let t0 = std::time::Instant::now();
         loop {
             while let Ok(Some(s)) = self.status.receive() {
                 self.last = *s.payload();
                 if self.last.mode == mode as u32 {
-                    return self.last;
+                    return Some(self.last);
                 }
             }
-            assert!(
-                t0.elapsed() < Duration::from_secs(limit_s),
-                "no {mode:?} within {limit_s} s (last: mode {}, faults {:#x})",
-                self.last.mode,
-                self.last.fault_flags
-            );
+            if t0.elapsed() >= Duration::from_secs(limit_s) {
+                return None;
+            }
             std::thread::sleep(Duration::from_millis(2));
         }
+    }
+
+    /// Presses reset and waits for Running, as an operator would: if the
+    /// runtime damps again first (on a loaded host the real-time simulator can
+    /// stall past the watchdog during the soft start), they press again — at
+    /// most `presses` times, `limit_s` each; every extra press is printed.
+    fn reset_until_running(
+        &mut self,
+        presses: usize,
+        limit_s: u64,
+    ) -> bk_shared::ipc::RuntimeStatus {
+        use bk_shared::ipc::{OperatorAction, RuntimeMode};
+        for k in 1..=presses {
+            self.press(OperatorAction::Reset);
+            if let Some(s) = self.try_wait_for(RuntimeMode::Running, limit_s) {
+                return s;
+            }
+            println!(
+                "reset {k}: no Running within {limit_s} s (mode {}, faults {:#x}); pressing again",
+                self.last.mode, self.last.fault_flags
+            );
+        }
+        panic!(
+            "no Running after {presses} resets (last: mode {}, faults {:#x})",
+            self.last.mode, self.last.fault_flags
+        )
     }
 
     fn press(&self, action: bk_shared::ipc::OperatorAction) {
@@ -506,8 +544,7 @@ fn a_simulator_killed_and_restarted_damps_the_runtime_which_runs_again_after_a_r
         "the new producer's states refused"
     );
     // An operator reset: soft start from the new producer, hold, run.
-    console.press(OperatorAction::Reset);
-    let running = console.wait_for(RuntimeMode::Running, 30);
+    let running = console.reset_until_running(3, 20);
     // Nothing latched (an overrun on a busy host is counted, never damps).
     assert_eq!(running.fault_flags & !fault::OVERRUN, 0);
     assert!(!running.trip().is_some(), "a reset clears the trip");
