@@ -50,10 +50,24 @@ fn the_shipped_kick_runs_through_the_runtime_against_mujoco() {
     if !bk_tests::mujoco_available() {
         return;
     }
+    let cfg =
+        bk_firmware_config::DeploymentConfig::parse(bk_firmware_config::G1_SIM_TOML, "g1-sim.toml")
+            .unwrap();
     let mut m = Mujoco::new(&mjcf).unwrap();
-    let r = run(&mut m, &policy(), 500).unwrap();
+    let mut out = Vec::new();
+    let path = std::path::Path::new("mujoco.csv");
+    let r = run_traced(&mut m, &policy(), 500, &cfg, Some((path, &mut out))).unwrap();
     sane(&r, 500);
     println!("{r}");
+    // On the gantry MuJoCo's pelvis hangs where rapier's does: the MJCF's
+    // standing height lifted by the hoist (the weld once held it 10 cm lower,
+    // at the compiled standing height, the feet just off the ground).
+    let text = String::from_utf8(out).unwrap();
+    let hoisted = 0.793 + bk_tools::sim::GANTRY_HOIST_M as f64;
+    for row in text.lines().take(150) {
+        let z: f64 = row.split(',').nth(4).unwrap().parse().unwrap();
+        assert!((z - hoisted).abs() < 0.01, "pelvis at {z} m on the gantry: {row}");
+    }
 }
 
 /// Issue 14's bar for the prior, in our engine: through the runtime's own

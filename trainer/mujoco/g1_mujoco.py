@@ -201,12 +201,16 @@ class G1:
         self.bv = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "ball_free")]
         self.d = mujoco.MjData(m)
         d = self.d
-        d.qpos[0:3] = c["base_position"]
-        d.qpos[3:7] = c["base_quat"]
         # The gantry weld (no relative pose given) holds the pelvis where qpos0
-        # puts it: the initial base pose.
+        # puts it: the initial base pose. Its relative pose was fixed at compile
+        # time from the MJCF's qpos0 (the pelvis at its standing height, the feet
+        # just off the ground), so it is computed again for the hoisted one
+        # (mj_setConst also resets the state: the state is set after it).
         m.qpos0[0:3] = c["base_position"]
         m.qpos0[3:7] = c["base_quat"]
+        mujoco.mj_setConst(m, d)
+        d.qpos[0:3] = c["base_position"]
+        d.qpos[3:7] = c["base_quat"]
         for k in range(len(self.drives)):
             d.qpos[self.qadr[k]] = c["q0"][k]
         mujoco.mj_forward(m, d)
