@@ -66,7 +66,10 @@ fn the_shipped_kick_runs_through_the_runtime_against_mujoco() {
     let hoisted = 0.793 + bk_tools::sim::GANTRY_HOIST_M as f64;
     for row in text.lines().take(150) {
         let z: f64 = row.split(',').nth(4).unwrap().parse().unwrap();
-        assert!((z - hoisted).abs() < 0.01, "pelvis at {z} m on the gantry: {row}");
+        assert!(
+            (z - hoisted).abs() < 0.01,
+            "pelvis at {z} m on the gantry: {row}"
+        );
     }
 }
 
