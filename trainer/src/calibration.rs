@@ -376,6 +376,22 @@ fn bisect(mut a: f64, mut b: f64, f: impl Fn(f64) -> f64) -> f64 {
     0.5 * (a + b)
 }
 
+/// `x` rounded to `1 / per` (`per` a power of ten): the precision a fitted
+/// value is pinned and shipped at.
+fn round_to(x: f64, per: f64) -> f64 {
+    (x * per).round() / per
+}
+
+/// The kick model both fits play: the simulator's ball and the striking
+/// leg's effective mass at the foot (kg).
+fn kick_model() -> (Setup, f64) {
+    let setup = Setup {
+        ball: BallParams::default(),
+        ..Setup::default()
+    };
+    (setup, BallSetup::default().foot_effective_mass)
+}
+
 /// A kick of the model: foot speed, angle to the normal, offset (m).
 fn kick(speed: f64, angle_deg: f64, offset: f64, foot_mass: f64) -> Measurement {
     Measurement {
@@ -389,12 +405,25 @@ fn kick(speed: f64, angle_deg: f64, offset: f64, foot_mass: f64) -> Measurement 
     }
 }
 
+/// The foot speed (m/s) that sends the ball at `ball_speed` in a head-on
+/// kick at `offset` (m).
+fn foot_speed_for(
+    p: &ContactParams,
+    setup: &Setup,
+    foot_mass: f64,
+    offset: f64,
+    ball_speed: f64,
+) -> f64 {
+    bisect(1.0, 80.0, |u| {
+        predict(p, setup, &kick(u, 0.0, offset, foot_mass)).0 - ball_speed
+    })
+}
+
 /// The curling kick of the `literature` fit: at `offset`, the foot speed that
 /// sends the ball at [`CURL_BALL_SPEED_MPS`]; returns the model's `r ω / v`.
 fn curl_ratio(p: &ContactParams, setup: &Setup, foot_mass: f64, offset: f64) -> f64 {
-    let speed = |u: f64| predict(p, setup, &kick(u, 0.0, offset, foot_mass));
-    let u = bisect(1.0, 80.0, |u| speed(u).0 - CURL_BALL_SPEED_MPS);
-    let (v, w) = speed(u);
+    let u = foot_speed_for(p, setup, foot_mass, offset, CURL_BALL_SPEED_MPS);
+    let (v, w) = predict(p, setup, &kick(u, 0.0, offset, foot_mass));
     setup.ball.radius * w / v
 }
 
@@ -411,20 +440,14 @@ fn spin_peak_offset(p: &ContactParams, setup: &Setup, foot_mass: f64, speed: f64
 
 /// Fits the `literature` set to `impacts.csv` (see the module docs).
 pub fn fit_literature(rows: &[ImpactRow]) -> Calibration {
-    let ball = BallParams::default();
-    let setup = Setup {
-        ball,
-        ..Setup::default()
-    };
-    let foot_mass = BallSetup::default().foot_effective_mass;
+    let (setup, foot_mass) = kick_model();
+    let ball = setup.ball;
     let mut res = Vec::new();
     // The ball: Law 2's limits.
-    let masses: Vec<f64> = rows.iter().filter_map(|r| r.ball_mass).collect();
-    let radii: Vec<f64> = rows.iter().filter_map(|r| r.ball_radius).collect();
-    if let (Some(m), Some(r)) = (range(&masses), range(&radii)) {
-        let law = |x: &[f64]| range(x);
-        let law_m = law(&rows_with(rows, "IFAB_LAW2_2023", |r| r.ball_mass)).unwrap_or(m);
-        let law_r = law(&rows_with(rows, "IFAB_LAW2_2023", |r| r.ball_radius)).unwrap_or(r);
+    if let (Some(law_m), Some(law_r)) = (
+        range(&rows_with(rows, "IFAB_LAW2_2023", |r| r.ball_mass)),
+        range(&rows_with(rows, "IFAB_LAW2_2023", |r| r.ball_radius)),
+    ) {
         res.push(Residual::new(
             "IFAB_LAW2_2023",
             "ball mass, kg",
@@ -454,12 +477,12 @@ pub fn fit_literature(rows: &[ImpactRow]) -> Calibration {
         e0 = 1.0;
         slope = (v1 * (1.0 - e_drop) + v2 * (1.0 - e_boot)) / (v1 * v1 + v2 * v2);
     }
-    let friction = mean(&rows.iter().filter_map(|r| r.friction).collect::<Vec<_>>());
+    let frictions: Vec<f64> = rows.iter().filter_map(|r| r.friction).collect();
     // Rounded (slope to 1e-6, μ and e_t to 1e-3): what is pinned and shipped.
     let mut p = ContactParams {
         restitution: e0,
-        restitution_slope: (slope * 1e6).round() / 1e6,
-        friction: (friction * 1e3).round() / 1e3,
+        restitution_slope: round_to(slope, 1e6),
+        friction: round_to(mean(&frictions), 1e3),
         ..ContactParams::default()
     };
     // e_t: the curling kick's r ω / v at the offset of largest spin.
@@ -475,14 +498,14 @@ pub fn fit_literature(rows: &[ImpactRow]) -> Calibration {
         * 1e-3;
     let target_ratio = curl.map(|(v, w)| ball.radius * w / v);
     if let Some(target) = target_ratio {
-        p.tangential_restitution = golden(-1.0, 1.0, |et| {
+        let et = golden(-1.0, 1.0, |et| {
             let q = ContactParams {
                 tangential_restitution: et,
                 ..p
             };
             (curl_ratio(&q, &setup, foot_mass, asai_offset) - target).powi(2)
         });
-        p.tangential_restitution = (p.tangential_restitution * 1000.0).round() / 1000.0;
+        p.tangential_restitution = round_to(et, 1e3);
     }
     res.push(Residual::new(
         "DECATHLON_FIFAPRO_FAQ",
@@ -511,8 +534,11 @@ pub fn fit_literature(rows: &[ImpactRow]) -> Calibration {
         p.normal_restitution(v2),
         "fitted: e_n(v) through it",
     ));
-    for r in rows.iter().filter(|r| r.friction.is_some()) {
-        let f = r.friction.unwrap_or_default();
+    let friction_spread = range(&frictions);
+    for r in rows {
+        let Some(f) = r.friction else {
+            continue;
+        };
         res.push(Residual::new(
             &r.source,
             &format!(
@@ -520,7 +546,7 @@ pub fn fit_literature(rows: &[ImpactRow]) -> Calibration {
                 r.kind.trim_start_matches("bench friction test: ")
             ),
             f,
-            range(&rows.iter().filter_map(|r| r.friction).collect::<Vec<_>>()),
+            friction_spread,
             p.friction,
             "fitted: μ is the rows' mean",
         ));
@@ -537,9 +563,7 @@ pub fn fit_literature(rows: &[ImpactRow]) -> Calibration {
             curl_ratio(&p, &setup, foot_mass, asai_offset),
             "fitted: e_t",
         ));
-        let u = bisect(1.0, 80.0, |u| {
-            predict(&p, &setup, &kick(u, 0.0, asai_offset, foot_mass)).0 - v
-        });
+        let u = foot_speed_for(&p, &setup, foot_mass, asai_offset, v);
         res.push(Residual::new(
             "ASAI2002_SE_CURVE_I",
             "offset of the largest spin, mm",
@@ -639,12 +663,7 @@ fn on_patch(r: &PaperRow) -> bool {
 /// Fits the `paper` set: `literature`'s restitution and `e_t`, μ fitted to
 /// the paper's simulated G1 responses (see the module docs).
 pub fn fit_paper(rows: &[PaperRow], literature: &ContactParams) -> Calibration {
-    let ball = BallParams::default();
-    let setup = Setup {
-        ball,
-        ..Setup::default()
-    };
-    let foot_mass = BallSetup::default().foot_effective_mass;
+    let (setup, foot_mass) = kick_model();
     let spinning: Vec<&PaperRow> = rows.iter().filter(|r| on_patch(r)).collect();
     let cost = |mu: f64| {
         let q = ContactParams {
@@ -658,8 +677,7 @@ pub fn fit_paper(rows: &[PaperRow], literature: &ContactParams) -> Calibration {
     };
     let mu = golden(0.0, 1.0, cost);
     let p = ContactParams {
-        // Rounded to the third decimal: what is pinned and shipped.
-        friction: (mu * 1000.0).round() / 1000.0,
+        friction: round_to(mu, 1e3),
         ..*literature
     };
     let mut res = Vec::new();
@@ -694,7 +712,7 @@ pub fn fit_paper(rows: &[PaperRow], literature: &ContactParams) -> Calibration {
     Calibration {
         preset: ContactPreset::Paper,
         params: p,
-        ball,
+        ball: setup.ball,
         foot_mass,
         residuals: res,
         unused: vec![
