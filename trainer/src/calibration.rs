@@ -49,6 +49,17 @@ pub enum ContactPreset {
     Paper,
 }
 
+/// `--contact NAME`, for a command's arguments (`#[command(flatten)]`): one
+/// flag, one default and one help text in every binary.
+#[derive(Clone, Copy, Debug, clap::Args)]
+pub struct ContactArg {
+    /// Foot-ball contact set: `literature` or `paper` (fitted by `bk-train
+    /// calibrate`, docs/calibration/), or `legacy` (the uncalibrated set the
+    /// shipped policies were trained on). A MuJoCo plant takes its friction.
+    #[arg(long = "contact", value_name = "CONTACT", value_enum, default_value_t = ContactPreset::Legacy)]
+    pub set: ContactPreset,
+}
+
 /// The `literature` set, as [`fit_literature`] fits it on `kick-calibration/`
 /// (a test refits it and compares).
 pub const LITERATURE: ContactParams = ContactParams {

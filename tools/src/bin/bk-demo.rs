@@ -32,11 +32,8 @@ struct Cli {
     /// folder of `<link>.STL` files, e.g. `../shared/robots/g1/mjcf/meshes`.
     #[arg(long, value_name = "DIR")]
     meshes: Option<PathBuf>,
-    /// Foot-ball contact set of the simulated ball: `literature` or `paper`
-    /// (fitted by `bk-train calibrate`), or `legacy` (the uncalibrated set
-    /// the shipped policies were trained on).
-    #[arg(long, value_enum, default_value_t = bk_trainer::calibration::ContactPreset::Legacy)]
-    contact: bk_trainer::calibration::ContactPreset,
+    #[command(flatten)]
+    contact: bk_trainer::calibration::ContactArg,
 }
 
 fn main() -> Result<()> {
@@ -69,7 +66,7 @@ fn main() -> Result<()> {
         bin_dir,
         format: bk_trainer::plot::Format::parse(&cli.format).context("--format: png or svg")?,
         meshes: cli.meshes,
-        contact: cli.contact,
+        contact: cli.contact.set,
     })?;
     println!("{report}");
     Ok(())

@@ -48,11 +48,8 @@ struct Cli {
     /// Log filter (tracing `EnvFilter` syntax); rustdds' own messages are off by default.
     #[arg(long, default_value = "info,rustdds=off")]
     log: String,
-    /// Foot-ball contact set: `literature` or `paper` (fitted by `bk-train
-    /// calibrate`), or `legacy` (the uncalibrated set the shipped policies
-    /// were trained on); MuJoCo takes its friction.
-    #[arg(long, value_enum, default_value_t = bk_trainer::calibration::ContactPreset::Legacy)]
-    contact: bk_trainer::calibration::ContactPreset,
+    #[command(flatten)]
+    contact: bk_trainer::calibration::ContactArg,
 }
 
 fn main() -> Result<()> {
@@ -68,8 +65,8 @@ fn main() -> Result<()> {
         "need 0 < --start-at < --seconds and --after-release > 0"
     );
     let mut plant: Box<dyn Plant> = match cli.engine.as_str() {
-        "rapier" => Box::new(Rapier::with_physics(None, None, cli.contact)),
-        _ => Box::new(Mujoco::with_contact(&cli.mjcf, cli.contact)?),
+        "rapier" => Box::new(Rapier::with_physics(None, None, cli.contact.set)),
+        _ => Box::new(Mujoco::with_contact(&cli.mjcf, cli.contact.set)?),
     };
     let stop = bk_tools::stop_on_signals().context("signal handler")?;
     let o = DdsG1Options {

@@ -41,11 +41,8 @@ struct Cli {
     /// long soak must keep up; default: as fast as the runtime answers).
     #[arg(long, requires = "lockstep")]
     lockstep_hz: Option<f64>,
-    /// Foot-ball contact set: `literature` or `paper` (fitted by `bk-train
-    /// calibrate`), or `legacy` (the uncalibrated set the shipped policies
-    /// were trained on).
-    #[arg(long, value_enum, default_value_t = bk_trainer::calibration::ContactPreset::Legacy)]
-    contact: bk_trainer::calibration::ContactPreset,
+    #[command(flatten)]
+    contact: bk_trainer::calibration::ContactArg,
 }
 
 /// `N` comma-separated numbers.
@@ -72,7 +69,7 @@ fn main() -> Result<()> {
         place_ball: !cli.no_ball,
         gantry: cli.gantry,
         ball_from_pelvis: cli.ball_from_pelvis,
-        contact: cli.contact,
+        contact: cli.contact.set,
         ..SimSetup::default()
     };
     let pace = if cli.lockstep {

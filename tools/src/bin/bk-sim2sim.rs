@@ -50,11 +50,8 @@ struct Args {
     /// rapier's solver iterations per 5 ms step (default: the world's).
     #[arg(long, value_name = "N")]
     rapier_solver_iterations: Option<usize>,
-    /// Foot-ball contact set: `literature` or `paper` (fitted by `bk-train
-    /// calibrate`), or `legacy` (the uncalibrated set the shipped policies
-    /// were trained on); MuJoCo takes its friction.
-    #[arg(long, value_enum, default_value_t = bk_trainer::calibration::ContactPreset::Legacy)]
-    contact: bk_trainer::calibration::ContactPreset,
+    #[command(flatten)]
+    contact: bk_trainer::calibration::ContactArg,
 }
 
 fn main() -> Result<()> {
@@ -72,14 +69,14 @@ fn main() -> Result<()> {
             Box::new(Rapier::with_physics(
                 a.rapier_contact_hz,
                 a.rapier_solver_iterations,
-                a.contact,
+                a.contact.set,
             )),
         ));
     }
     if a.only.as_deref() != Some("rapier") {
         plants.push((
             "mujoco",
-            Box::new(Mujoco::with_contact(&a.mjcf, a.contact)?),
+            Box::new(Mujoco::with_contact(&a.mjcf, a.contact.set)?),
         ));
     }
     if let Some(dir) = &a.trace {

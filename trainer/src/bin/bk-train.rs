@@ -40,11 +40,8 @@ struct RunArgs {
     /// file of ranges (the `randomisation` object of a run's config.json).
     #[arg(long, default_value = "on")]
     randomisation: String,
-    /// Foot-ball contact set: `literature` or `paper` (fitted by
-    /// `bk-train calibrate`, docs/calibration/), or `legacy` (the
-    /// uncalibrated set the shipped policies were trained on).
-    #[arg(long, value_enum, default_value_t = bk_trainer::calibration::ContactPreset::Legacy)]
-    contact: bk_trainer::calibration::ContactPreset,
+    #[command(flatten)]
+    contact: bk_trainer::calibration::ContactArg,
 }
 
 impl RunArgs {
@@ -58,7 +55,7 @@ impl RunArgs {
             budget_iterations: self.budget,
             bank_size: self.bank,
             randomisation: randomisation(&self.randomisation)?,
-            contact: self.contact,
+            contact: self.contact.set,
             ..bk_trainer::adaptation::AdaptConfig::cpu(method, seed)
         })
     }
@@ -247,11 +244,8 @@ enum Command {
         /// defaults). Give it again with --resume.
         #[arg(long)]
         weights: Option<PathBuf>,
-        /// Foot-ball contact set: `literature` or `paper` (fitted by
-        /// `bk-train calibrate`, docs/calibration/), or `legacy` (the
-        /// uncalibrated set the shipped policies were trained on).
-        #[arg(long, value_enum, default_value_t = bk_trainer::calibration::ContactPreset::Legacy)]
-        contact: bk_trainer::calibration::ContactPreset,
+        #[command(flatten)]
+        contact: bk_trainer::calibration::ContactArg,
     },
     /// Write RUN/report.html: a prior, adaptation or comparison run's settings,
     /// tables, every figure inline and the commands that reproduce it (one
@@ -388,11 +382,8 @@ enum Command {
         /// Or a JSON file of ranges (the `randomisation` object of a run's config.json).
         #[arg(long, default_value = "off")]
         randomisation: String,
-        /// Foot-ball contact set: `literature` or `paper` (fitted by
-        /// `bk-train calibrate`, docs/calibration/), or `legacy` (the
-        /// uncalibrated set the shipped policies were trained on).
-        #[arg(long, value_enum, default_value_t = bk_trainer::calibration::ContactPreset::Legacy)]
-        contact: bk_trainer::calibration::ContactPreset,
+        #[command(flatten)]
+        contact: bk_trainer::calibration::ContactArg,
     },
     /// Play a kick reference through PD in the simulated world (pelvis pinned: no
     /// policy balances the robot yet) and report the kick's response and the
@@ -410,11 +401,8 @@ enum Command {
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
-        /// Foot-ball contact set: `literature` or `paper` (fitted by
-        /// `bk-train calibrate`, docs/calibration/), or `legacy` (the
-        /// uncalibrated set the shipped policies were trained on).
-        #[arg(long, value_enum, default_value_t = bk_trainer::calibration::ContactPreset::Legacy)]
-        contact: bk_trainer::calibration::ContactPreset,
+        #[command(flatten)]
+        contact: bk_trainer::calibration::ContactArg,
     },
     /// Score kick responses with the paper's fixed evaluation protocol (Table II columns).
     ///
@@ -1489,7 +1477,7 @@ fn main() -> Result<()> {
             steps_per_env,
             minibatches,
             weights.as_deref(),
-            contact,
+            contact.set,
             fmt,
         )?,
         Command::Export {
@@ -1579,7 +1567,7 @@ fn main() -> Result<()> {
             &PlayConditions {
                 at_rest,
                 randomisation: randomisation(&r)?,
-                contact,
+                contact: contact.set,
             },
         )?,
         Command::Kick {
@@ -1588,7 +1576,7 @@ fn main() -> Result<()> {
             distance,
             json,
             contact,
-        } => kick(&motion, &offset, distance, json, contact)?,
+        } => kick(&motion, &offset, distance, json, contact.set)?,
         Command::Calibrate {
             data,
             preset,
