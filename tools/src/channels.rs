@@ -213,16 +213,8 @@ pub fn frame_transforms_json(
     q: &[f32; bk_shared::joints::NUM_JOINTS],
     ns: u64,
 ) -> Vec<u8> {
-    use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
-    let [w, x, y, z] = base_quat.map(f64::from);
-    let base = Isometry3::from_parts(
-        Translation3::new(
-            base_position[0] as f64,
-            base_position[1] as f64,
-            base_position[2] as f64,
-        ),
-        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
-    );
+    let base =
+        bk_trainer::model::isometry_wxyz(base_position.map(f64::from), base_quat.map(f64::from));
     let table = q.map(f64::from);
     let q_model = model
         .q_from_table(&table)
@@ -508,11 +500,7 @@ mod tests {
         }
         // every link reaches `world` through its parents, and the composed
         // transforms are the model's forward kinematics
-        let [w, x, y, z] = quat.map(f64::from);
-        let base = Isometry3::from_parts(
-            Translation3::new(pos[0] as f64, pos[1] as f64, pos[2] as f64),
-            UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
-        );
+        let base = bk_trainer::model::isometry_wxyz(pos.map(f64::from), quat.map(f64::from));
         let fk = model.body_poses(&base, &model.q_from_table(&q.map(f64::from)).unwrap());
         for (i, b) in model.bodies.iter().enumerate() {
             let (mut frame, mut pose, mut hops) = (b.name.clone(), Isometry3::identity(), 0);

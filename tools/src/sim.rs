@@ -134,8 +134,8 @@ impl SimG1 {
         }
         world.set_targets(&DEFAULT_POSE);
         let mut pending_ball = None;
+        let ball = setup.contact.ball_setup();
         if setup.place_ball {
-            let ball = setup.contact.ball_setup();
             let center = setup.ball.unwrap_or_else(|| {
                 let b = world.base_pose().translation;
                 let base = Isometry3::from_parts(
@@ -177,7 +177,7 @@ impl SimG1 {
             cfg,
             pending_ball,
             ball_from_pelvis: setup.ball_from_pelvis,
-            ball: setup.contact.ball_setup(),
+            ball,
         }
     }
 

@@ -838,22 +838,15 @@ pub fn run_traced(
 /// (rad), by forward kinematics of the built-in model from a plant's base
 /// pose and joint angles: left, then right.
 fn feet(model: &Model, s: &PlantState) -> [[f64; 5]; 2] {
-    let q = s.base_quat;
-    let base = nalgebra::Isometry3::from_parts(
-        nalgebra::Translation3::from(Vector3::from(s.base_position)),
-        nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-            q[0], q[1], q[2], q[3],
-        )),
-    );
-    let mut table = [0.0; bk_shared::NUM_JOINTS];
-    for (t, x) in table.iter_mut().zip(&s.q) {
-        *t = *x;
-    }
-    let Some(qm) = model.q_from_table(&table) else {
+    let base = bk_trainer::model::isometry_wxyz(s.base_position, s.base_quat);
+    let Some(qm) = <[f64; NUM_JOINTS]>::try_from(s.q.as_slice())
+        .ok()
+        .and_then(|table| model.q_from_table(&table))
+    else {
         return [[f64::NAN; 5]; 2];
     };
     let poses = model.body_poses(&base, &qm);
-    ["left_ankle_roll_link", "right_ankle_roll_link"].map(|name| {
+    bk_trainer::imitation::FEET.map(|name| {
         let Some(frame) = model.frame(name) else {
             return [f64::NAN; 5];
         };

@@ -54,7 +54,7 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 /// The feet's links (left, right).
-const FEET: [&str; 2] = ["left_ankle_roll_link", "right_ankle_roll_link"];
+pub const FEET: [&str; 2] = ["left_ankle_roll_link", "right_ankle_roll_link"];
 
 /// Reward weights and scales. Read from JSON, a missing field keeps its
 /// default (`bk-train prior --weights FILE`).
@@ -346,16 +346,10 @@ fn targets(task: &KickTask) -> Targets {
     for f in frames {
         let base = Isometry3::from_parts(Translation3::from(f.root_pos), f.root_rot);
         let poses = model.body_poses(&base, &model.q_from_table(&f.q).expect("G1"));
-        let rel = |i: usize| {
-            let p = model.frame_pose(&poses, feet_frames[i]) * Point3::origin();
-            base.inverse_transform_point(&p).coords
-        };
-        feet.push([rel(0), rel(1)]);
+        let world = feet_frames.map(|f| model.frame_pose(&poses, f) * Point3::origin());
+        feet.push(world.map(|p| base.inverse_transform_point(&p).coords));
         height.push(f.root_pos.z - ground);
-        stance.push([0, 1].map(|i| {
-            (model.frame_pose(&poses, feet_frames[i]) * Point3::origin()).z - ground
-                < STANCE_HEIGHT_M
-        }));
+        stance.push(world.map(|p| p.z - ground < STANCE_HEIGHT_M));
     }
     Targets {
         feet,
@@ -429,11 +423,11 @@ fn reward(
     let dq2: f32 = dq.iter().map(|v| v * v).sum();
     let over = speed_over_limit(&dq);
     let slip = if w.stance_slip > 0.0 {
-        let stance = t.stance[k];
+        // Left, then right, as the targets' feet.
+        let feet = [Foot::Left, Foot::Right];
         stance_slip(
-            [Foot::Left, Foot::Right]
-                .map(|f| env.world.foot_on_ground(f) || stance[(f == Foot::Right) as usize]),
-            [Foot::Left, Foot::Right].map(|f| env.world.foot_velocity(f)),
+            std::array::from_fn(|i| env.world.foot_on_ground(feet[i]) || t.stance[k][i]),
+            feet.map(|f| env.world.foot_velocity(f)),
         )
     } else {
         0.0

@@ -16,7 +16,7 @@ use crate::motion::Motion;
 use crate::sim::actuator::MotorCommand;
 use crate::sim::world::{G1World, WorldConfig};
 use bk_shared::joints::{DEFAULT_POSE, JOINTS, NUM_JOINTS};
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -337,11 +337,7 @@ pub fn run_rapier_with(s: &Scenario, cfg: &WorldConfig) -> Trajectory {
         ground_friction: s.ground_friction,
         ..*cfg
     };
-    let [w, x, y, z] = s.base_quat;
-    let base = Isometry3::from_parts(
-        Translation3::from(Vector3::from(s.base_position)),
-        UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)),
-    );
+    let base = crate::model::isometry_wxyz(s.base_position, s.base_quat);
     let q0: [f64; NUM_JOINTS] = std::array::from_fn(|t| s.q0[t]);
     let mut world = G1World::with_base(&model, &cfg, &q0, &base, None);
     world.set_joint_velocities(&std::array::from_fn(|t| s.dq0[t] as f32));

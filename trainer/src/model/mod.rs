@@ -26,6 +26,16 @@ pub fn urdf_isometry(p: &description::UrdfPose) -> Isometry3<f64> {
     )
 }
 
+/// The pose at `position` turned by the quaternion `wxyz` (w first, as MuJoCo,
+/// the IPC messages and the plants write it; normalised here).
+pub fn isometry_wxyz(position: [f64; 3], wxyz: [f64; 4]) -> Isometry3<f64> {
+    let [w, x, y, z] = wxyz;
+    Isometry3::from_parts(
+        Translation3::new(position[0], position[1], position[2]),
+        UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)),
+    )
+}
+
 /// Mass properties about the centre of mass, in body axes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MassProperties {
