@@ -229,7 +229,12 @@ pub fn run(
         remote.map_or(Button::A.mask(), |r| RemoteMapping::mask(&r.start)),
         remote.map_or(Button::Start.mask(), |r| RemoteMapping::mask(&r.reset)),
     );
-    let mut obs = KickObserver::new(format!("{} over DDS", plant.name()), ticks);
+    // The ball where the runtime's policy was trained to find it.
+    let task = bk_trainer::imitation::task_for_policy(
+        &std::fs::read(&cfg.policy.path).unwrap_or_default(),
+        bk_trainer::calibration::ContactPreset::Legacy,
+    );
+    let mut obs = KickObserver::new(format!("{} over DDS", plant.name()), ticks, task);
     let mut counters = DdsCounters::default();
     let mut cmd = JointCommand::new(); // passive until the runtime speaks
     let (mut mode, mut flags) = (RuntimeMode::Init as u32, 0u32);

@@ -327,7 +327,11 @@ pub fn run(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     }
     sim_args.push(format!("--contact={}", o.contact));
     if !o.pin_pelvis {
-        let task = bk_trainer::imitation::default_task();
+        // Where training put the ball for this policy's reference.
+        let task = bk_trainer::imitation::task_for_policy(
+            &std::fs::read(&policy).unwrap_or_default(),
+            o.contact,
+        );
         let (dx, dy) = (task.ball_nominal.x, task.ball_nominal.y);
         sim_args.push(format!("--ball-from-pelvis={dx},{dy}"));
     }

@@ -548,8 +548,14 @@ pub struct KickObserver {
 }
 
 impl KickObserver {
-    /// Nothing observed yet, for a run of `ticks` ticks on `engine`.
-    pub fn new(engine: String, ticks: u64) -> KickObserver {
+    /// Nothing observed yet, for a run of `ticks` ticks on `engine` of a
+    /// policy trained on `task` (where the ball goes, which way the kick aims:
+    /// [`bk_trainer::imitation::task_for_policy`]).
+    pub fn new(
+        engine: String,
+        ticks: u64,
+        task: std::sync::Arc<bk_trainer::sim::KickTask>,
+    ) -> KickObserver {
         KickObserver {
             report: Sim2SimReport {
                 engine,
@@ -577,7 +583,7 @@ impl KickObserver {
             sq: 0.0,
             n: 0,
             contact_tick: None,
-            task: bk_trainer::imitation::default_task(),
+            task,
         }
     }
 
@@ -774,8 +780,12 @@ pub fn run_traced(
     mut trace: Option<(&Path, &mut dyn std::io::Write)>,
 ) -> Result<Sim2SimReport, Sim2SimError> {
     let policy = FrozenPolicy::load(policy_path)?;
+    let task = bk_trainer::imitation::task_for_policy(
+        &std::fs::read(policy_path).unwrap_or_default(),
+        ContactPreset::Legacy,
+    );
     let mut c = Controller::new(ControllerConfig::from_deployment(cfg), policy);
-    let mut obs = KickObserver::new(plant.name(), ticks);
+    let mut obs = KickObserver::new(plant.name(), ticks, task);
     let dt_ns = 5_000_000u64;
     let model = Model::builtin_g1();
     for tick in 1..=ticks {

@@ -42,7 +42,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// The five methods of Table `tab:matched`.
+/// The five methods of Table `tab:matched`, and the score-trained direct PPO.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Method {
     /// RISE.
@@ -53,18 +53,34 @@ pub enum Method {
     RiseNoRanking,
     /// RISE without feedback.
     RiseNoFeedback,
-    /// Direct-final PPO.
-    DirectPpo,
+    /// Direct-final PPO, the paper's baseline: PPO from the prior on the final
+    /// objective ([`final_objective`]) throughout.
+    DirectFinal,
+    /// Direct PPO on the fixed evaluation score itself ([`score_objective`]):
+    /// not a method of the paper. Runs before direct-final existed were this
+    /// one (their state says `DirectPpo`).
+    #[serde(alias = "DirectPpo")]
+    DirectEval,
 }
 
 impl Method {
-    /// All five, in the paper's row order.
-    pub const ALL: [Method; 5] = [
+    /// The paper's five, in its row order.
+    pub const PAPER: [Method; 5] = [
         Method::Rise,
         Method::LpCurriculum,
         Method::RiseNoRanking,
         Method::RiseNoFeedback,
-        Method::DirectPpo,
+        Method::DirectFinal,
+    ];
+
+    /// The paper's five, then direct-eval.
+    pub const ALL: [Method; 6] = [
+        Method::Rise,
+        Method::LpCurriculum,
+        Method::RiseNoRanking,
+        Method::RiseNoFeedback,
+        Method::DirectFinal,
+        Method::DirectEval,
     ];
 
     /// Command-line and file name.
@@ -74,7 +90,8 @@ impl Method {
             Method::LpCurriculum => "lp",
             Method::RiseNoRanking => "no-ranking",
             Method::RiseNoFeedback => "no-feedback",
-            Method::DirectPpo => "direct",
+            Method::DirectFinal => "direct",
+            Method::DirectEval => "direct-eval",
         }
     }
 
@@ -85,7 +102,8 @@ impl Method {
             Method::LpCurriculum => "LP curriculum",
             Method::RiseNoRanking => "RISE w/o ranking",
             Method::RiseNoFeedback => "RISE w/o feedback",
-            Method::DirectPpo => "Direct PPO",
+            Method::DirectFinal => "Direct PPO",
+            Method::DirectEval => "Direct PPO on J_eval",
         }
     }
 
@@ -95,12 +113,26 @@ impl Method {
     }
 }
 
-/// The objective direct-final PPO trains on from the start: the fixed
-/// evaluation score `eq:common-score` itself, as an `r_η` with the patch weight
-/// 1 (weights λ_t/λ_p = 0.3, λ_ω/λ_p = 0.125, λ_v/λ_p = 0.1; scales s_p = 0.06,
-/// s_t = 5, s_ω = 18 of Table `tab:exp-config`; the ball-speed scale 15 and the
-/// targets are the fixed terms').
+/// The final objective, which direct-final PPO trains on from the start: the
+/// task's own response objective, the one RISE starts from and continues away
+/// from ([`Eta::initial`]: unit weights, the sharpest scales of Table
+/// `tab:exp-config`, σ_patch 0.02 m, σ_tan 3 m/s, σ_spin 15 rad/s). The paper
+/// does not write it out; this reading makes the baseline the one its
+/// starvation argument is about (Sec. `sec:theory`): at the prior's responses
+/// (15.8 cm patch error, no spin) the patch bell is flat (`eq:bell`:
+/// exp(−(0.158/0.02)²) ≈ 10⁻²⁷) and the spin kernel has zero slope at zero
+/// (`eq:sat`), so PPO on it keeps the prior's contact, as the paper's Direct row
+/// does (Table `tab:physical-outcomes`: no spin, 15.78 cm).
 pub fn final_objective() -> Eta {
+    Eta::initial()
+}
+
+/// The fixed evaluation score `eq:common-score` itself, as an `r_η` with the
+/// patch weight 1 (weights λ_t/λ_p = 0.3, λ_ω/λ_p = 0.125, λ_v/λ_p = 0.1;
+/// scales s_p = 0.06, s_t = 5, s_ω = 18 of Table `tab:exp-config`; the
+/// ball-speed scale 15 and the targets are the fixed terms'): what
+/// direct-eval trains on.
+pub fn score_objective() -> Eta {
     let c = EvalConstants::default();
     Eta {
         w_tan: c.lambda_t / c.lambda_p,
@@ -144,6 +176,10 @@ pub struct AdaptConfig {
     /// The foot–ball contact set (`legacy` for runs before the calibration).
     #[serde(default)]
     pub contact: crate::calibration::ContactPreset,
+    /// The reference's feet, as the prior was trained (`retargeted` for runs
+    /// before planting).
+    #[serde(default)]
+    pub feet: crate::planting::ReferenceFeet,
 }
 
 impl AdaptConfig {
@@ -164,6 +200,7 @@ impl AdaptConfig {
             lp: LpConfig::default(),
             randomisation: Randomisation::default(),
             contact: crate::calibration::ContactPreset::Legacy,
+            feet: crate::planting::ReferenceFeet::Retargeted,
         }
     }
 }
@@ -457,7 +494,8 @@ fn initial_state(
             &responses,
             mix(cfg.seed, 0, 0x1EA4),
         ))),
-        Method::DirectPpo => Teacher::Direct(final_objective()),
+        Method::DirectFinal => Teacher::Direct(final_objective()),
+        Method::DirectEval => Teacher::Direct(score_objective()),
     };
     Ok(AdaptState {
         config: cfg.clone(),
@@ -546,7 +584,7 @@ pub fn run(
     }
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let _lock = RunLock::take(dir)?;
-    let task = crate::imitation::task_with_contact(cfg.contact);
+    let task = crate::imitation::task(cfg.contact, cfg.feet);
     let bank = Context::bank(cfg.bank_size, cfg.bank_seed, cfg.context_range);
     let state_path = dir.join("state.json");
     let log_path = dir.join("log.csv");
@@ -693,11 +731,11 @@ mod tests {
     use crate::rise::FixedTerms;
 
     #[test]
-    fn final_objective_is_the_evaluation_score() {
-        // J_eval / λ_p equals r_η with η = final_objective() for any response.
+    fn score_objective_is_the_evaluation_score() {
+        // J_eval / λ_p equals r_η with η = score_objective() for any response.
         let f = FixedTerms::default();
         let c = EvalConstants::default();
-        let eta = final_objective();
+        let eta = score_objective();
         for y in [
             Response::new(0.03, 7.0, 11.0, 8.0, 0.9, true),
             Response::new(0.15, 2.0, 0.0, 4.0, 0.5, false),
@@ -709,6 +747,28 @@ mod tests {
         for m in Method::ALL {
             assert_eq!(Method::from_name(m.name()), Some(m));
         }
+    }
+
+    #[test]
+    fn final_objective_is_flat_at_the_papers_prior() {
+        use crate::rise::kernels::{bell_dy, sat_dy};
+        // Sec. sec:theory at the paper's prior response (Table
+        // tab:physical-outcomes, Direct row: 15.776 cm, no spin): eq:bell's
+        // slope -2y/σ² exp(-y²/σ²) at y = 0.15776, σ = 0.02 is 788.8 ×
+        // exp(-62.22) ≈ 7.7e-25 per m, and eq:sat's slope at zero spin is 0.
+        let eta = final_objective();
+        assert_eq!(eta, Eta::initial());
+        let patch = bell_dy(0.15776, 0.0, eta.sigma_patch).abs();
+        assert!(patch < 1e-23 && patch > 1e-26, "{patch}");
+        assert_eq!(sat_dy(0.0, eta.sigma_spin), 0.0);
+        // The score's patch bell (s_p = 0.06) still has a slope there:
+        // 2·0.15776/0.0036 · exp(-6.913) = 87.64 × 9.94e-4 ≈ 0.0871 per m.
+        let score = bell_dy(0.15776, 0.0, score_objective().sigma_patch).abs();
+        assert!((score - 0.0871).abs() < 1e-3, "{score}");
+        // Old runs' `DirectPpo` reads as direct-eval (what they trained on).
+        let m: Method = serde_json::from_str("\"DirectPpo\"").unwrap();
+        assert_eq!(m, Method::DirectEval);
+        assert_eq!(Method::PAPER.map(Method::name)[4], "direct");
     }
 
     fn tiny(method: Method) -> AdaptConfig {
@@ -734,7 +794,7 @@ mod tests {
             let log = std::fs::read_to_string(dir.join("log.csv")).unwrap();
             assert_eq!(log.lines().count(), 4);
             match (m, &s.teacher) {
-                (Method::DirectPpo, Teacher::Direct(e)) => {
+                (Method::DirectFinal | Method::DirectEval, Teacher::Direct(e)) => {
                     assert!(s.rounds.iter().all(|r| r.eta == *e && r.accepted));
                 }
                 (Method::LpCurriculum, Teacher::Lp(t)) => {

@@ -56,7 +56,7 @@ pub struct ContactArg {
     /// Foot-ball contact set: `literature` or `paper` (fitted by `bk-train
     /// calibrate`, docs/calibration/), or `legacy` (the uncalibrated set the
     /// shipped policies were trained on). A MuJoCo plant takes its friction.
-    #[arg(long = "contact", value_name = "CONTACT", value_enum, default_value_t = ContactPreset::Legacy)]
+    #[arg(id = "contact", long = "contact", value_name = "CONTACT", value_enum, default_value_t = ContactPreset::Legacy)]
     pub set: ContactPreset,
 }
 

@@ -142,7 +142,7 @@ pub fn run_task(
             cfg.seeds.len()
         ))
     })?;
-    let task = crate::imitation::task_with_contact(cfg.template.contact);
+    let task = crate::imitation::task(cfg.template.contact, cfg.template.feet);
     let contexts = Context::bank(cfg.eval_contexts, cfg.eval_seed, cfg.template.context_range);
     let state = train(dir, cfg, prior, (method, seed), &mut progress, &stop)?;
     let evaluated = evaluate_run(dir, &state, &task, &contexts, &mut progress)?;
@@ -488,7 +488,7 @@ pub fn compare(
         ));
     }
     std::fs::create_dir_all(dir).map_err(io(dir))?;
-    let task = crate::imitation::task_with_contact(cfg.template.contact);
+    let task = crate::imitation::task(cfg.template.contact, cfg.template.feet);
     let contexts = Context::bank(cfg.eval_contexts, cfg.eval_seed, cfg.template.context_range);
     let prior_bytes = crate::prior::export(&crate::ppo::Ppo::load(prior)?, &task)?;
     let (prior_resp, prior_flights, _) =
@@ -822,7 +822,7 @@ pub fn figures(
     else {
         return Ok(out); // nothing finished yet
     };
-    let task = crate::imitation::task_with_contact(c.config.template.contact);
+    let task = crate::imitation::task(c.config.template.contact, c.config.template.feet);
     let contexts = Context::bank(20, c.config.eval_seed, c.config.template.context_range);
     let prior_bytes = crate::prior::export(
         &crate::ppo::Ppo::load(&run_dir(dir, best, seed).join("prior.bkppo"))?,
@@ -1168,7 +1168,7 @@ mod tests {
     #[test]
     fn the_grid_is_method_by_method_and_the_slurm_script_maps_tasks_to_it() {
         let cfg = CompareConfig {
-            methods: vec![Method::Rise, Method::LpCurriculum, Method::DirectPpo],
+            methods: vec![Method::Rise, Method::LpCurriculum, Method::DirectFinal],
             seeds: vec![4, 5],
             template: AdaptConfig::cpu(Method::Rise, 0),
             eval_contexts: 8,
@@ -1178,7 +1178,7 @@ mod tests {
         assert_eq!(t.len(), 6);
         assert_eq!(
             (t[0], t[1], t[5]),
-            ((Method::Rise, 4), (Method::Rise, 5), (Method::DirectPpo, 5))
+            ((Method::Rise, 4), (Method::Rise, 5), (Method::DirectFinal, 5))
         );
         let res = SlurmResources {
             cpus: 4,
@@ -1217,7 +1217,7 @@ mod tests {
         let base = std::env::temp_dir().join(format!("bk-compare-{}", std::process::id()));
         let prior = crate::prior::tiny_prior(&base.join("prior"));
         let cfg = CompareConfig {
-            methods: vec![Method::Rise, Method::DirectPpo],
+            methods: vec![Method::Rise, Method::DirectFinal],
             seeds: vec![1, 2],
             template: AdaptConfig {
                 inner_iterations: 1,

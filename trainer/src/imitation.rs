@@ -40,6 +40,7 @@
 use crate::calibration::ContactPreset;
 use crate::model::Model;
 use crate::motion::Motion;
+use crate::planting::ReferenceFeet;
 use crate::ppo::VecEnv;
 use crate::rise::{Eta, FixedTerms, Response};
 use crate::rng::SplitMix64;
@@ -211,11 +212,13 @@ pub const STAND_STEPS: usize = 100;
 /// 0.4 s return to the default stance ([`KickTask::return_to`]), then
 /// [`STAND_STEPS`] standing in it.
 pub fn default_task() -> Arc<KickTask> {
-    task_with_contact(ContactPreset::Legacy)
+    task(ContactPreset::Legacy, ReferenceFeet::Retargeted)
 }
 
-/// [`default_task`] with the foot–ball contact set `contact` (`--contact`).
-pub fn task_with_contact(contact: ContactPreset) -> Arc<KickTask> {
+/// [`default_task`] with the foot–ball contact set `contact` (`--contact`)
+/// and the reference's feet `feet` (`--feet`).
+pub fn task(contact: ContactPreset, feet: ReferenceFeet) -> Arc<KickTask> {
+    let stance = bk_shared::joints::DEFAULT_POSE.map(f64::from);
     let mut task = KickTask::new(
         Model::builtin_g1(),
         WorldConfig::default(),
@@ -224,10 +227,38 @@ pub fn task_with_contact(contact: ContactPreset) -> Arc<KickTask> {
         0.5,
         0.9,
     )
-    .return_to(&bk_shared::joints::DEFAULT_POSE.map(f64::from), 20);
+    .return_to(&stance, RETURN_STEPS);
+    if feet == ReferenceFeet::Planted {
+        task = task.plant_feet(RETURN_STEPS, &stance);
+    }
     task.stand_steps = STAND_STEPS;
     Arc::new(task)
 }
+
+/// The task whose reference the policy file `bytes` carries (contact set
+/// `contact`): the planted-feet task if the file's reference is that task's
+/// window, the retargeted one otherwise (also for a file without a reference
+/// or one that does not parse). Where the ball goes and which way the kick
+/// aims follow the reference, so a plant must place the ball by this task.
+pub fn task_for_policy(bytes: &[u8], contact: ContactPreset) -> Arc<KickTask> {
+    let planted = task(contact, ReferenceFeet::Planted);
+    let matches = bk_shared::policy::PolicyView::parse(bytes)
+        .ok()
+        .and_then(|v| v.reference)
+        .is_some_and(|(_, frames)| {
+            let want = planted.window_reference().concat();
+            frames.len() == want.len()
+                && frames.iter().zip(&want).all(|(a, b)| (a - b).abs() < 1e-5)
+        });
+    if matches {
+        planted
+    } else {
+        task(contact, ReferenceFeet::Retargeted)
+    }
+}
+
+/// Policy steps of the return to the stance after the kick window: 0.4 s.
+pub const RETURN_STEPS: usize = 20;
 
 impl ImitationEnv {
     /// `n` environments on `task`, contexts within ±`context_range` m, seeded,

@@ -26,6 +26,7 @@ pub mod motion;
 pub mod mujoco;
 pub mod nn;
 pub mod onnx;
+pub mod planting;
 pub mod plot;
 pub mod ppo;
 pub mod prior;

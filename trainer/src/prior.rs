@@ -51,6 +51,9 @@ pub struct PriorConfig {
     /// The foot–ball contact set (`legacy` for runs before the calibration).
     #[serde(default)]
     pub contact: crate::calibration::ContactPreset,
+    /// The reference's feet (`retargeted` for runs before planting).
+    #[serde(default)]
+    pub feet: crate::planting::ReferenceFeet,
 }
 
 /// Why training failed.
@@ -155,7 +158,7 @@ pub fn train(
     let config_path = dir.join("config.json");
     let checkpoint = dir.join("checkpoint.bkppo");
     let log_path = dir.join("log.csv");
-    let task = crate::imitation::task_with_contact(cfg.contact);
+    let task = crate::imitation::task(cfg.contact, cfg.feet);
     let mut ppo = if resume && checkpoint.exists() {
         let saved = read_config(dir)?;
         if saved.ppo != cfg.ppo
@@ -163,10 +166,11 @@ pub fn train(
             || saved.randomisation != cfg.randomisation
             || saved.weights != cfg.weights
             || saved.contact != cfg.contact
+            || saved.feet != cfg.feet
         {
             return Err(PriorError::Mismatch {
                 path: config_path,
-                what: "PPO settings, context range, randomisation, weights or contact set".into(),
+                what: "PPO settings, context range, randomisation, weights, contact set or reference feet".into(),
             });
         }
         Ppo::load(&checkpoint)?
@@ -387,6 +391,7 @@ pub(crate) fn tiny_config() -> PriorConfig {
         init_action_std: None,
         weights: crate::imitation::ImitationWeights::default(),
         contact: crate::calibration::ContactPreset::Legacy,
+        feet: crate::planting::ReferenceFeet::Retargeted,
     }
 }
 
@@ -473,6 +478,9 @@ pub struct Episode {
     pub flight: Option<crate::flight::Flight>,
     /// Policy steps taken until `end` (50 Hz).
     pub steps: usize,
+    /// Where on the striking sole the first contact was, in its ankle-roll
+    /// frame, m.
+    pub foot_point: Option<nalgebra::Vector3<f64>>,
 }
 
 /// Runs a frozen policy file (exactly as the runtime evaluates it: the shared
@@ -565,6 +573,7 @@ pub fn evaluate_policy_varied(
                 end,
                 flight: env.flight(20.0),
                 steps: env.steps,
+                foot_point: env.first_impact().map(|i| i.foot_point),
             }
         })
         .collect())
@@ -612,6 +621,30 @@ pub fn summary(episodes: &[Episode]) -> String {
     } else {
         bows.iter().sum::<f64>() / bows.len() as f64
     };
+    // Where the right sole struck, and how far that is from the instep (a
+    // straight kick's place) and the medial forefoot (an inside curl's).
+    let points: Vec<nalgebra::Vector3<f64>> = episodes
+        .iter()
+        .filter(|e| e.response.as_ref().is_some_and(|r| r.correct_foot))
+        .filter_map(|e| e.foot_point)
+        .collect();
+    let foot = if points.is_empty() {
+        String::new()
+    } else {
+        let m = points.iter().sum::<nalgebra::Vector3<f64>>() / points.len() as f64;
+        let from = |p: [f64; 3]| {
+            let p = nalgebra::Vector3::from(p);
+            points.iter().map(|q| (q - p).norm()).sum::<f64>() / points.len() as f64
+        };
+        format!(
+            "\nright sole struck at ({:+.3}, {:+.3}, {:+.3}) m in the ankle frame (mean); from the instep {:.3} m, from the medial forefoot {:.3} m",
+            m.x,
+            m.y,
+            m.z,
+            from(crate::sim::env::INSTEP),
+            from(crate::sim::env::MEDIAL_FOREFOOT)
+        )
+    };
     format!(
         "{} episodes: right foot first {:.1} % (ball > 3 m/s: {:.1} %), left foot first {:.1} %, ball untouched {:.1} %, falls {:.1} %\n\
          prior criterion (right foot first, ball > 3 m/s, no fall in the window): {:.1} %\n\
@@ -632,5 +665,5 @@ pub fn summary(episodes: &[Episode]) -> String {
         mean(&|r| r.alignment),
         mean_bow,
         bows.len()
-    )
+    ) + &foot
 }

@@ -547,6 +547,8 @@ fn prior_export_and_play_end_to_end() {
         "0.3",
         "--contact",
         "paper",
+        "--feet",
+        "planted",
     ]);
     assert!(
         out.status.success(),
@@ -577,6 +579,34 @@ fn prior_export_and_play_end_to_end() {
     let base: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).unwrap()).unwrap();
     assert_eq!(base["contact"], serde_json::json!("legacy"));
+    // so are the reference's feet; the checkpoint exports with its run's reference
+    assert_eq!(saved["feet"], serde_json::json!("planted"));
+    assert_eq!(base["feet"], serde_json::json!("retargeted"));
+    for (run, feet) in [
+        (&tuned, bk_trainer::planting::ReferenceFeet::Planted),
+        (&run, bk_trainer::planting::ReferenceFeet::Retargeted),
+    ] {
+        let file = run.join("exported.bkp");
+        succeeds(&[
+            "export",
+            "--checkpoint",
+            run.join("checkpoint.bkppo").to_str().unwrap(),
+            "--output",
+            file.to_str().unwrap(),
+        ]);
+        let bytes = std::fs::read(&file).unwrap();
+        let view = bk_shared::policy::PolicyView::parse(&bytes).unwrap();
+        let (_, frames) = view.reference.expect("a reference");
+        let contact = if feet == bk_trainer::planting::ReferenceFeet::Planted {
+            bk_trainer::calibration::ContactPreset::Paper
+        } else {
+            bk_trainer::calibration::ContactPreset::Legacy
+        };
+        let want: Vec<f32> = bk_trainer::imitation::task(contact, feet)
+            .window_reference()
+            .concat();
+        assert_eq!(frames.iter().collect::<Vec<f32>>(), want, "{feet:?}");
+    }
     // a misspelt field is refused with its file, line and column
     std::fs::write(&weights, "{\n  \"rooot\": [0.5, 40.0, 20.0]\n}").unwrap();
     let out = bk_train(&[

@@ -42,6 +42,8 @@ struct RunArgs {
     randomisation: String,
     #[command(flatten)]
     contact: bk_trainer::calibration::ContactArg,
+    #[command(flatten)]
+    feet: bk_trainer::planting::FeetArg,
 }
 
 impl RunArgs {
@@ -56,6 +58,7 @@ impl RunArgs {
             bank_size: self.bank,
             randomisation: randomisation(&self.randomisation)?,
             contact: self.contact.set,
+            feet: self.feet.set,
             ..bk_trainer::adaptation::AdaptConfig::cpu(method, seed)
         })
     }
@@ -246,6 +249,8 @@ enum Command {
         weights: Option<PathBuf>,
         #[command(flatten)]
         contact: bk_trainer::calibration::ContactArg,
+        #[command(flatten)]
+        feet: bk_trainer::planting::FeetArg,
     },
     /// Write RUN/report.html: a prior, adaptation or comparison run's settings,
     /// tables, every figure inline and the commands that reproduce it (one
@@ -267,7 +272,8 @@ enum Command {
     /// every candidate's checkpoint and bank responses, state.json, log.csv, final.bkp;
     /// --resume continues an interrupted run.
     Adapt {
-        /// Method: rise, lp, no-ranking, no-feedback or direct.
+        /// Method: rise, lp, no-ranking, no-feedback, direct (direct-final PPO) or
+        /// direct-eval (PPO on the evaluation score).
         #[arg(long, default_value = "rise")]
         method: String,
         /// Run folder.
@@ -290,8 +296,10 @@ enum Command {
         /// Comparison folder.
         #[arg(long, default_value = "runs/compare")]
         out: PathBuf,
-        /// Methods, comma-separated (rise, lp, no-ranking, no-feedback, direct).
-        #[arg(long, default_value = "rise,lp,no-ranking,no-feedback,direct")]
+        /// Methods, comma-separated: the paper's five (rise, lp, no-ranking,
+        /// no-feedback, direct: direct-final PPO) and direct-eval (PPO on the
+        /// evaluation score itself, not a method of the paper).
+        #[arg(long, default_value = "rise,lp,no-ranking,no-feedback,direct,direct-eval")]
         methods: String,
         /// Seeds, comma-separated (the paper: 5; the cpu preset's default: 2).
         #[arg(long, default_value = "1,2")]
@@ -341,7 +349,9 @@ enum Command {
     /// and/or a policy as ONNX (normalisation + MLP, for onnxruntime or Netron).
     #[command(group(clap::ArgGroup::new("source").required(true)))]
     Export {
-        /// Checkpoint (`checkpoint.bkppo` of a run) to freeze into --output.
+        /// Checkpoint (`checkpoint.bkppo` of a run) to freeze into --output,
+        /// with the reference of the task in the run's config.json (contact
+        /// set, reference feet; the default task without one).
         #[arg(long, group = "source")]
         checkpoint: Option<PathBuf>,
         /// Policy file to write from --checkpoint.
@@ -384,6 +394,8 @@ enum Command {
         randomisation: String,
         #[command(flatten)]
         contact: bk_trainer::calibration::ContactArg,
+        #[command(flatten)]
+        feet: bk_trainer::planting::FeetArg,
     },
     /// Play a kick reference through PD in the simulated world (pelvis pinned: no
     /// policy balances the robot yet) and report the kick's response and the
@@ -797,6 +809,7 @@ fn prior_cmd(
     minibatches: Option<usize>,
     weights: Option<&std::path::Path>,
     contact: bk_trainer::calibration::ContactPreset,
+    feet: bk_trainer::planting::ReferenceFeet,
     fmt: bk_trainer::plot::Format,
 ) -> Result<()> {
     use bk_trainer::ppo::PpoConfig;
@@ -851,6 +864,7 @@ fn prior_cmd(
             None => Default::default(),
         },
         contact,
+        feet,
     };
     let stop = stop_flag()?;
     let bar = bar(iterations);
@@ -1099,7 +1113,7 @@ fn compare_cmd(
         .split(',')
         .map(|m| {
             Method::from_name(m.trim()).with_context(|| {
-                format!("--methods: {m:?} is not one of rise, lp, no-ranking, no-feedback, direct")
+                format!("--methods: {m:?} is not one of rise, lp, no-ranking, no-feedback, direct, direct-eval")
             })
         })
         .collect::<Result<Vec<_>>>()?;
@@ -1331,7 +1345,13 @@ fn export_cmd(
     let bytes = match (checkpoint, policy) {
         (Some(checkpoint), _) => {
             let ppo = bk_trainer::ppo::Ppo::load(checkpoint)?;
-            let task = bk_trainer::imitation::default_task();
+            // The task the checkpoint was trained on: its prior run's
+            // config.json (contact set, reference feet), else the default.
+            let run = checkpoint.parent().unwrap_or(std::path::Path::new("."));
+            let task = match bk_trainer::prior::read_config(run) {
+                Ok(cfg) => bk_trainer::imitation::task(cfg.contact, cfg.feet),
+                Err(_) => bk_trainer::imitation::default_task(),
+            };
             let bytes = bk_trainer::prior::export(&ppo, &task)?;
             let Some(output) = output else {
                 anyhow::bail!("--checkpoint needs --output (the policy file to write)");
@@ -1377,6 +1397,7 @@ struct PlayConditions {
     at_rest: bool,
     randomisation: bk_trainer::sim::Randomisation,
     contact: bk_trainer::calibration::ContactPreset,
+    feet: bk_trainer::planting::ReferenceFeet,
 }
 
 fn play_cmd(
@@ -1393,10 +1414,11 @@ fn play_cmd(
         at_rest,
         randomisation,
         contact,
+        feet,
     } = conditions;
     let at_rest = *at_rest;
     let bytes = std::fs::read(policy).with_context(|| format!("reading {}", policy.display()))?;
-    let task = bk_trainer::imitation::task_with_contact(*contact);
+    let task = bk_trainer::imitation::task(*contact, *feet);
     let bank = bk_trainer::sim::Context::bank(contexts, seed, 0.05);
     let scale = if at_rest { 0.0 } else { 1.0 };
     let episodes = bk_trainer::prior::evaluate_policy_varied(
@@ -1462,6 +1484,7 @@ fn main() -> Result<()> {
             minibatches,
             weights,
             contact,
+            feet,
         } => prior_cmd(
             &out,
             &preset,
@@ -1478,6 +1501,7 @@ fn main() -> Result<()> {
             minibatches,
             weights.as_deref(),
             contact.set,
+            feet.set,
             fmt,
         )?,
         Command::Export {
@@ -1525,7 +1549,7 @@ fn main() -> Result<()> {
         } => {
             use bk_trainer::adaptation::Method;
             let m = Method::from_name(&method).with_context(|| {
-                format!("--method {method:?}: expected rise, lp, no-ranking, no-feedback or direct")
+                format!("--method {method:?}: expected rise, lp, no-ranking, no-feedback, direct or direct-eval")
             })?;
             let cfg = run.config(m, seed)?;
             let stop = stop_flag()?;
@@ -1558,6 +1582,7 @@ fn main() -> Result<()> {
             at_rest,
             randomisation: r,
             contact,
+            feet,
         } => play_cmd(
             &policy,
             contexts,
@@ -1568,6 +1593,7 @@ fn main() -> Result<()> {
                 at_rest,
                 randomisation: randomisation(&r)?,
                 contact: contact.set,
+                feet: feet.set,
             },
         )?,
         Command::Kick {

@@ -51,10 +51,18 @@ pub struct KickTask {
     /// holds that frame (phase 1): the robot stands after the follow-through,
     /// as the runtime keeps the policy running once the reference is over.
     pub stand_steps: usize,
+    /// What [`KickTask::plant_feet`] did, if the reference's feet are planted.
+    pub planting: Option<crate::planting::PlantReport>,
 }
 
-/// The instep point on the right foot, in the ankle-roll frame.
-const INSTEP: [f64; 3] = [0.1, 0.0, -0.02];
+/// The instep point on the right foot, in the ankle-roll frame: where a
+/// straight kick strikes.
+pub const INSTEP: [f64; 3] = [0.1, 0.0, -0.02];
+
+/// The medial forefoot on the right sole box, in the ankle-roll frame: its
+/// inner (+y) face, 8 cm ahead of the ankle, mid-height: where an inside curl
+/// strikes.
+pub const MEDIAL_FOREFOOT: [f64; 3] = [0.08, 0.035, -0.015];
 
 /// The reference frame where the right instep moves fastest forward while
 /// below the ball's centre height, and the instep positions (pelvis as in the
@@ -125,6 +133,29 @@ fn strike_with_base(
     (strike, instep)
 }
 
+/// Where the ball goes for the strike at frame `strike` of `motion` (instep
+/// positions `instep`): one radius `r` ahead of the instep along its motion,
+/// on the ground, relative to the pelvis at frame `start` in its heading
+/// frame; and that direction of motion in the same frame (the kick direction).
+fn ball_placement(
+    motion: &Motion,
+    instep: &[Point3<f64>],
+    strike: usize,
+    start: usize,
+    r: f64,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let f0 = &motion.frames[start];
+    let heading = heading_of(&f0.root_rot);
+    let d = instep[strike] - instep[strike.saturating_sub(1)];
+    let dir = Vector3::new(d.x, d.y, 0.0)
+        .try_normalize(1e-9)
+        .unwrap_or(Vector3::x());
+    let ball_world = instep[strike] + dir * r;
+    let mut nominal = heading.inverse() * (ball_world.coords - f0.root_pos);
+    nominal.z = 0.0; // relative to the ground below the pelvis; the centre is set at r
+    (nominal, heading.inverse() * dir)
+}
+
 fn heading_of(q: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
     let (_, _, yaw) = q.euler_angles();
     UnitQuaternion::from_euler_angles(0.0, 0.0, yaw)
@@ -146,15 +177,7 @@ impl KickTask {
         let (strike, instep) = reference_strike(&model, &motion, r);
         let start = strike.saturating_sub((before_s * 50.0).round() as usize);
         let end = (strike + (after_s * 50.0).round() as usize).min(motion.frames.len() - 1);
-        let f0 = &motion.frames[start];
-        let heading = heading_of(&f0.root_rot);
-        let d = instep[strike] - instep[strike.saturating_sub(1)];
-        let dir = Vector3::new(d.x, d.y, 0.0)
-            .try_normalize(1e-9)
-            .unwrap_or(Vector3::x());
-        let ball_world = instep[strike] + dir * r;
-        let mut nominal = heading.inverse() * (ball_world.coords - f0.root_pos);
-        nominal.z = 0.0; // relative to the ground below the pelvis; the centre is set at r
+        let (nominal, kick_direction) = ball_placement(&motion, &instep, strike, start, r);
         KickTask {
             model,
             world,
@@ -165,10 +188,11 @@ impl KickTask {
             // Strike the ball's back-right side (seen along the kick): an inside
             // curl with the right foot.
             desired_strike: Vector3::new(-0.9, -0.42, -0.1).normalize(),
-            kick_direction: heading.inverse() * dir,
+            kick_direction,
             fall_height: 0.45,
             fall_tilt: 1.0,
             stand_steps: 0,
+            planting: None,
             motion,
         }
     }
@@ -221,6 +245,33 @@ impl KickTask {
             });
         }
         self.window.1 = self.motion.frames.len() - 1;
+        self
+    }
+
+    /// Plants the reference's feet over the window ([`crate::planting::plant`]):
+    /// the support foot where the window starts it, the kicking foot where it
+    /// lands, the last `return_steps` frames (those of [`KickTask::return_to`])
+    /// moving the pelvis over the planted feet as `stance` stands.
+    pub fn plant_feet(mut self, return_steps: usize, stance: &[f64; NUM_JOINTS]) -> KickTask {
+        let return_from = self.window.1.saturating_sub(return_steps);
+        let report = crate::planting::plant(
+            &self.model,
+            &mut self.motion,
+            self.window,
+            self.strike_frame,
+            return_from,
+            stance,
+        );
+        self.planting = Some(report);
+        // The ball where the planted reference's instep strikes.
+        let (_, instep) = reference_strike(&self.model, &self.motion, self.ball.ball.radius);
+        (self.ball_nominal, self.kick_direction) = ball_placement(
+            &self.motion,
+            &instep,
+            self.strike_frame,
+            self.window.0,
+            self.ball.ball.radius,
+        );
         self
     }
 
@@ -659,6 +710,7 @@ mod tests {
             foot: Foot::Right,
             ball_position: Vector3::new(0.0, 0.0, 0.11),
             contact_offset: -d * 0.11,
+            foot_point: Vector3::new(0.1, 0.0, -0.02),
             normal: d,
             foot_velocity: d * 12.0,
             ball_velocity: d * 15.0 + Vector3::new(0.0, 0.0, 3.0),

@@ -62,6 +62,9 @@ pub struct Impact {
     pub ball_position: Vector3<f64>,
     /// Contact point on the ball relative to its centre, world frame, m.
     pub contact_offset: Vector3<f64>,
+    /// The same contact point on the striking sole, in its foot's link
+    /// (ankle-roll) frame, m: where on the foot the ball was struck.
+    pub foot_point: Vector3<f64>,
     /// Unit normal from the foot into the ball.
     pub normal: Vector3<f64>,
     /// The foot's contact-point velocity before impact, world, m/s.
@@ -236,6 +239,7 @@ impl BallBody {
                 foot,
                 ball_position: ball_pos,
                 contact_offset: contact - ball_pos,
+                foot_point: v64(closest_local),
                 normal,
                 foot_velocity: foot_v,
                 ball_velocity: ball.velocity,
