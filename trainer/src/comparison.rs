@@ -1178,7 +1178,11 @@ mod tests {
         assert_eq!(t.len(), 6);
         assert_eq!(
             (t[0], t[1], t[5]),
-            ((Method::Rise, 4), (Method::Rise, 5), (Method::DirectFinal, 5))
+            (
+                (Method::Rise, 4),
+                (Method::Rise, 5),
+                (Method::DirectFinal, 5)
+            )
         );
         let res = SlurmResources {
             cpus: 4,

@@ -18,9 +18,7 @@ use nalgebra::{Isometry3, Matrix6, Point3, Translation3, UnitQuaternion, Vector6
 use serde::{Deserialize, Serialize};
 
 /// The reference's feet in a training task (`--feet`).
-#[derive(
-    Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum ReferenceFeet {
     /// As retargeted: the support foot slides (the shipped policies' task).
@@ -196,8 +194,7 @@ pub fn plant(
         f.root_pos = root.translation.vector;
         f.root_rot = root.rotation;
     }
-    let anchored: Vec<[Isometry3<f64>; 2]> =
-        (start..=end).map(|k| poses_of(motion, k)).collect();
+    let anchored: Vec<[Isometry3<f64>; 2]> = (start..=end).map(|k| poses_of(motion, k)).collect();
     let right_lands = (strike.max(start)..=end).find(|&k| {
         let r = &anchored[k - start][1];
         r.translation.z - ground < LANDED_M
@@ -329,7 +326,10 @@ mod tests {
         let task = task.plant_feet(20, &pose);
         let r = task.planting.clone().unwrap();
         eprintln!("{r:?}");
-        assert!(r.skate_before[0] > 0.05, "the retargeted support foot slides");
+        assert!(
+            r.skate_before[0] > 0.05,
+            "the retargeted support foot slides"
+        );
         assert!(r.skate_after[0] < 0.002, "{r:?}");
         // The support heel rises in the follow-through past the ankle's
         // limits: flat on the ground is met within 6 mm there.

@@ -606,6 +606,12 @@ fn prior_export_and_play_end_to_end() {
             .window_reference()
             .concat();
         assert_eq!(frames.iter().collect::<Vec<f32>>(), want, "{feet:?}");
+        // and a plant finds the ball's place from the file's reference
+        let found = bk_trainer::imitation::task_for_policy(&bytes, contact);
+        assert_eq!(
+            found.planting.is_some(),
+            feet == bk_trainer::planting::ReferenceFeet::Planted
+        );
     }
     // a misspelt field is refused with its file, line and column
     std::fs::write(&weights, "{\n  \"rooot\": [0.5, 40.0, 20.0]\n}").unwrap();

@@ -299,7 +299,10 @@ enum Command {
         /// Methods, comma-separated: the paper's five (rise, lp, no-ranking,
         /// no-feedback, direct: direct-final PPO) and direct-eval (PPO on the
         /// evaluation score itself, not a method of the paper).
-        #[arg(long, default_value = "rise,lp,no-ranking,no-feedback,direct,direct-eval")]
+        #[arg(
+            long,
+            default_value = "rise,lp,no-ranking,no-feedback,direct,direct-eval"
+        )]
         methods: String,
         /// Seeds, comma-separated (the paper: 5; the cpu preset's default: 2).
         #[arg(long, default_value = "1,2")]

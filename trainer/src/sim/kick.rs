@@ -289,4 +289,35 @@ mod tests {
         let e = rebound / impact_speed;
         assert!((e - 0.6).abs() < 0.03, "restitution {e}");
     }
+
+    #[test]
+    fn an_impact_records_where_on_the_sole_it_struck() {
+        // A ball dropped onto the right forefoot, above the point (0.08, 0.02)
+        // of the sole box's top face (z = -0.015 + 0.015 = 0 in the ankle
+        // frame), is struck there. (A ball on the ground, 11 cm up, meets the
+        // 3 cm box at its top edge: where the policies strike.)
+        let model = Model::builtin_g1();
+        let cfg = WorldConfig::default();
+        let mut w = G1World::new(&model, &cfg, &G1World::default_pose());
+        let foot = w.link_pose(11);
+        let r = BallSetup::default().ball.radius as f32;
+        let aim = Vec3::new(0.08, 0.02, r + 0.002);
+        w.place_ball(BallSetup::default(), (foot * aim).to_array());
+        let h = w.ball.as_ref().unwrap().handle;
+        let toward = foot.rotation * Vec3::new(0.0, 0.0, -3.0);
+        w.world.bodies[h].set_linvel(toward, true);
+        for _ in 0..10 {
+            w.step();
+            if !w.ball.as_ref().unwrap().impacts.is_empty() {
+                break;
+            }
+        }
+        let imp = w.ball.as_ref().unwrap().impacts.first().expect("an impact");
+        assert_eq!(imp.foot, Foot::Right);
+        let p = imp.foot_point;
+        assert!(
+            (p.x - 0.08).abs() < 2e-3 && (p.y - 0.02).abs() < 2e-3 && p.z.abs() < 1e-4,
+            "{p:?}"
+        );
+    }
 }
