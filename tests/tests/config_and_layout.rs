@@ -47,10 +47,14 @@ fn shipped_kicks() -> (
     (bk_trainer::rise::MeanResponse, f64, f64),
 ) {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let task = bk_trainer::imitation::default_task();
     let contexts = bk_trainer::sim::Context::bank(16, 2026, 0.05);
     let eval = |file: &str| {
         let bytes = std::fs::read(root.join("policies").join(file)).unwrap();
+        // the task each was trained on (the reference it carries)
+        let task = bk_trainer::imitation::task_for_policy(
+            &bytes,
+            bk_trainer::calibration::ContactPreset::Legacy,
+        );
         let (r, f) = bk_trainer::comparison::terminal_evaluation(&bytes, &task, &contexts).unwrap();
         let m = bk_trainer::rise::MeanResponse::of(&r);
         let median = |g: &dyn Fn(&bk_trainer::comparison::FlightFigures) -> f64| {

@@ -97,6 +97,29 @@ fn the_shipped_prior_kicks_and_stays_up_through_the_runtime_against_rapier() {
     let _ = std::fs::remove_file(&png);
 }
 
+/// Issue 14's bar for the prior in the other engine: the same run against
+/// MuJoCo (its soft contacts, its integrator, the actuator law at 1 kHz): the
+/// prior trained on the planted reference kicks with its right foot, no
+/// runtime fault, and stands on its own to the end.
+#[test]
+fn the_shipped_prior_kicks_and_stays_up_through_the_runtime_against_mujoco() {
+    let Some(mjcf) = bk_tests::shared_file("robots/g1/mjcf/g1_29dof_anneal_23dof.xml") else {
+        return;
+    };
+    if !bk_tests::mujoco_available() {
+        return;
+    }
+    let prior = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/prior.bkp");
+    let r = run(&mut Mujoco::new(&mjcf).unwrap(), &prior, 1200).unwrap();
+    sane(&r, 1200);
+    println!("{r}");
+    assert_eq!(r.faults, 0, "{r}");
+    assert_eq!(r.first_foot, "right", "{r}");
+    assert!(r.foot_speed > 3.0, "{r}");
+    assert!(r.standing && r.final_pelvis.0 > 0.7, "{r}");
+    assert!(r.min_pelvis_height > 0.6, "{r}");
+}
+
 /// `bk-sim2sim --trace`: one row per tick, as many fields as the header names,
 /// and the same report as the untraced run.
 #[test]

@@ -180,6 +180,10 @@ pub struct AdaptConfig {
     /// before planting).
     #[serde(default)]
     pub feet: crate::planting::ReferenceFeet,
+    /// The fixed per-step reward's weights, as the prior was trained (the
+    /// defaults for runs before this field).
+    #[serde(default)]
+    pub weights: crate::imitation::ImitationWeights,
 }
 
 impl AdaptConfig {
@@ -201,6 +205,7 @@ impl AdaptConfig {
             randomisation: Randomisation::default(),
             contact: crate::calibration::ContactPreset::Legacy,
             feet: crate::planting::ReferenceFeet::Retargeted,
+            weights: crate::imitation::ImitationWeights::default(),
         }
     }
 }
@@ -655,12 +660,13 @@ pub fn run(
         let t0 = std::time::Instant::now();
         let mut ppo = Ppo::load(&dir.join(&state.incumbent))?;
         ppo.rng = SplitMix64::new(mix(cfg.seed, round, 0x9905));
-        let mut env = ImitationEnv::with_randomisation(
+        let mut env = ImitationEnv::with_settings(
             task.clone(),
             ppo.config.num_envs,
             mix(cfg.seed, round, 0xE4F),
             cfg.context_range,
             cfg.randomisation.clone(),
+            cfg.weights.clone(),
         );
         env.set_objective(KickObjective::Response {
             eta,

@@ -17,11 +17,14 @@ use bk_shared::joints::{JOINTS, NUM_JOINTS};
 use nalgebra::{Isometry3, Matrix6, Point3, Translation3, UnitQuaternion, Vector6};
 use serde::{Deserialize, Serialize};
 
-/// The reference's feet in a training task (`--feet`).
+/// The reference's feet in a training task (`--feet`). A run's settings
+/// without the field read as `retargeted` (what runs before planting used);
+/// the command line's default is `planted`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum ReferenceFeet {
-    /// As retargeted: the support foot slides (the shipped policies' task).
+    /// As retargeted: the support foot slides 17 cm (the task of the policies
+    /// trained before planting, the shipped banana kick among them).
     #[default]
     Retargeted,
     /// Planted ([`plant`]): each standing foot stays where it was set down.
@@ -31,10 +34,11 @@ pub enum ReferenceFeet {
 /// The `--feet` flag, one definition for every command that builds a task.
 #[derive(Clone, Copy, Debug, clap::Args)]
 pub struct FeetArg {
-    /// The kick reference's feet: `retargeted` (as the mocap retargeting left
-    /// them: the support foot slides 17 cm; the shipped policies' task) or
-    /// `planted` (each standing foot kept where it was set down).
-    #[arg(id = "feet", long = "feet", value_name = "FEET", value_enum, default_value_t = ReferenceFeet::Retargeted)]
+    /// The kick reference's feet: `planted` (each standing foot kept where it
+    /// was set down; the shipped prior's task) or `retargeted` (as the mocap
+    /// retargeting left them: the support foot slides 17 cm; the task of the
+    /// policies trained before planting).
+    #[arg(id = "feet", long = "feet", value_name = "FEET", value_enum, default_value_t = ReferenceFeet::Planted)]
     pub set: ReferenceFeet,
 }
 

@@ -548,7 +548,7 @@ fn prior_export_and_play_end_to_end() {
         "--contact",
         "paper",
         "--feet",
-        "planted",
+        "retargeted",
     ]);
     assert!(
         out.status.success(),
@@ -579,12 +579,13 @@ fn prior_export_and_play_end_to_end() {
     let base: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).unwrap()).unwrap();
     assert_eq!(base["contact"], serde_json::json!("legacy"));
-    // so are the reference's feet; the checkpoint exports with its run's reference
-    assert_eq!(saved["feet"], serde_json::json!("planted"));
-    assert_eq!(base["feet"], serde_json::json!("retargeted"));
+    // so are the reference's feet (planted unless said); the checkpoint
+    // exports with its run's reference
+    assert_eq!(saved["feet"], serde_json::json!("retargeted"));
+    assert_eq!(base["feet"], serde_json::json!("planted"));
     for (run, feet) in [
-        (&tuned, bk_trainer::planting::ReferenceFeet::Planted),
-        (&run, bk_trainer::planting::ReferenceFeet::Retargeted),
+        (&tuned, bk_trainer::planting::ReferenceFeet::Retargeted),
+        (&run, bk_trainer::planting::ReferenceFeet::Planted),
     ] {
         let file = run.join("exported.bkp");
         succeeds(&[
@@ -598,9 +599,9 @@ fn prior_export_and_play_end_to_end() {
         let view = bk_shared::policy::PolicyView::parse(&bytes).unwrap();
         let (_, frames) = view.reference.expect("a reference");
         let contact = if feet == bk_trainer::planting::ReferenceFeet::Planted {
-            bk_trainer::calibration::ContactPreset::Paper
-        } else {
             bk_trainer::calibration::ContactPreset::Legacy
+        } else {
+            bk_trainer::calibration::ContactPreset::Paper
         };
         let want: Vec<f32> = bk_trainer::imitation::task(contact, feet)
             .window_reference()

@@ -44,6 +44,10 @@ struct RunArgs {
     contact: bk_trainer::calibration::ContactArg,
     #[command(flatten)]
     feet: bk_trainer::planting::FeetArg,
+    /// The fixed reward's weights: a JSON file of the fields to change (the
+    /// `weights` object of the prior run's config.json); give the prior's.
+    #[arg(long)]
+    weights: Option<PathBuf>,
 }
 
 impl RunArgs {
@@ -59,6 +63,10 @@ impl RunArgs {
             randomisation: randomisation(&self.randomisation)?,
             contact: self.contact.set,
             feet: self.feet.set,
+            weights: match &self.weights {
+                Some(path) => imitation_weights(path)?,
+                None => Default::default(),
+            },
             ..bk_trainer::adaptation::AdaptConfig::cpu(method, seed)
         })
     }
