@@ -107,7 +107,12 @@ fn the_simulated_deployment_loads_the_shipped_banana_kick() {
     .unwrap();
     let policy = bk_runtime::FrozenPolicy::load(&cfg.policy.path).unwrap();
     assert_eq!(policy.widths(), &[105, 512, 256, 128, 23]);
-    // the kick window of the embedded reference: what the trainer's task plays
-    let task = bk_trainer::imitation::default_task();
+    // the kick window of the embedded reference as the trainer's task plays it
+    // (retargeted or with its feet planted, whichever the policy was trained on)
+    let bytes = std::fs::read(&cfg.policy.path).unwrap();
+    let task = bk_trainer::imitation::task_for_policy(
+        &bytes,
+        bk_trainer::calibration::ContactPreset::Legacy,
+    );
     assert_eq!(policy.reference(), &task.window_reference()[..]);
 }
