@@ -69,7 +69,7 @@ fn shipped_kicks() -> (
 /// rad/s (issue 6's bar) for the banana kick; the prior under 10. The kick
 /// shipped now spins 33.8 rad/s in all but only 4.7 about the vertical.
 #[test]
-#[ignore = "the shipped kick's sidespin is 4.7 rad/s: it spins about a horizontal axis (issue 14 open)"]
+#[ignore = "the shipped kick's sidespin is 6.7 rad/s on this bank (11 from rest): short of 10 (issue 14 open)"]
 fn the_shipped_banana_kick_spins_and_the_prior_does_not() {
     let ((banana, _, _), (prior, _, _)) = shipped_kicks();
     assert!(banana.correct_foot_rate >= 0.85, "{banana:?}");
@@ -85,7 +85,7 @@ fn the_shipped_banana_kick_spins_and_the_prior_does_not() {
 /// heading change −0.6°): the open part of the issue "Train on the robot's
 /// actuators". Run with `cargo test -- --ignored` once a kick is shipped.
 #[test]
-#[ignore = "the kick retrained on the robot's actuators does not curve yet (issue 14 open)"]
+#[ignore = "the shipped kick does not curve yet: median heading change -0.9 deg (issue 14 open)"]
 fn the_shipped_banana_kick_curves_and_the_prior_does_not() {
     let ((_, banana_bow, banana_heading), (_, prior_bow, prior_heading)) = shipped_kicks();
     assert!(
