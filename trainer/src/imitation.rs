@@ -48,7 +48,7 @@ use crate::sim::{Context, Foot, KickEnv, KickTask, Randomisation, Termination, W
 use bk_shared::action::ACTION_DIM;
 use bk_shared::joints::{JOINTS, NUM_JOINTS};
 use bk_shared::observation::OBS_DIM;
-use nalgebra::{Isometry3, Point3, Translation3, Vector3};
+use nalgebra::{Point3, Vector3};
 use rapier3d::glamx::Vec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -368,14 +368,14 @@ fn targets(task: &KickTask) -> Targets {
     let mut stance = Vec::with_capacity(frames.len());
     // Heights relative to the lowest foot of the window start's pose.
     let f0 = &frames[task.window.0];
-    let base0 = Isometry3::from_parts(Translation3::from(f0.root_pos), f0.root_rot);
+    let base0 = f0.root_pose();
     let poses0 = model.body_poses(&base0, &model.q_from_table(&f0.q).expect("G1"));
     let ground = feet_frames
         .iter()
         .map(|f| (model.frame_pose(&poses0, f) * Point3::origin()).z)
         .fold(f64::INFINITY, f64::min);
     for f in frames {
-        let base = Isometry3::from_parts(Translation3::from(f.root_pos), f.root_rot);
+        let base = f.root_pose();
         let poses = model.body_poses(&base, &model.q_from_table(&f.q).expect("G1"));
         let world = feet_frames.map(|f| model.frame_pose(&poses, f) * Point3::origin());
         feet.push(world.map(|p| base.inverse_transform_point(&p).coords));

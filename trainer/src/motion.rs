@@ -4,7 +4,7 @@
 
 use crate::csv::{self, CsvError};
 use bk_shared::joints::{JOINTS, NUM_JOINTS};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 /// One frame of a reference.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -19,6 +19,13 @@ pub struct Frame {
     pub q: [f64; NUM_JOINTS],
     /// Joint velocities, rad/s (finite differences after resampling).
     pub dq: [f64; NUM_JOINTS],
+}
+
+impl Frame {
+    /// The pelvis pose (world) of this frame.
+    pub fn root_pose(&self) -> Isometry3<f64> {
+        Isometry3::from_parts(Translation3::from(self.root_pos), self.root_rot)
+    }
 }
 
 /// A reference motion at a fixed rate.

@@ -11,10 +11,11 @@
 //! (damped least squares) with the pelvis as the reference has it; in the
 //! return the pelvis moves over the planted feet as the default pose stands.
 
+use crate::imitation::FEET;
 use crate::model::{Frame as ModelFrame, Model};
 use crate::motion::Motion;
 use bk_shared::joints::{JOINTS, NUM_JOINTS};
-use nalgebra::{Isometry3, Matrix6, Point3, Translation3, UnitQuaternion, Vector6};
+use nalgebra::{Isometry3, Matrix6, Translation3, UnitQuaternion, Vector6};
 use serde::{Deserialize, Serialize};
 
 /// The reference's feet in a training task (`--feet`). A run's settings
@@ -41,9 +42,6 @@ pub struct FeetArg {
     #[arg(id = "feet", long = "feet", value_name = "FEET", value_enum, default_value_t = ReferenceFeet::Planted)]
     pub set: ReferenceFeet,
 }
-
-/// The frames of the two feet, left then right.
-pub const FEET: [&str; 2] = crate::imitation::FEET;
 
 /// Joint-table index of each leg's first joint (hip pitch): six joints each,
 /// hip pitch, roll, yaw, knee, ankle pitch, ankle roll.
@@ -147,20 +145,6 @@ fn blend(a: &Isometry3<f64>, b: &Isometry3<f64>, w: f64) -> Isometry3<f64> {
     )
 }
 
-fn root_of(f: &crate::motion::Frame) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::from(f.root_pos), f.root_rot)
-}
-
-/// The heading part of `pose`: its ground-plane position and its yaw.
-fn on_ground(pose: &Isometry3<f64>) -> Isometry3<f64> {
-    let (_, _, yaw) = pose.rotation.euler_angles();
-    let t = pose.translation.vector;
-    Isometry3::from_parts(
-        Translation3::new(t.x, t.y, 0.0),
-        UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
-    )
-}
-
 /// Plants the feet of `motion` over frames `start..=end`. The support (left)
 /// foot first: each frame's pelvis is moved with the ground-plane motion
 /// (position and heading) that takes the left foot back to where `start` has
@@ -183,18 +167,19 @@ pub fn plant(
     let feet = FEET.map(|n| model.frame(n).expect("the G1 has feet"));
     let poses_of = |motion: &Motion, k: usize| {
         let f = &motion.frames[k];
-        feet.map(|foot| foot_pose(model, foot, &root_of(f), &f.q))
+        feet.map(|foot| foot_pose(model, foot, &f.root_pose(), &f.q))
     };
     let before: Vec<[Isometry3<f64>; 2]> = (start..=end).map(|k| poses_of(motion, k)).collect();
     let ground = before[0][0].translation.z;
     let left_at = flat_at(&before[0][0], ground);
 
     // The support foot: the whole body moves with it back to its start.
-    let anchor = on_ground(&before[0][0]);
+    // (`flat_at` z = 0: the ground-plane position and heading.)
+    let anchor = flat_at(&before[0][0], 0.0);
     for k in start..=end {
-        let shift = anchor * on_ground(&before[k - start][0]).inverse();
+        let shift = anchor * flat_at(&before[k - start][0], 0.0).inverse();
         let f = &mut motion.frames[k];
-        let root = shift * root_of(f);
+        let root = shift * f.root_pose();
         f.root_pos = root.translation.vector;
         f.root_rot = root.rotation;
     }
@@ -260,7 +245,7 @@ pub fn plant(
             let over = mid + heading * stance_offset;
             f.root_pos = f_return.root_pos.lerp(&over, w);
         }
-        let root = root_of(&f);
+        let root = f.root_pose();
         for (leg, t) in targets.iter().enumerate() {
             if let Some(t) = t {
                 residual = residual.max(solve_leg(model, &root, &mut f.q, leg, t));
@@ -276,13 +261,6 @@ pub fn plant(
         residual,
         right_lands,
     }
-}
-
-/// A foot frame's origin in the world for `frame` of `motion` (tests, reports).
-pub fn foot_point(model: &Model, motion: &Motion, frame: usize, leg: usize) -> Point3<f64> {
-    let f = &motion.frames[frame];
-    let foot = model.frame(FEET[leg]).expect("the G1 has feet");
-    foot_pose(model, foot, &root_of(f), &f.q) * Point3::origin()
 }
 
 #[cfg(test)]

@@ -72,9 +72,7 @@ pub fn reference_strike(
     motion: &Motion,
     ball_radius: f64,
 ) -> (usize, Vec<Point3<f64>>) {
-    strike_with_base(model, motion, ball_radius, |f| {
-        Isometry3::from_parts(Translation3::from(f.root_pos), f.root_rot)
-    })
+    strike_with_base(model, motion, ball_radius, |f| f.root_pose())
 }
 
 /// As [`reference_strike`] with the pelvis held at `base` throughout (the
@@ -223,10 +221,7 @@ impl KickTask {
                 .map(|f| (self.model.frame_pose(&poses, f) * Point3::origin()).z)
                 .fold(f64::INFINITY, f64::min)
         };
-        let ground = lowest(
-            &Isometry3::from_parts(Translation3::from(last.root_pos), last.root_rot),
-            &last.q,
-        );
+        let ground = lowest(&last.root_pose(), &last.q);
         for k in 1..=steps {
             let u = k as f64 / steps as f64;
             let w = u * u * (3.0 - 2.0 * u);
