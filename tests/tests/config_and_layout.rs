@@ -67,7 +67,8 @@ fn shipped_kicks() -> (
 
 /// Right foot first, sidespin (the spin channel, about the vertical) ≥ 10
 /// rad/s (issue 6's bar) for the banana kick; the prior under 10. The kick
-/// shipped now spins 33.8 rad/s in all but only 4.7 about the vertical.
+/// shipped now has 6.7 rad/s of sidespin on this bank (|ω| 10.1), the prior
+/// 4.1.
 #[test]
 #[ignore = "the shipped kick's sidespin is 6.7 rad/s on this bank (11 from rest): short of 10 (issue 14 open)"]
 fn the_shipped_banana_kick_spins_and_the_prior_does_not() {
@@ -78,18 +79,20 @@ fn the_shipped_banana_kick_spins_and_the_prior_does_not() {
     assert!(prior.y[2] < 10.0, "the prior is straight: {:?}", prior.y);
 }
 
-/// The ball's path bends: median heading change over 5° and three times the
-/// prior's, bow twice the prior's. Issue 6's criterion, which the kick met on
-/// the previous simulator; the kick retrained on the robot's actuators spins
-/// (33.8 rad/s) mostly about a horizontal axis and does not curve yet (median
-/// heading change −0.6°): the open part of the issue "Train on the robot's
-/// actuators". Run with `cargo test -- --ignored` once a kick is shipped.
+/// The ball's path bends: over its whole path to the 20 m plane (flight,
+/// bounces, roll: `flight::path`) the median heading change is over 5° and
+/// three times the prior's, either way round (a right foot's sidespin may
+/// turn the ball left or right; the paper asks that it bend consistently one
+/// way), and the bow twice the prior's. Issue 6's criterion. The kick shipped
+/// now bends −5.4° (bow 0.20 m) and the prior −4.7° (0.17 m): the prior's
+/// 4 rad/s of sidespin bends the ball too. Run with `cargo test --
+/// --ignored` once a kick is shipped.
 #[test]
-#[ignore = "the shipped kick does not curve yet: median heading change -0.9 deg (issue 14 open)"]
+#[ignore = "the shipped kick bends -5.4 deg over 20 m, the prior -4.7: not three times (issue 14 open)"]
 fn the_shipped_banana_kick_curves_and_the_prior_does_not() {
     let ((_, banana_bow, banana_heading), (_, prior_bow, prior_heading)) = shipped_kicks();
     assert!(
-        banana_heading > 5.0 && banana_heading > 3.0 * prior_heading.abs(),
+        banana_heading.abs() > 5.0 && banana_heading.abs() > 3.0 * prior_heading.abs(),
         "heading change {banana_heading} vs prior {prior_heading} degrees"
     );
     assert!(

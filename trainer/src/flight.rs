@@ -2,6 +2,12 @@
 //! (`eq:ball-dynamics` without contact forces), integrated with classical RK4,
 //! and the top-view figures of the paper's Fig. `fig:flight`: bow, heading
 //! change and lateral error at a target plane.
+//!
+//! [`path`] follows the ball over the pitch to that plane: flights, the
+//! bounces between them ([`bounce`]: restitution and sliding friction at the
+//! contact point, the grip–slip model of R. Cross, "Grip-slip behavior of a
+//! bouncing ball", Am. J. Phys. 70:1093, 2002, with the ball's own inertia
+//! factor), and the roll once a hop is too small to matter.
 
 use crate::aero::{AeroParams, V3};
 use crate::ball::BallParams;
@@ -69,6 +75,39 @@ pub struct Flight {
     pub lateral_m: f64,
     /// True if the ball reached the target plane (false: it landed first or timed out).
     pub reached_target: bool,
+    /// Bounces on the way ([`path`]; 0 for [`fly`] and [`roll`]).
+    #[serde(default)]
+    pub bounces: usize,
+}
+
+/// Time limit of a path over the pitch, s: a ball that rolls to a plane 20 m
+/// ahead at a few m/s takes longer than the 10 s a flight is given.
+pub const PATH_MAX_TIME_S: f64 = 30.0;
+
+/// The ground the ball lands on: what [`bounce`] and [`path`] need.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Ground {
+    /// Normal coefficient of restitution of a bounce.
+    pub restitution: f64,
+    /// Coulomb friction between ball and ground while the contact point slides.
+    pub friction: f64,
+    /// A bounce leaving the ground slower than this (m/s upwards) ends the
+    /// hopping: the ball rolls from there (0.3 m/s: a 5 mm hop).
+    pub min_hop_mps: f64,
+    /// Most bounces followed before the ball is taken to roll.
+    pub max_bounces: usize,
+}
+
+impl Default for Ground {
+    /// The G1 world's ball–ground contact (`sim::kick::BallSetup`: e 0.6, μ 0.5).
+    fn default() -> Self {
+        Ground {
+            restitution: 0.6,
+            friction: 0.5,
+            min_hop_mps: 0.3,
+            max_bounces: 20,
+        }
+    }
 }
 
 fn add(a: V3, b: V3, s: f64) -> V3 {
@@ -171,7 +210,8 @@ pub fn fly(
 
 /// A ball launched along the ground (no upward velocity): it rolls. Integrated
 /// on the plane `z = ground_z` under the horizontal part of the aerodynamic
-/// force (drag, and the Magnus force of the spin's vertical component) and
+/// force ([`rolling_force`]: drag, and the Magnus force of a rolling ball's
+/// spin, its rolling plus its sidespin, as the G1 world applies it) and
 /// rolling resistance `c_rr m g` against the motion, until it reaches the target
 /// plane, stops (below 0.05 m/s) or the time limit.
 pub fn roll(
@@ -189,7 +229,8 @@ pub fn roll(
     let mut step = 0usize;
     let mut reached = false;
     loop {
-        let f = aero.force(ball.radius, s.v, s.w);
+        s.w = rolling_spin(ball, s.v, s.w[2]);
+        let f = rolling_force(ball, aero, s.v, s.w[2]);
         let speed = s.v[0].hypot(s.v[1]);
         let rr = ball.rolling_resistance * ball.mass * settings.gravity;
         let mut a = [f[0] / ball.mass, f[1] / ball.mass, 0.0];
@@ -226,6 +267,25 @@ pub fn roll(
     finish(samples, &start, s, t, reached)
 }
 
+/// The spin of a ball rolling with velocity `v` on the ground and sidespin
+/// `w_z`: no slip at the contact point (`v + ω × (−r ẑ) = 0`, so
+/// `ω_x = −v_y / r`, `ω_y = v_x / r`) and `w_z` about the vertical.
+pub fn rolling_spin(ball: &BallParams, v: V3, w_z: f64) -> V3 {
+    [-v[1] / ball.radius, v[0] / ball.radius, w_z]
+}
+
+/// The horizontal aerodynamic force on a ball rolling with velocity `v` and
+/// sidespin `w_z` ([`rolling_spin`]): [`AeroParams::force`] of that spin, as
+/// the G1 world applies it to its rolling ball, without its vertical part
+/// (the ground takes it). Its spin parameter is ≈ 1 (the rolling), and the
+/// sideways Magnus part is the sidespin's share `ω_z / |ω|` of the lift: a
+/// rolling ball bends less than the same ball in the air.
+pub fn rolling_force(ball: &BallParams, aero: &AeroParams, v: V3, w_z: f64) -> [f64; 2] {
+    let v = [v[0], v[1], 0.0];
+    let f = aero.force(ball.radius, v, rolling_spin(ball, v, w_z));
+    [f[0], f[1]]
+}
+
 /// The flight ending in `end` at time `t`: the last sample and the figures.
 fn finish(
     mut samples: Vec<[f64; 4]>,
@@ -244,7 +304,104 @@ fn finish(
         heading_change_deg,
         lateral_m: end.p[1],
         reached_target: reached,
+        bounces: 0,
     }
+}
+
+/// The ball `s` landing on `ground` (moving down, its lowest point on the
+/// ground) as it leaves it: the normal velocity reversed and scaled by the
+/// restitution, and a friction impulse at the contact point `−r ẑ` against its
+/// sliding velocity `u = v_h + ω × (−r ẑ)`: `μ (1 + e) m |v_z|` at most, and no
+/// more than ends the sliding (`m |u| k / (1 + k)` for `I = k m r²`, after
+/// which the ball rolls off). The spin about the vertical has no lever arm
+/// there and is kept. Cross (2002), Eqs. 1–4, with the slip ending in rolling.
+pub fn bounce(ball: &BallParams, ground: &Ground, s: &BallState) -> BallState {
+    let (m, r, k) = (ball.mass, ball.radius, ball.inertia_factor);
+    let vz = s.v[2].min(0.0);
+    // sliding velocity of the contact point (ω × (0, 0, −r) = (−r ω_y, r ω_x, 0))
+    let u = [s.v[0] - r * s.w[1], s.v[1] + r * s.w[0]];
+    let slip = u[0].hypot(u[1]);
+    let normal_impulse = m * (1.0 + ground.restitution) * -vz;
+    let stop = m * slip * k / (1.0 + k);
+    let jt = (ground.friction * normal_impulse).min(stop);
+    let j = if slip > 1e-12 {
+        [-jt * u[0] / slip, -jt * u[1] / slip]
+    } else {
+        [0.0, 0.0]
+    };
+    let inertia = k * m * r * r;
+    BallState {
+        p: s.p,
+        v: [
+            s.v[0] + j[0] / m,
+            s.v[1] + j[1] / m,
+            -ground.restitution * vz,
+        ],
+        // (0, 0, −r) × (j_x, j_y, 0) = (r j_y, −r j_x, 0)
+        w: [
+            s.w[0] + r * j[1] / inertia,
+            s.w[1] - r * j[0] / inertia,
+            s.w[2],
+        ],
+    }
+}
+
+/// The ball's whole path from `start` over the pitch to the target plane:
+/// it flies ([`fly`]) while it goes up, bounces ([`bounce`]) where it lands,
+/// and rolls ([`roll`]) once a bounce leaves the ground slower than
+/// `ground.min_hop_mps` (or launched along the ground, at once). The figures
+/// are the whole path's: bow from its chord, heading change from the launch
+/// velocity to the velocity at its end.
+pub fn path(
+    ball: &BallParams,
+    aero: &AeroParams,
+    settings: &FlightSettings,
+    ground: &Ground,
+    start: BallState,
+) -> Flight {
+    let mut samples: Vec<[f64; 4]> = Vec::new();
+    let mut s = start;
+    let mut t = 0.0;
+    let mut bounces = 0;
+    // each leg starts where the one before ended: its first sample is a repeat
+    let append = |leg: &Flight, t0: f64, samples: &mut Vec<[f64; 4]>| {
+        let skip = usize::from(!samples.is_empty());
+        samples.extend(
+            leg.samples
+                .iter()
+                .skip(skip)
+                .map(|p| [t0 + p[0], p[1], p[2], p[3]]),
+        );
+    };
+    let reached = loop {
+        let remaining = FlightSettings {
+            max_time: settings.max_time - t,
+            ..*settings
+        };
+        if s.v[2] > ground.min_hop_mps && bounces <= ground.max_bounces {
+            let leg = fly(ball, aero, &remaining, s);
+            append(&leg, t, &mut samples);
+            t += leg.flight_time_s;
+            s = leg.end;
+            let landed = (s.p[2] - settings.ground_z).abs() < 1e-9 && s.v[2] < 0.0;
+            if leg.reached_target || !landed || t >= settings.max_time {
+                break leg.reached_target;
+            }
+            s = bounce(ball, ground, &s);
+            bounces += 1;
+        } else {
+            let leg = roll(ball, aero, &remaining, s);
+            append(&leg, t, &mut samples);
+            t += leg.flight_time_s;
+            s = leg.end;
+            break leg.reached_target;
+        }
+    };
+    // the last leg's samples end on the end point, which `finish` adds again
+    samples.pop();
+    let mut f = finish(samples, &start, s, t, reached);
+    f.bounces = bounces;
+    f
 }
 
 /// The top-view figures of a path of `[t, x, y, z]` samples: the bow (largest
@@ -307,6 +464,157 @@ mod tests {
         assert!(f.samples.iter().all(|p| (p[3] - 0.11).abs() < 1e-12));
         assert!(!f.reached_target);
         assert!(f.bow_m < 1e-9);
+    }
+
+    #[test]
+    fn a_bounce_hand_computed() {
+        let ball = BallParams::default();
+        let ground = Ground::default();
+        let r = ball.radius;
+        // v = (5, 0, −3), no spin; e 0.6, μ 0.5, k 2/3: the normal impulse is
+        // m (1 + 0.6) 3 = 4.8 m, friction allows 2.4 m, sliding stops at
+        // m · 5 · (2/3) / (5/3) = 2 m: the ball leaves rolling with v_x 3,
+        // v_z 1.8 and ω_y = 2 / (k r) = 3 / r.
+        let s = BallState {
+            p: [0.0, 0.0, r],
+            v: [5.0, 0.0, -3.0],
+            w: [0.0, 0.0, 10.0],
+        };
+        let b = bounce(&ball, &ground, &s);
+        assert!((b.v[0] - 3.0).abs() < 1e-12 && b.v[1].abs() < 1e-12);
+        assert!((b.v[2] - 1.8).abs() < 1e-12);
+        assert!((b.w[1] - 3.0 / r).abs() < 1e-9 && b.w[0].abs() < 1e-12);
+        assert_eq!(b.w[2], 10.0, "the sidespin has no lever arm on the ground");
+        assert!((b.v[0] - r * b.w[1]).abs() < 1e-9, "it rolls off");
+        // A flatter landing, v_z −1: friction (0.5 · 1.6 m = 0.8 m) ends first:
+        // v_x 4.2, ω_y = 0.8 / (k r) = 1.2 / r, still sliding.
+        let s = BallState {
+            v: [5.0, 0.0, -1.0],
+            w: [0.0; 3],
+            ..s
+        };
+        let b = bounce(&ball, &ground, &s);
+        assert!((b.v[0] - 4.2).abs() < 1e-12, "{:?}", b.v);
+        assert!((b.w[1] - 1.2 / r).abs() < 1e-9);
+        // Sideways: v_y −2 with topspin already rolling along x: only y slides.
+        let s = BallState {
+            v: [3.0, -2.0, -3.0],
+            w: [0.0, 3.0 / r, 0.0],
+            ..s
+        };
+        let b = bounce(&ball, &ground, &s);
+        assert!((b.v[0] - 3.0).abs() < 1e-12);
+        // sliding stops: 2 · 2/5 m = 0.8 m of impulse along +y
+        assert!((b.v[1] + 1.2).abs() < 1e-12, "{:?}", b.v);
+        assert!((b.v[1] + r * b.w[0]).abs() < 1e-9, "rolls along y as well");
+    }
+
+    #[test]
+    fn a_path_over_the_pitch_hand_computed() {
+        // No air: from v = (5, 0, 3) the ball hops with v_z 3, 1.8, 1.08,
+        // 0.648, 0.3888 (each bounce × 0.6), then rolls (0.233 < 0.3 m/s). The
+        // first bounce leaves it rolling at 3 m/s, so the later ones keep v_x:
+        // hops 5 · 2 · 3 / g + 3 · 2 (1.8 + 1.08 + 0.648 + 0.3888) / g
+        // = 5.4537 m, then the roll's 3² / (2 · 0.03 · g) = 15.2905 m.
+        let ball = BallParams::default();
+        let aero = constant(0.0, 0.0);
+        let settings = FlightSettings {
+            target_x: 100.0,
+            ground_z: ball.radius,
+            dt: 1e-4,
+            max_time: 60.0,
+            ..FlightSettings::default()
+        };
+        let start = BallState {
+            p: [0.0, 0.0, ball.radius],
+            v: [5.0, 0.0, 3.0],
+            w: [0.0; 3],
+        };
+        let f = path(&ball, &aero, &settings, &Ground::default(), start);
+        assert_eq!(f.bounces, 5);
+        assert!(!f.reached_target);
+        let x = 5.4537 + 15.2905;
+        assert!((f.end.p[0] - x).abs() < 0.02, "{} vs {x}", f.end.p[0]);
+        // time goes on, samples are in order and end at the end point
+        assert!(f.samples.windows(2).all(|w| w[1][0] > w[0][0]));
+        assert_eq!(f.samples.last().unwrap()[1], f.end.p[0]);
+        // to a plane 3 m ahead: inside the first hop, one flight, no bounce
+        let near = path(
+            &ball,
+            &aero,
+            &FlightSettings {
+                target_x: 3.0,
+                ..settings
+            },
+            &Ground::default(),
+            start,
+        );
+        assert!(near.reached_target && near.bounces == 0);
+        let direct = fly(
+            &ball,
+            &aero,
+            &FlightSettings {
+                target_x: 3.0,
+                ..settings
+            },
+            start,
+        );
+        assert_eq!(near, direct, "a path that ends in flight is that flight");
+    }
+
+    #[test]
+    fn a_rolling_balls_force_hand_computed() {
+        // v = (7, 0), sidespin 6 rad/s, r 0.11: rolling spin 7 / 0.11 = 63.64
+        // about y, |ω| = 63.92, S = 0.11 · 63.92 / 7 = 1.0044, C_L =
+        // 0.385 · S^¼ = 0.38542; ½ρA = 0.022808; drag at Re 1.03e5 (C_D 0.47):
+        // −0.022808 · 0.47 · 49 = −0.52527 N; sideways ½ρA C_L |v| ω_z v / |ω|
+        // = 0.022808 · 0.38542 · 7 · 42 / 63.92 = 0.040432 N.
+        let ball = BallParams::default();
+        let aero = AeroParams::default();
+        let w = rolling_spin(&ball, [7.0, 0.0, 0.0], 6.0);
+        assert!((w[1] - 63.636_36).abs() < 1e-4 && w[0] == 0.0 && w[2] == 6.0);
+        let f = rolling_force(&ball, &aero, [7.0, 0.0, 0.0], 6.0);
+        assert!((f[0] + 0.525_27).abs() < 2e-4, "{f:?}");
+        assert!((f[1] - 0.040_432).abs() < 2e-5, "{f:?}");
+        // in the air the same sidespin alone: C_L(0.0943) = 0.2137, sideways
+        // 0.022808 · 0.2137 · 7 · 42 / 6 = 0.2386 N, six times as much
+        let air = aero.force(ball.radius, [7.0, 0.0, 0.0], [0.0, 0.0, 6.0]);
+        assert!((air[1] - 0.2386).abs() < 1e-3, "{air:?}");
+    }
+
+    #[test]
+    fn a_rolling_ball_curves_by_its_sidespin_alone() {
+        // Whatever horizontal spin it was launched with, it rolls.
+        let ball = BallParams::default();
+        let aero = AeroParams::default();
+        let settings = FlightSettings {
+            target_x: 15.0,
+            max_time: PATH_MAX_TIME_S,
+            ..FlightSettings::default()
+        };
+        let side = roll(
+            &ball,
+            &aero,
+            &settings,
+            launch(7.0, 0.0, 0.11, [0.0, 0.0, 6.0]),
+        );
+        let topspin = roll(
+            &ball,
+            &aero,
+            &settings,
+            launch(7.0, 0.0, 0.11, [0.0, 30.0, 6.0]),
+        );
+        assert_eq!(side.samples, topspin.samples);
+        assert!(side.heading_change_deg > 0.5, "{}", side.heading_change_deg);
+        let clockwise = roll(
+            &ball,
+            &aero,
+            &settings,
+            launch(7.0, 0.0, 0.11, [0.0, 0.0, -6.0]),
+        );
+        assert!((clockwise.heading_change_deg + side.heading_change_deg).abs() < 1e-9);
+        let straight = roll(&ball, &aero, &settings, launch(7.0, 0.0, 0.11, [0.0; 3]));
+        assert!(straight.heading_change_deg.abs() < 1e-9 && straight.bow_m < 1e-9);
     }
 
     #[test]

@@ -99,6 +99,11 @@ pub struct ImitationWeights {
     /// ground or stands in the reference ([`STANCE_HEIGHT_M`]): a planted foot
     /// neither slides nor hops (0: off, as the priors before).
     pub stance_slip: f32,
+    /// Penalty per rad/s of sidespin (`Response::spin`, the spin about the
+    /// vertical, which curves the ball) at the first right-foot contact, on
+    /// top of `kick`'s penalty on |ω|: the paper's straight prior has none
+    /// (0: off, as the priors before).
+    pub sidespin: f32,
 }
 
 impl Default for ImitationWeights {
@@ -118,6 +123,7 @@ impl Default for ImitationWeights {
             late_start_frames: 20,
             speed_limit: 1.0,
             stance_slip: 0.0,
+            sidespin: 0.0,
         }
     }
 }
@@ -145,6 +151,7 @@ impl KickObjective {
             KickObjective::Straight => {
                 w.kick.0 * (y.v_ball as f32).min(w.kick.1) / w.kick.1 * y.alignment as f32
                     - w.kick.2 * y.spin_total as f32
+                    - w.sidespin * y.spin as f32
             }
             KickObjective::Response { eta, fixed, scale } => scale * fixed.reward(eta, y) as f32,
         }
@@ -610,6 +617,19 @@ mod tests {
         assert_eq!(t.stance[task.window.0], [true, true]);
         assert_eq!(t.stance[task.strike_frame], [true, false]);
         assert!(t.stance[task.window.0..=task.window.1].iter().all(|s| s[0]));
+    }
+
+    #[test]
+    fn the_straight_kick_term_hand_computed() {
+        // ball 3 m/s (half the 6 m/s cap), alignment 0.8, |ω| 10, sidespin 4:
+        // 10 · 0.5 · 0.8 − 0.1 · 10 = 3.0; with a sidespin penalty of 0.5 per
+        // rad/s: 3.0 − 0.5 · 4 = 1.0
+        let mut y = Response::new(0.05, 1.0, 4.0, 3.0, 0.8, true);
+        y.spin_total = 10.0;
+        let mut w = ImitationWeights::default();
+        assert!((KickObjective::Straight.reward(&w, &y) - 3.0).abs() < 1e-5);
+        w.sidespin = 0.5;
+        assert!((KickObjective::Straight.reward(&w, &y) - 1.0).abs() < 1e-5);
     }
 
     #[test]

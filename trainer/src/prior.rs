@@ -621,6 +621,10 @@ pub fn summary(episodes: &[Episode]) -> String {
     } else {
         bows.iter().sum::<f64>() / bows.len() as f64
     };
+    let headings: Vec<f64> = episodes
+        .iter()
+        .filter_map(|e| e.flight.as_ref().map(|f| f.heading_change_deg))
+        .collect();
     // Where the right sole struck, and how far that is from the instep (a
     // straight kick's place) and the medial forefoot (an inside curl's).
     let points: Vec<nalgebra::Vector3<f64>> = episodes
@@ -649,7 +653,7 @@ pub fn summary(episodes: &[Episode]) -> String {
         "{} episodes: right foot first {:.1} % (ball > 3 m/s: {:.1} %), left foot first {:.1} %, ball untouched {:.1} %, falls {:.1} %\n\
          prior criterion (right foot first, ball > 3 m/s, no fall in the window): {:.1} %\n\
          right-foot kicks: ball speed {:.2} m/s, sidespin {:.2} rad/s (|ω| {:.2}), patch error {:.3} m, tangential foot speed {:.2} m/s, alignment {:.3}\n\
-         flight: mean bow {:.3} m over {} kicks",
+         path to 20 m (flight, bounces, roll): mean bow {:.3} m, median bow {:.3} m, median heading change {:+.1}° over {} kicks",
         episodes.len(),
         100.0 * right.len() as f64 / n,
         100.0 * fast as f64 / n,
@@ -664,6 +668,8 @@ pub fn summary(episodes: &[Episode]) -> String {
         mean(&|r| r.v_tan),
         mean(&|r| r.alignment),
         mean_bow,
+        crate::comparison::median(&bows),
+        crate::comparison::median(&headings),
         bows.len()
     ) + &foot
 }

@@ -371,6 +371,53 @@ fn flight_json_has_the_documented_keys_and_curves_left_for_positive_z_spin() {
 }
 
 #[test]
+fn flight_over_the_pitch_bounces_and_rolls_on_past_the_landing() {
+    // A low kick that lands after about 2.5 m: alone it stops there; over the
+    // pitch it bounces, rolls on to the 20 m plane and bends further.
+    let args = [
+        "flight",
+        "--speed",
+        "8",
+        "--elevation-deg",
+        "12",
+        "--spin",
+        "0,0,-6",
+        "--distance",
+        "20",
+        "--json",
+    ];
+    let alone: serde_json::Value = serde_json::from_slice(&bk_train(&args).stdout).unwrap();
+    let out = bk_train(&[&args[..], &["--over-the-pitch"]].concat());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let pitch: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(alone["reached_target"], false);
+    assert_eq!(alone["bounces"], 0);
+    assert_eq!(pitch["reached_target"], true);
+    assert!(
+        pitch["bounces"].as_u64().unwrap() >= 1,
+        "{}",
+        pitch["bounces"]
+    );
+    let (h0, h1) = (
+        alone["heading_change_deg"].as_f64().unwrap(),
+        pitch["heading_change_deg"].as_f64().unwrap(),
+    );
+    // clockwise spin (−z) turns it right, and the longer path turns it more
+    assert!(h0 < 0.0 && h1 < 3.0 * h0, "{h0} then {h1}");
+    let text =
+        String::from_utf8_lossy(&bk_train(&[&args[..9], &["--over-the-pitch"]].concat()).stdout)
+            .to_string();
+    assert!(
+        text.starts_with("reached the target plane") && text.contains("bounces"),
+        "{text}"
+    );
+}
+
+#[test]
 fn calibrate_fits_and_reports_bad_rows() {
     let dir = std::env::temp_dir().join(format!("bk-train-calibrate-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

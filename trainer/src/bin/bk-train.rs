@@ -152,6 +152,11 @@ enum Command {
         /// Fix the lift coefficient instead of the C_L(S) model.
         #[arg(long)]
         cl: Option<f64>,
+        /// Follow the ball over the pitch after it lands, as the evaluations do: it
+        /// bounces on the G1 world's ground (restitution 0.6, friction 0.5) and rolls
+        /// on to the target plane, instead of stopping where it first lands.
+        #[arg(long)]
+        over_the_pitch: bool,
         /// Print JSON (with the [t, x, y, z] samples) instead of a summary.
         #[arg(long)]
         json: bool,
@@ -456,13 +461,13 @@ fn flight(
     elevation_deg: f64,
     spin: &str,
     distance: f64,
-    cd: Option<f64>,
-    cl: Option<f64>,
+    (cd, cl): (Option<f64>, Option<f64>),
+    over_the_pitch: bool,
     json: bool,
 ) -> Result<()> {
     use bk_trainer::aero::{AeroParams, DragModel, LiftModel};
     use bk_trainer::ball::BallParams;
-    use bk_trainer::flight::{FlightSettings, fly, launch};
+    use bk_trainer::flight::{FlightSettings, Ground, PATH_MAX_TIME_S, fly, launch, path};
     let parts: Vec<&str> = spin.split(',').map(str::trim).collect();
     anyhow::ensure!(
         parts.len() == 3,
@@ -507,10 +512,20 @@ fn flight(
     let settings = FlightSettings {
         target_x: distance,
         ground_z: ball.radius,
+        // a ball rolling to a far plane takes longer than it flies
+        max_time: if over_the_pitch {
+            PATH_MAX_TIME_S
+        } else {
+            FlightSettings::default().max_time
+        },
         ..FlightSettings::default()
     };
     let start = launch(speed, elevation_deg.to_radians(), ball.radius, w);
-    let f = fly(&ball, &aero, &settings, start);
+    let f = if over_the_pitch {
+        path(&ball, &aero, &settings, &Ground::default(), start)
+    } else {
+        fly(&ball, &aero, &settings, start)
+    };
     let spin_mag = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
     let cd0 = aero.drag_coefficient(aero.reynolds(speed, ball.radius));
     let cl0 = aero.lift_coefficient(ball.radius * spin_mag / speed);
@@ -529,19 +544,25 @@ fn flight(
             "lateral_m": f.lateral_m,
             "flight_time_s": f.flight_time_s,
             "reached_target": f.reached_target,
+            "bounces": f.bounces,
             "samples": f.samples,
         });
         println!("{v:#}");
     } else {
         println!(
-            "{} after {:.3} s at x = {:.3} m: bow {:.4} m, heading change {:+.2} deg, lateral {:+.4} m (C_D {:.3}, C_L {:.3} at launch)",
-            if f.reached_target {
-                "reached the target plane"
-            } else {
-                "landed"
+            "{} after {:.3} s at x = {:.3} m{}: bow {:.4} m, heading change {:+.2} deg, lateral {:+.4} m (C_D {:.3}, C_L {:.3} at launch)",
+            match (f.reached_target, over_the_pitch) {
+                (true, _) => "reached the target plane",
+                (false, false) => "landed",
+                (false, true) => "stopped",
             },
             f.flight_time_s,
             f.end.p[0],
+            if over_the_pitch {
+                format!(", {} bounces", f.bounces)
+            } else {
+                String::new()
+            },
             f.bow_m,
             f.heading_change_deg,
             f.lateral_m,
@@ -1644,8 +1665,17 @@ fn main() -> Result<()> {
             distance,
             cd,
             cl,
+            over_the_pitch,
             json,
-        } => flight(speed, elevation_deg, &spin, distance, cd, cl, json)?,
+        } => flight(
+            speed,
+            elevation_deg,
+            &spin,
+            distance,
+            (cd, cl),
+            over_the_pitch,
+            json,
+        )?,
         Command::Score {
             responses,
             against,

@@ -625,9 +625,11 @@ impl KickEnv {
 
 /// The flight of a ball launched at height `z` with `velocity` and `spin`
 /// (world frame), integrated alone ([`crate::flight`]) in a frame whose +x is
-/// `kick_direction`, to the target plane `distance` m ahead or to the ground:
-/// kicked along the ground (the reference kicks are ground passes) it rolls,
-/// kicked upwards it flies.
+/// `kick_direction`, over the pitch to the target plane `distance` m ahead
+/// ([`crate::flight::path`]): kicked upwards it flies, bounces on the world's
+/// ball–ground contact (`BallSetup::ground_restitution`, `ground_friction`) and
+/// rolls; kicked along the ground (the reference kicks are ground passes) it
+/// rolls from the start.
 pub fn flight_of(
     ball: &BallSetup,
     kick_direction: &Vector3<f64>,
@@ -636,7 +638,7 @@ pub fn flight_of(
     spin: &Vector3<f64>,
     distance: f64,
 ) -> crate::flight::Flight {
-    use crate::flight::{BallState, FlightSettings, fly};
+    use crate::flight::{BallState, FlightSettings, Ground, path};
     let d = kick_direction;
     let yaw = UnitQuaternion::from_euler_angles(0.0, 0.0, -d.y.atan2(d.x));
     let start = BallState {
@@ -647,13 +649,15 @@ pub fn flight_of(
     let settings = FlightSettings {
         target_x: distance,
         ground_z: ball.ball.radius,
+        max_time: crate::flight::PATH_MAX_TIME_S,
         ..FlightSettings::default()
     };
-    if start.v[2] > 0.2 {
-        fly(&ball.ball, &ball.aero, &settings, start)
-    } else {
-        crate::flight::roll(&ball.ball, &ball.aero, &settings, start)
-    }
+    let ground = Ground {
+        restitution: f64::from(ball.ground_restitution),
+        friction: f64::from(ball.ground_friction),
+        ..Ground::default()
+    };
+    path(&ball.ball, &ball.aero, &settings, &ground, start)
 }
 
 /// Steps every environment with its action in parallel (rayon); the results

@@ -291,6 +291,60 @@ mod tests {
     }
 
     #[test]
+    fn the_worlds_rolling_ball_follows_the_trainers_roll() {
+        // One ball on the ground, two integrators: rapier's G1 world (contact,
+        // friction, the aerodynamics applied at the centre each step) and
+        // `flight::roll` from the same start, 2 s of rolling with sidespin.
+        let model = Model::builtin_g1();
+        let cfg = WorldConfig {
+            gains: G1World::standing_gains(),
+            ..WorldConfig::default()
+        };
+        let mut w = G1World::new(&model, &cfg, &G1World::default_pose());
+        let setup = BallSetup::default();
+        let r = setup.ball.radius;
+        w.place_ball(setup, [3.0, 0.0, r as f32]);
+        let h = w.ball.as_ref().unwrap().handle;
+        let (v0, wz) = (7.0f64, 6.0f64);
+        w.world.bodies[h].set_linvel(Vec3::new(v0 as f32, 0.0, 0.0), true);
+        w.world.bodies[h].set_angvel(Vec3::new(0.0, (v0 / r) as f32, wz as f32), true);
+        let steps = 400;
+        for _ in 0..steps {
+            w.step();
+        }
+        let t = steps as f64 * w.world.integration_parameters.dt as f64;
+        let p = w.world.bodies[h].translation();
+        let settings = crate::flight::FlightSettings {
+            target_x: 1e3,
+            max_time: t,
+            ground_z: r,
+            ..Default::default()
+        };
+        let f = crate::flight::roll(
+            &setup.ball,
+            &setup.aero,
+            &settings,
+            crate::flight::launch(v0, 0.0, r, [0.0, v0 / r, wz]),
+        );
+        let (dx, dy) = (p.x as f64 - 3.0, p.y as f64);
+        // Measured: the world 11.98 m on and 0.120 m to the left at 5.19 m/s,
+        // the roll 11.52 m, 0.140 m at 4.73 m/s. rapier's ball half-slips on
+        // its soft one-iteration contact (ω_y r 5.9 m/s over v 5.2 m/s after
+        // 2 s) instead of rolling, and slows less; both bend the same way by
+        // about as much.
+        assert!(
+            (dx - f.end.p[0]).abs() < 0.05 * f.end.p[0],
+            "x {dx} vs {}",
+            f.end.p[0]
+        );
+        assert!(
+            dy > 0.0 && (dy - f.end.p[1]).abs() < 0.25 * f.end.p[1],
+            "y {dy} vs {}",
+            f.end.p[1]
+        );
+    }
+
+    #[test]
     fn an_impact_records_where_on_the_sole_it_struck() {
         // A ball dropped onto the right forefoot, above the point (0.08, 0.02)
         // of the sole box's top face (z = -0.015 + 0.015 = 0 in the ankle
