@@ -98,12 +98,14 @@ pub struct Ground {
     pub max_bounces: usize,
 }
 
-impl Default for Ground {
-    /// The G1 world's ball–ground contact (`sim::kick::BallSetup`: e 0.6, μ 0.5).
-    fn default() -> Self {
+impl Ground {
+    /// A ground of this restitution and friction, with the hop and bounce
+    /// limits above (0.3 m/s, 20 bounces). The G1 world's is
+    /// [`crate::sim::BallSetup::ground`].
+    pub const fn on(restitution: f64, friction: f64) -> Ground {
         Ground {
-            restitution: 0.6,
-            friction: 0.5,
+            restitution,
+            friction,
             min_hop_mps: 0.3,
             max_bounces: 20,
         }
@@ -469,7 +471,7 @@ mod tests {
     #[test]
     fn a_bounce_hand_computed() {
         let ball = BallParams::default();
-        let ground = Ground::default();
+        let ground = Ground::on(0.6, 0.5);
         let r = ball.radius;
         // v = (5, 0, −3), no spin; e 0.6, μ 0.5, k 2/3: the normal impulse is
         // m (1 + 0.6) 3 = 4.8 m, friction allows 2.4 m, sliding stops at
@@ -530,7 +532,7 @@ mod tests {
             v: [5.0, 0.0, 3.0],
             w: [0.0; 3],
         };
-        let f = path(&ball, &aero, &settings, &Ground::default(), start);
+        let f = path(&ball, &aero, &settings, &Ground::on(0.6, 0.5), start);
         assert_eq!(f.bounces, 5);
         assert!(!f.reached_target);
         let x = 5.4537 + 15.2905;
@@ -546,7 +548,7 @@ mod tests {
                 target_x: 3.0,
                 ..settings
             },
-            &Ground::default(),
+            &Ground::on(0.6, 0.5),
             start,
         );
         assert!(near.reached_target && near.bounces == 0);

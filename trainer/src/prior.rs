@@ -571,13 +571,16 @@ pub fn evaluate_policy_varied(
                 context: *c,
                 response: env.response(),
                 end,
-                flight: env.flight(20.0),
+                flight: env.flight(TARGET_DISTANCE_M),
                 steps: env.steps,
                 foot_point: env.first_impact().map(|i| i.foot_point),
             }
         })
         .collect())
 }
+
+/// The target plane of an evaluated episode's ball path, m ahead of the ball.
+pub const TARGET_DISTANCE_M: f64 = 20.0;
 
 /// A summary of evaluated episodes, as `bk-train play` prints it.
 pub fn summary(episodes: &[Episode]) -> String {
@@ -653,7 +656,7 @@ pub fn summary(episodes: &[Episode]) -> String {
         "{} episodes: right foot first {:.1} % (ball > 3 m/s: {:.1} %), left foot first {:.1} %, ball untouched {:.1} %, falls {:.1} %\n\
          prior criterion (right foot first, ball > 3 m/s, no fall in the window): {:.1} %\n\
          right-foot kicks: ball speed {:.2} m/s, sidespin {:.2} rad/s (|ω| {:.2}), patch error {:.3} m, tangential foot speed {:.2} m/s, alignment {:.3}\n\
-         path to 20 m (flight, bounces, roll): mean bow {:.3} m, median bow {:.3} m, median heading change {:+.1}° over {} kicks",
+         path to {:.0} m (flight, bounces, roll): mean bow {:.3} m, median bow {:.3} m, median heading change {:+.1}° over {} kicks",
         episodes.len(),
         100.0 * right.len() as f64 / n,
         100.0 * fast as f64 / n,
@@ -667,6 +670,7 @@ pub fn summary(episodes: &[Episode]) -> String {
         mean(&|r| r.e_patch),
         mean(&|r| r.v_tan),
         mean(&|r| r.alignment),
+        TARGET_DISTANCE_M,
         mean_bow,
         crate::comparison::median(&bows),
         crate::comparison::median(&headings),

@@ -467,7 +467,8 @@ fn flight(
 ) -> Result<()> {
     use bk_trainer::aero::{AeroParams, DragModel, LiftModel};
     use bk_trainer::ball::BallParams;
-    use bk_trainer::flight::{FlightSettings, Ground, PATH_MAX_TIME_S, fly, launch, path};
+    use bk_trainer::flight::{FlightSettings, PATH_MAX_TIME_S, fly, launch, path};
+    use bk_trainer::sim::BallSetup;
     let parts: Vec<&str> = spin.split(',').map(str::trim).collect();
     anyhow::ensure!(
         parts.len() == 3,
@@ -522,7 +523,13 @@ fn flight(
     };
     let start = launch(speed, elevation_deg.to_radians(), ball.radius, w);
     let f = if over_the_pitch {
-        path(&ball, &aero, &settings, &Ground::default(), start)
+        path(
+            &ball,
+            &aero,
+            &settings,
+            &BallSetup::default().ground(),
+            start,
+        )
     } else {
         fly(&ball, &aero, &settings, start)
     };

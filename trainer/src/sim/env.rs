@@ -638,7 +638,7 @@ pub fn flight_of(
     spin: &Vector3<f64>,
     distance: f64,
 ) -> crate::flight::Flight {
-    use crate::flight::{BallState, FlightSettings, Ground, path};
+    use crate::flight::{BallState, FlightSettings, path};
     let d = kick_direction;
     let yaw = UnitQuaternion::from_euler_angles(0.0, 0.0, -d.y.atan2(d.x));
     let start = BallState {
@@ -652,12 +652,7 @@ pub fn flight_of(
         max_time: crate::flight::PATH_MAX_TIME_S,
         ..FlightSettings::default()
     };
-    let ground = Ground {
-        restitution: f64::from(ball.ground_restitution),
-        friction: f64::from(ball.ground_friction),
-        ..Ground::default()
-    };
-    path(&ball.ball, &ball.aero, &settings, &ground, start)
+    path(&ball.ball, &ball.aero, &settings, &ball.ground(), start)
 }
 
 /// Steps every environment with its action in parallel (rayon); the results

@@ -51,6 +51,17 @@ impl Default for BallSetup {
     }
 }
 
+impl BallSetup {
+    /// Its ball–ground contact as the flight model's ground
+    /// ([`crate::flight::path`] bounces the ball on it).
+    pub fn ground(&self) -> crate::flight::Ground {
+        crate::flight::Ground::on(
+            f64::from(self.ground_restitution),
+            f64::from(self.ground_friction),
+        )
+    }
+}
+
 /// One foot–ball impact as resolved.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Impact {
