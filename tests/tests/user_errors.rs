@@ -87,6 +87,21 @@ fn user_errors_end_with_one_clear_message_and_no_backtrace() {
         ("bk-train", vec!["play", "--policy", gone], gone),
         ("bk-train", vec!["play", "--policy", t], "notes.txt"),
         ("bk-train", vec!["report", gone], gone),
+        (
+            "bk-train",
+            vec!["adapt", "--eta0", "4,3,4,0.06,8"],
+            "expected six numbers",
+        ),
+        (
+            "bk-train",
+            vec!["adapt", "--eta0", "4,3,4,0.06,8,-15"],
+            "positive",
+        ),
+        (
+            "bk-train",
+            vec!["adapt", "--eta0", "4,3,x,0.06,8,15"],
+            "\"x\"",
+        ),
         ("bk-train", vec!["no-such-command"], "no-such-command"),
     ] {
         fails_cleanly(program, &args, expect);

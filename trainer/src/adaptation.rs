@@ -163,7 +163,8 @@ pub struct AdaptConfig {
     pub context_range: f64,
     /// `λ`: the response objective's weight against the fixed per-step terms.
     pub response_scale: f32,
-    /// The starting objective `η_0`.
+    /// The starting objective `η_0` ([`final_objective`] unless set): RISE
+    /// and the curriculum start from it, direct-final PPO trains on it.
     pub eta0: Eta,
     /// RISE's settings (selection and feedback follow the method).
     pub rise: RiseConfig,
@@ -499,7 +500,7 @@ fn initial_state(
             &responses,
             mix(cfg.seed, 0, 0x1EA4),
         ))),
-        Method::DirectFinal => Teacher::Direct(final_objective()),
+        Method::DirectFinal => Teacher::Direct(cfg.eta0),
         Method::DirectEval => Teacher::Direct(score_objective()),
     };
     Ok(AdaptState {
@@ -787,6 +788,23 @@ mod tests {
     }
 
     #[test]
+    fn direct_final_trains_on_the_configured_eta0() {
+        // A fine-tune of an adapted policy at the objective it was accepted at.
+        let base = std::env::temp_dir().join(format!("bk-adapt-eta0-{}", std::process::id()));
+        let prior = tiny_prior(&base.join("prior"));
+        let eta = Eta::from_array([4.0, 3.0, 4.0, 0.06, 8.0, 15.0]);
+        let cfg = AdaptConfig {
+            eta0: eta,
+            ..tiny(Method::DirectFinal)
+        };
+        let s = run(&base.join("run"), &cfg, &prior, false, |_| {}, || false).unwrap();
+        assert_eq!(s.teacher, Teacher::Direct(eta));
+        assert!(s.rounds.iter().all(|r| r.eta == eta));
+        assert_ne!(eta, final_objective());
+        std::fs::remove_dir_all(&base).ok();
+    }
+
+    #[test]
     fn every_method_runs_its_rounds_and_a_resumed_run_has_the_same_bytes() {
         let base = std::env::temp_dir().join(format!("bk-adapt-{}", std::process::id()));
         let prior = tiny_prior(&base.join("prior"));
@@ -802,6 +820,12 @@ mod tests {
             match (m, &s.teacher) {
                 (Method::DirectFinal | Method::DirectEval, Teacher::Direct(e)) => {
                     assert!(s.rounds.iter().all(|r| r.eta == *e && r.accepted));
+                    let want = if m == Method::DirectFinal {
+                        final_objective()
+                    } else {
+                        score_objective()
+                    };
+                    assert_eq!(*e, want, "{m:?}");
                 }
                 (Method::LpCurriculum, Teacher::Lp(t)) => {
                     assert_eq!(t.picks.len(), 3);

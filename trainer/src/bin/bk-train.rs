@@ -48,6 +48,35 @@ struct RunArgs {
     /// `weights` object of the prior run's config.json); give the prior's.
     #[arg(long)]
     weights: Option<PathBuf>,
+    /// The starting objective η_0 as `w_tan,w_spin,w_speed,σ_patch,σ_tan,σ_spin`
+    /// (RISE and the curriculum start there; direct-final trains on it):
+    /// default the task's own, `1,1,1,0.02,3,15`. To fine-tune an adapted
+    /// policy at the objective it was accepted at, give that round's η
+    /// (`incumbent_eta` in its state.json) with `--method direct`.
+    #[arg(long, value_parser = parse_eta)]
+    eta0: Option<bk_trainer::rise::objective::Eta>,
+}
+
+/// Parses `--eta0`: six positive numbers, comma-separated.
+fn parse_eta(s: &str) -> std::result::Result<bk_trainer::rise::objective::Eta, String> {
+    let v = s
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("{x:?} is not a number"))
+        })
+        .collect::<std::result::Result<Vec<f64>, String>>()?;
+    let a: [f64; 6] = v.as_slice().try_into().map_err(|_| {
+        format!(
+            "expected six numbers w_tan,w_spin,w_speed,sigma_patch,sigma_tan,sigma_spin, got {}",
+            v.len()
+        )
+    })?;
+    if a.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+        return Err("every entry of η must be a positive number".into());
+    }
+    Ok(bk_trainer::rise::objective::Eta::from_array(a))
 }
 
 impl RunArgs {
@@ -67,6 +96,9 @@ impl RunArgs {
                 Some(path) => imitation_weights(path)?,
                 None => Default::default(),
             },
+            eta0: self
+                .eta0
+                .unwrap_or_else(bk_trainer::adaptation::final_objective),
             ..bk_trainer::adaptation::AdaptConfig::cpu(method, seed)
         })
     }

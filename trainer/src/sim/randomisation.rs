@@ -17,6 +17,7 @@
 //! | motor strength | ×0.9–1.1 per joint | unitree_rl_gym / legged_gym `motor_strength` |
 //! | action latency | 0–4 physics steps (0–20 ms, one policy step), uniform | ASAP 0–2 steps; a policy trained on 0 or 20 ms only learnt to rely on the 20 ms and fell without it |
 //! | push | one base-velocity kick ≤ 0.3 m/s (horizontal) at a random step, in half the episodes | ASAP ≤ 1 m/s every 5–10 s |
+//! | push window (off by default) | the policy steps a push falls in, e.g. 10–60: the swing, strike and follow-through | where rapier and MuJoCo part on the kicks (`bk-sim2sim --trace`) |
 //! | ball mass, radius | 0.41–0.45 kg, 0.108–0.111 m | IFAB Law 2 (`../shared/data/kick-calibration`) |
 //! | ball restitution | e₀ ± 0.05 | within the boot–ball COR spread of the calibration data |
 //! | observation noise | uniform: q 0.01 rad, q̇ 0.5 rad/s, ω 0.2 rad/s, g 0.05, ball 1 cm / 0.1 m/s | ASAP's noise model (added before scaling), smaller |
@@ -57,6 +58,12 @@ pub struct Randomisation {
     pub action_delay_steps: Option<(usize, usize)>,
     /// Push: fraction of episodes pushed once, largest horizontal base-velocity change, m/s.
     pub push: Option<(f64, f64)>,
+    /// The policy steps (from the episode's start, inclusive) the push falls
+    /// in; `None`: anywhere in the episode. E.g. `(10, 60)` from rest starts
+    /// spans the swing, the strike (step ~25) and the follow-through, where
+    /// the engines part.
+    #[serde(default)]
+    pub push_steps: Option<(usize, usize)>,
     /// Ball mass, kg.
     pub ball_mass: Option<Range>,
     /// Ball radius, m.
@@ -93,6 +100,7 @@ impl Default for Randomisation {
             motor_strength: Some((0.9, 1.1)),
             action_delay_steps: Some((0, super::env::DECIMATION)),
             push: Some((0.5, 0.3)),
+            push_steps: None,
             ball_mass: Some((0.41, 0.45)),
             ball_radius: Some((0.108, 0.111)),
             ball_restitution_offset: Some(0.05),
@@ -116,6 +124,7 @@ impl Randomisation {
             motor_strength: None,
             action_delay_steps: None,
             push: None,
+            push_steps: None,
             ball_mass: None,
             ball_radius: None,
             ball_restitution_offset: None,
@@ -170,7 +179,16 @@ impl Randomisation {
         };
         let push = match self.push {
             Some((fraction, max)) if u(Some((0.0, 1.0)), 0.0) < fraction => {
-                let step = (u(Some((0.0, steps as f64)), 0.0) as usize).min(steps);
+                let step = match self.push_steps {
+                    // Uniform over the window's steps, inclusive, within the episode.
+                    Some((a, b)) => {
+                        let last = b.min(steps);
+                        let first = a.min(last);
+                        let n = (last - first + 1) as f64;
+                        (first + u(Some((0.0, n)), 0.0) as usize).min(last)
+                    }
+                    None => (u(Some((0.0, steps as f64)), 0.0) as usize).min(steps),
+                };
                 let angle = u(Some((0.0, std::f64::consts::TAU)), 0.0);
                 let speed = u(Some((0.0, max)), 0.0);
                 Some((
@@ -354,6 +372,37 @@ mod tests {
         r.solver_iterations = Some((0, 0));
         let v = r.sample(&mut SplitMix64::new(1), 24, &ball, 100);
         assert_eq!(v.solver_iterations, Some(1));
+    }
+
+    #[test]
+    fn a_push_window_keeps_every_push_inside_it_and_reaches_both_ends() {
+        let ball = BallSetup::default();
+        let mut r = Randomisation::off();
+        r.push = Some((1.0, 0.4));
+        r.push_steps = Some((10, 13));
+        let mut rng = SplitMix64::new(9);
+        let mut seen = [0; 4];
+        for _ in 0..400 {
+            let (step, dv) = r
+                .sample(&mut rng, 24, &ball, 100)
+                .push
+                .expect("every episode");
+            assert!((10..=13).contains(&step), "{step}");
+            assert!(dv[0].hypot(dv[1]) <= 0.4 + 1e-6);
+            seen[step - 10] += 1;
+        }
+        // uniform over the four steps: 100 each on average
+        assert!(seen.iter().all(|n| (70..130).contains(n)), "{seen:?}");
+        // a window past the episode's end is cut to its last step
+        r.push_steps = Some((150, 200));
+        let v = r.sample(&mut SplitMix64::new(2), 24, &ball, 100);
+        assert_eq!(v.push.map(|p| p.0), Some(100));
+        // the window draws no extra number: the draws after the push match
+        r.push_steps = None;
+        let a = r.sample(&mut SplitMix64::new(4), 24, &ball, 100);
+        r.push_steps = Some((0, 100));
+        let b = r.sample(&mut SplitMix64::new(4), 24, &ball, 100);
+        assert_eq!((a.ball, a.noise_seed), (b.ball, b.noise_seed));
     }
 
     #[test]
