@@ -61,3 +61,62 @@ fn the_actuators_match_mujoco_within_the_stated_tolerances() {
         assert!(d.joint_rms[3] < 0.03, "{}: {d:?}", c.scenario.name);
     }
 }
+
+/// MuJoCo keeps a free joint's angular velocity in the body's own frame (its
+/// linear velocity in the world's): the MuJoCo plant reports the ball's spin in
+/// the world frame, as rapier's is, by rotating it with the ball's orientation.
+/// Checked against MuJoCo's own world-frame velocity and a hand value: a ball
+/// turned 90° about x, spinning at 5 rad/s about its own z, spins about −y.
+#[test]
+fn the_mujoco_plant_reports_the_balls_spin_in_the_world_frame() {
+    if !bk_tests::mujoco_available() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("bk-spin-frame-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let script = dir.join("g1_mujoco.py");
+    std::fs::write(&script, bk_trainer::mujoco::SCRIPT).unwrap();
+    let probe = r#"
+import importlib.util, json, sys
+import mujoco, numpy as np
+spec = importlib.util.spec_from_file_location("g1m", sys.argv[1])
+g1m = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(g1m)
+m = mujoco.MjModel.from_xml_string('<mujoco><option gravity="0 0 0"/><worldbody>'
+    '<body name="ball"><freejoint/><geom type="sphere" size="0.11" mass="0.43"/></body>'
+    '</worldbody></mujoco>')
+d = mujoco.MjData(m)
+h = 0.5 ** 0.5
+d.qpos[3:7] = [h, h, 0.0, 0.0]
+d.qvel[3:6] = [0.0, 0.0, 5.0]
+mujoco.mj_forward(m, d)
+v = np.zeros(6)
+mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, 1, v, 0)
+w = g1m.world_angular_velocity(d.qpos[3:7], d.qvel[3:6])
+print(json.dumps({"plant": [float(x) for x in w], "mujoco": [float(x) for x in v[:3]]}))
+"#;
+    let out = std::process::Command::new("python3")
+        .args(["-c", probe])
+        .arg(&script)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let get = |k: &str| -> Vec<f64> {
+        v[k].as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let (plant, mujoco) = (get("plant"), get("mujoco"));
+    for (i, want) in [0.0, -5.0, 0.0].into_iter().enumerate() {
+        assert!((plant[i] - want).abs() < 1e-9, "plant {plant:?}");
+        assert!((mujoco[i] - want).abs() < 1e-9, "MuJoCo {mujoco:?}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -170,6 +170,16 @@ def play(mjcf, sc):
     return out
 
 
+def world_angular_velocity(quat, local):
+    """A free joint's angular velocity in the world frame: MuJoCo keeps a
+    free joint's linear velocity in the world frame but its angular velocity
+    in the body's own frame, so it is rotated by the body's orientation
+    (w, x, y, z)."""
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, np.asarray(quat, dtype=float))
+    return rot.reshape(3, 3) @ np.asarray(local, dtype=float)
+
+
 # --------------------------------------------------------------------- live
 
 class G1:
@@ -268,7 +278,7 @@ class G1:
         t, q[23], dq[23], tau[23], base position[3], base quaternion (w, x,
         y, z)[4], base velocity[3], gyro[3] (pelvis frame), accelerometer[3]
         (specific force, pelvis frame), ball position[3], velocity[3],
-        spin[3], first contact: foot (0 none, 1 left, 2 right), its time and
+        spin[3] (world frame), first contact: foot (0 none, 1 left, 2 right), its time and
         the foot's velocity[3]."""
         m, d = self.m, self.d
         quat = d.qpos[3:7]
@@ -280,12 +290,13 @@ class G1:
         self.prev_v = v
         spec = rot.T @ (acc + np.array([0, 0, 9.81]))
         first = self.first
+        spin = world_angular_velocity(d.qpos[self.bq + 3:self.bq + 7], d.qvel[self.bv + 3:self.bv + 6])
         contact = ([0.0, 0.0, 0.0, 0.0, 0.0] if first is None else
                    [1.0 if first["foot"] == "left" else 2.0, first["t"]] + first["foot_velocity"])
         out = np.concatenate((
             [self.t], d.qpos[self.qadr], d.qvel[self.vadr], self.drv.tau,
             d.qpos[0:3], quat, v, d.qvel[3:6], spec,
-            d.qpos[self.bq:self.bq + 3], d.qvel[self.bv:self.bv + 3], d.qvel[self.bv + 3:self.bv + 6],
+            d.qpos[self.bq:self.bq + 3], d.qvel[self.bv:self.bv + 3], spin,
             contact)).astype("<f8")
         assert out.size == STATE_LEN
         return out.tobytes()
