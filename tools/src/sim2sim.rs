@@ -247,6 +247,17 @@ impl Mujoco {
     /// As [`Mujoco::new`], the ball's friction from the contact set `contact`
     /// (MuJoCo resolves the foot–ball contact itself).
     pub fn with_contact(mjcf: &Path, contact: ContactPreset) -> Result<Mujoco, Sim2SimError> {
+        Mujoco::with_options(mjcf, contact, None)
+    }
+
+    /// As [`Mujoco::with_contact`], with fields of MuJoCo's `mjOption` set
+    /// from the JSON object `options` (e.g. `{"noslip_iterations": 10}`;
+    /// `None`: those of the environment's `BK_MUJOCO_OPT`, if any).
+    pub fn with_options(
+        mjcf: &Path,
+        contact: ContactPreset,
+        options: Option<&str>,
+    ) -> Result<Mujoco, Sim2SimError> {
         let dir = std::env::temp_dir().join(format!("bk-sim2sim-{}", std::process::id()));
         std::fs::create_dir_all(&dir).map_err(|source| Sim2SimError::Io {
             path: dir.clone(),
@@ -257,7 +268,11 @@ impl Mujoco {
             path: script.clone(),
             source,
         })?;
-        let mut child = Command::new("python3")
+        let mut command = Command::new("python3");
+        if let Some(o) = options {
+            command.env("BK_MUJOCO_OPT", o);
+        }
+        let mut child = command
             .arg(&script)
             .arg("live")
             .stdin(Stdio::piped())
@@ -493,6 +508,12 @@ pub struct Sim2SimReport {
     /// (m) and tilt (rad), for [`plot_pelvis`] (not in the JSON).
     #[serde(skip)]
     pub pelvis: Vec<[f64; 3]>,
+    /// Per tick after the release: seconds since the release, the support
+    /// (left) ankle's pitch torque (N·m) and how far the pelvis is ahead of
+    /// that foot (m, world x): what holds the robot up on one leg, for
+    /// [`plot_pelvis`] (not in the JSON).
+    #[serde(skip)]
+    pub support: Vec<[f64; 3]>,
 }
 
 /// The state as the robot's sensors report it.
@@ -578,6 +599,7 @@ impl KickObserver {
                 tracking_max: 0.0,
                 hold_gap: 0.0,
                 pelvis: Vec::new(),
+                support: Vec::new(),
             },
             released: None,
             sq: 0.0,
@@ -687,22 +709,81 @@ impl KickObserver {
     }
 }
 
-/// Pelvis height and tilt after the release, one line each per engine, the
-/// first fault of each engine named in the legend: where the engines part.
+/// MuJoCo settings a policy's stand is checked under (`bk-sim2sim
+/// --mujoco-sweep`): the default, then one change each to the friction
+/// solver, the cone, the contacts' stiffness and the integrator. Fields of
+/// `mjOption` as JSON (`BK_MUJOCO_OPT`); `o_solref` applies to every contact
+/// with the override flag (`enableflags` 1), MuJoCo's default time constant
+/// being 0.02 s.
+pub const MUJOCO_SWEEP: [(&str, &str); 7] = [
+    ("default", "{}"),
+    ("no-slip 10", r#"{"noslip_iterations": 10}"#),
+    ("elliptic, impratio 10", r#"{"cone": 1, "impratio": 10}"#),
+    (
+        "contacts 0.005 s",
+        r#"{"o_solref": [0.005, 1.0], "enableflags": 1}"#,
+    ),
+    (
+        "contacts 0.01 s",
+        r#"{"o_solref": [0.01, 1.0], "enableflags": 1}"#,
+    ),
+    (
+        "contacts 0.03 s",
+        r#"{"o_solref": [0.03, 1.0], "enableflags": 1}"#,
+    ),
+    ("implicitfast", r#"{"integrator": 3}"#),
+];
+
+/// One `--mujoco-sweep` line: the setting, whether the robot stays up with
+/// no fault (else the first fault and when), the first foot, bow and heading.
+pub fn sweep_line(setting: &str, r: &Sim2SimReport) -> String {
+    let up = if r.standing && r.faults == 0 {
+        "stays up".to_string()
+    } else {
+        match r.fault_after_s {
+            Some(t) => format!("down: fault 0x{:x} at {t:.2} s", r.faults),
+            None => "down".to_string(),
+        }
+    };
+    format!(
+        "  {setting:<22} {up:<28} first foot {}, bow {:.3} m, heading change {:.1} deg",
+        if r.first_foot.is_empty() {
+            "none"
+        } else {
+            &r.first_foot
+        },
+        r.bow_m,
+        r.heading_change_deg
+    )
+}
+
+/// Where the engines part, after the release, one line per engine (its first
+/// fault named in the legend), three panels: the pelvis's height and tilt;
+/// the support (left) ankle's pitch torque; how far the pelvis is ahead of
+/// that foot.
 pub fn plot_pelvis(
     reports: &[Sim2SimReport],
     policy: &Path,
     png: &Path,
 ) -> Result<(), bk_trainer::plot::PlotError> {
-    use bk_trainer::plot::{Figure, Series, Style};
-    let mut fig = Figure::new(
-        format!("Sim-to-sim: pelvis after the gantry's release, {}", policy.display()),
+    use bk_trainer::plot::{Figure, Series, Style, write_panels};
+    let mut pelvis = Figure::new(
+        "Pelvis height and tilt",
         "time after release (s)",
         "pelvis height (m) / tilt (rad)",
     )
-    .caption("bk-sim2sim: the runtime's controller in lock-step with each engine; gantry start, 200 Hz ticks")
     .mark(0.6, "standing: height > 0.6 m")
     .mark(0.5, "standing: tilt < 0.5 rad");
+    let mut ankle = Figure::new(
+        "Support (left) ankle pitch torque: what holds the lean",
+        "time after release (s)",
+        "torque (N·m)",
+    );
+    let mut ahead = Figure::new(
+        "Pelvis ahead of the support (left) foot, world x",
+        "time after release (s)",
+        "pelvis x − left foot x (m)",
+    );
     for (i, r) in reports.iter().enumerate() {
         let fault = match r.fault_after_s {
             Some(t) => format!(", fault 0x{:x} at {t:.2} s", r.faults),
@@ -710,7 +791,7 @@ pub fn plot_pelvis(
         };
         let height = r.pelvis.iter().map(|p| (p[0], p[1])).collect();
         let tilt = r.pelvis.iter().map(|p| (p[0], p[2].min(1.5))).collect();
-        fig = fig
+        pelvis = pelvis
             .with(Series::new(
                 format!("{} height{fault}", r.engine),
                 height,
@@ -723,8 +804,39 @@ pub fn plot_pelvis(
                 Style::Line,
                 2 * i + 1,
             ));
+        // Until the first fault: past it the runtime damps and the robot falls.
+        let until = r.fault_after_s.unwrap_or(f64::INFINITY);
+        let upright = |k: usize| {
+            r.support
+                .iter()
+                .filter(|p| p[0] <= until && p[k].is_finite())
+                .map(|p| (p[0], p[k]))
+                .collect()
+        };
+        ankle = ankle.with(Series::new(
+            format!("{}{fault}", r.engine),
+            upright(1),
+            Style::Line,
+            2 * i,
+        ));
+        ahead = ahead.with(Series::new(
+            format!("{}{fault}", r.engine),
+            upright(2),
+            Style::Line,
+            2 * i,
+        ));
     }
-    fig.write(png)
+    write_panels(
+        &format!(
+            "Sim-to-sim after the gantry's release: {}",
+            policy.display()
+        ),
+        "bk-sim2sim: the runtime's controller in lock-step with each engine; gantry start, 200 Hz ticks; lower panels to the first fault",
+        &[pelvis, ankle, ahead],
+        1000,
+        330,
+        png,
+    )
 }
 
 /// Runs `policy` through the runtime's controller (the simulated deployment's
@@ -788,6 +900,11 @@ pub fn run_traced(
     let mut obs = KickObserver::new(plant.name(), ticks, task);
     let dt_ns = 5_000_000u64;
     let model = Model::builtin_g1();
+    let (mut released_at, mut support) = (None::<u64>, Vec::new());
+    let left_ankle_pitch = JOINTS
+        .iter()
+        .position(|j| j.name == "left_ankle_pitch_joint")
+        .expect("the G1 has a left ankle");
     for tick in 1..=ticks {
         let s = plant.state();
         let now = tick * dt_ns;
@@ -808,6 +925,17 @@ pub fn run_traced(
         plant.step(&cmd)?;
         let after = plant.state();
         obs.stepped(tick, &after);
+        if released_at.is_none() && obs.released() {
+            released_at = Some(tick);
+        }
+        let foot_poses = (released_at.is_some() || trace.is_some()).then(|| feet(&model, &after));
+        if let (Some(at), Some(f)) = (released_at, &foot_poses) {
+            support.push([
+                (tick - at) as f64 * crate::sim::DT,
+                after.tau.get(left_ankle_pitch).copied().unwrap_or(f64::NAN),
+                after.base_position[0] - f[0][0],
+            ]);
+        }
         if let Some((path, w)) = trace.as_mut() {
             let mut row = format!(
                 "{tick},{:.4},{mode},{flags},{:.4},{:.4},{:.4},{:.4},{:.4}",
@@ -822,7 +950,7 @@ pub fn run_traced(
                 ",{:.4},{:.4}",
                 after.base_position[0], after.base_position[1]
             ));
-            for foot in feet(&model, &after) {
+            for foot in foot_poses.unwrap_or_else(|| feet(&model, &after)) {
                 for x in foot {
                     row.push_str(&format!(",{x:.4}"));
                 }
@@ -840,6 +968,7 @@ pub fn run_traced(
         }
     }
     let mut report = obs.finish(&plant.state(), ticks);
+    report.support = support;
     report.damped_by = c.trip().is_some().then(|| c.trip().to_string());
     Ok(report)
 }

@@ -287,6 +287,43 @@ pub fn read_config(dir: &Path) -> Result<PriorConfig, PriorError> {
     })
 }
 
+/// The task a checkpoint was trained on, as far as a frozen policy needs it
+/// (the contact set and the reference's feet, which fix the reference frames
+/// it stores), from the run settings beside it: `NAME-config.json` for a
+/// checkpoint kept as `NAME.bkppo` (as in `policies/`), else the folder's
+/// `config.json` (a prior run's or an adaptation run's: both carry the two
+/// fields). Returns the settings file used, or `None` where there is none.
+pub fn task_of_checkpoint(
+    checkpoint: &Path,
+) -> Result<Option<(Arc<KickTask>, PathBuf)>, PriorError> {
+    #[derive(Deserialize)]
+    struct TaskSettings {
+        #[serde(default)]
+        contact: crate::calibration::ContactPreset,
+        #[serde(default)]
+        feet: crate::planting::ReferenceFeet,
+    }
+    let dir = checkpoint.parent().unwrap_or(Path::new("."));
+    let stem = checkpoint
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    for path in [
+        dir.join(format!("{stem}-config.json")),
+        dir.join("config.json"),
+    ] {
+        let Ok(bytes) = std::fs::read(&path) else {
+            continue;
+        };
+        let t: TaskSettings = serde_json::from_slice(&bytes).map_err(|e| PriorError::Mismatch {
+            path: path.clone(),
+            what: format!("{e}: expected a run's config.json (its `contact` and `feet`)"),
+        })?;
+        return Ok(Some((crate::imitation::task(t.contact, t.feet), path)));
+    }
+    Ok(None)
+}
+
 /// Iterations per point of [`plot_curve`]: environments reset together, so a
 /// single iteration sees few episodes or many.
 pub const CURVE_WINDOW: usize = 10;
@@ -405,6 +442,47 @@ pub(crate) fn tiny_prior(dir: &Path) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_checkpoint_is_exported_on_the_task_its_run_settings_name() {
+        use crate::calibration::ContactPreset;
+        use crate::planting::ReferenceFeet;
+        let dir = std::env::temp_dir().join(format!("bk-task-of-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let reference = |c, f| crate::imitation::task(c, f).window_reference();
+        let planted = reference(ContactPreset::Legacy, ReferenceFeet::Planted);
+        assert_ne!(
+            planted,
+            reference(ContactPreset::Legacy, ReferenceFeet::Retargeted)
+        );
+        let of = |name: &str| task_of_checkpoint(&dir.join(name)).unwrap();
+        // nothing beside it: none (the CLI then says it uses the default)
+        assert!(of("round-004.bkppo").is_none());
+        // an adaptation run's config.json (not a prior's): its feet
+        std::fs::write(
+            dir.join("config.json"),
+            r#"{"method": "DirectFinal", "feet": "planted", "contact": "legacy"}"#,
+        )
+        .unwrap();
+        let (task, from) = of("round-004.bkppo").unwrap();
+        assert_eq!(from, dir.join("config.json"));
+        assert_eq!(task.window_reference(), planted);
+        // NAME-config.json beside NAME.bkppo comes first
+        std::fs::write(dir.join("prior-config.json"), r#"{"feet": "retargeted"}"#).unwrap();
+        let (task, from) = of("prior.bkppo").unwrap();
+        assert_eq!(from, dir.join("prior-config.json"));
+        assert_eq!(
+            task.window_reference(),
+            reference(ContactPreset::Legacy, ReferenceFeet::Retargeted)
+        );
+        // settings that are not a run's: an error naming the file
+        std::fs::write(dir.join("bad-config.json"), "[1, 2]").unwrap();
+        let err = task_of_checkpoint(&dir.join("bad.bkppo"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("bad-config.json"), "{err}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 
     fn tiny() -> PriorConfig {
         PriorConfig {

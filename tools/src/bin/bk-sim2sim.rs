@@ -52,6 +52,12 @@ struct Args {
     rapier_solver_iterations: Option<usize>,
     #[command(flatten)]
     contact: bk_trainer::calibration::ContactArg,
+    /// Run MuJoCo alone under each setting of `MUJOCO_SWEEP` (the default,
+    /// no-slip, elliptic cone, contact time constants 0.005 / 0.01 / 0.03 s,
+    /// implicitfast) and print whether the robot stays up in each: a stand
+    /// that holds in one setting only is luck, not robustness.
+    #[arg(long)]
+    mujoco_sweep: bool,
 }
 
 fn main() -> Result<()> {
@@ -61,6 +67,9 @@ fn main() -> Result<()> {
         Some(path) => DeploymentConfig::load(path)?,
         None => DeploymentConfig::parse(G1_SIM_TOML, "g1-sim.toml")?,
     };
+    if a.mujoco_sweep {
+        return sweep(&a, &cfg);
+    }
     let mut reports = Vec::new();
     let mut plants: Vec<(&str, Box<dyn Plant>)> = Vec::new();
     if a.only.as_deref() != Some("mujoco") {
@@ -110,5 +119,23 @@ fn main() -> Result<()> {
             println!("{r}");
         }
     }
+    Ok(())
+}
+
+/// `--mujoco-sweep`: one MuJoCo run per setting, a line each, then the count.
+fn sweep(a: &Args, cfg: &DeploymentConfig) -> Result<()> {
+    use bk_tools::sim2sim::{MUJOCO_SWEEP, sweep_line};
+    println!("policy {} in MuJoCo, {} ticks", a.policy.display(), a.ticks);
+    let mut up = 0;
+    for (name, options) in MUJOCO_SWEEP {
+        let mut p = Mujoco::with_options(&a.mjcf, a.contact.set, Some(options))?;
+        let r = run_traced(&mut p, &a.policy, a.ticks, cfg, None)?;
+        up += usize::from(r.standing && r.faults == 0);
+        println!("{}", sweep_line(name, &r));
+    }
+    println!(
+        "stays up, no fault, in {up} of {} MuJoCo settings",
+        MUJOCO_SWEEP.len()
+    );
     Ok(())
 }

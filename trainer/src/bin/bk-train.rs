@@ -398,8 +398,10 @@ enum Command {
     #[command(group(clap::ArgGroup::new("source").required(true)))]
     Export {
         /// Checkpoint (`checkpoint.bkppo` of a run) to freeze into --output,
-        /// with the reference of the task in the run's config.json (contact
-        /// set, reference feet; the default task without one).
+        /// with the reference of the task it was trained on: contact set and
+        /// reference feet from `NAME-config.json` beside `NAME.bkppo`, else
+        /// the folder's config.json (a prior or an adaptation run's); the
+        /// default task, with a note, without either.
         #[arg(long, group = "source")]
         checkpoint: Option<PathBuf>,
         /// Policy file to write from --checkpoint.
@@ -1416,12 +1418,21 @@ fn export_cmd(
     let bytes = match (checkpoint, policy) {
         (Some(checkpoint), _) => {
             let ppo = bk_trainer::ppo::Ppo::load(checkpoint)?;
-            // The task the checkpoint was trained on: its prior run's
-            // config.json (contact set, reference feet), else the default.
-            let run = checkpoint.parent().unwrap_or(std::path::Path::new("."));
-            let task = match bk_trainer::prior::read_config(run) {
-                Ok(cfg) => bk_trainer::imitation::task(cfg.contact, cfg.feet),
-                Err(_) => bk_trainer::imitation::default_task(),
+            // The task the checkpoint was trained on (contact set, reference
+            // feet): its run's settings beside it, else the default, said so.
+            let task = match bk_trainer::prior::task_of_checkpoint(checkpoint)? {
+                Some((task, from)) => {
+                    println!("task from {}", from.display());
+                    task
+                }
+                None => {
+                    eprintln!(
+                        "note: no run settings beside {} (NAME-config.json or config.json): \
+                         the default task (retargeted feet, legacy contact)",
+                        checkpoint.display()
+                    );
+                    bk_trainer::imitation::default_task()
+                }
             };
             let bytes = bk_trainer::prior::export(&ppo, &task)?;
             let Some(output) = output else {
