@@ -67,10 +67,8 @@ fn shipped_kicks() -> (
 
 /// Right foot first, sidespin (the spin channel, about the vertical) ≥ 10
 /// rad/s (issue 6's bar) for the banana kick; the prior under 10. The kick
-/// shipped now has 6.7 rad/s of sidespin on this bank (|ω| 10.1), the prior
-/// 4.1.
+/// shipped now has 17.0 rad/s of sidespin on this bank, the prior 4.1.
 #[test]
-#[ignore = "the shipped kick's sidespin is 6.7 rad/s on this bank (11 from rest): short of 10 (issue 14 open)"]
 fn the_shipped_banana_kick_spins_and_the_prior_does_not() {
     let ((banana, _, _), (prior, _, _)) = shipped_kicks();
     assert!(banana.correct_foot_rate >= 0.85, "{banana:?}");
@@ -84,11 +82,10 @@ fn the_shipped_banana_kick_spins_and_the_prior_does_not() {
 /// three times the prior's, either way round (a right foot's sidespin may
 /// turn the ball left or right; the paper asks that it bend consistently one
 /// way), and the bow twice the prior's. Issue 6's criterion. The kick shipped
-/// now bends −5.4° (bow 0.20 m) and the prior −4.7° (0.17 m): the prior's
-/// 4 rad/s of sidespin bends the ball too. Run with `cargo test --
-/// --ignored` once a kick is shipped.
+/// now bends −14.8° (median bow 0.57 m) and the prior −4.7° (0.17 m): the
+/// prior's 4 rad/s of sidespin bends the ball too, which is why the bar is
+/// relative.
 #[test]
-#[ignore = "the shipped kick bends -5.4 deg over 20 m, the prior -4.7: not three times (issue 14 open)"]
 fn the_shipped_banana_kick_curves_and_the_prior_does_not() {
     let ((_, banana_bow, banana_heading), (_, prior_bow, prior_heading)) = shipped_kicks();
     assert!(

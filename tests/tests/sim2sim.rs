@@ -5,6 +5,7 @@
 
 use bk_shared::joints::NUM_JOINTS;
 use bk_tools::sim2sim::{Mujoco, Rapier, Sim2SimReport, run, run_traced, trace_header};
+use bk_trainer::calibration::ContactPreset;
 
 fn policy() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/banana_kick.bkp")
@@ -118,6 +119,63 @@ fn the_shipped_prior_kicks_and_stays_up_through_the_runtime_against_mujoco() {
     assert!(r.foot_speed > 3.0, "{r}");
     assert!(r.standing && r.final_pelvis.0 > 0.7, "{r}");
     assert!(r.min_pelvis_height > 0.6, "{r}");
+}
+
+/// Issue 14's bar for the banana kick, in both engines: through the runtime's
+/// own controller and the gantry start, the shipped kick strikes with the
+/// right foot, no runtime fault, stands on its own to the end, and its ball
+/// bends over the path to 20 m by more than 5° (measured −12.3° in rapier,
+/// −7.8° in MuJoCo, whose ball leaves slower: 4.9 m/s against 7.1).
+#[test]
+fn the_shipped_kick_curves_and_stays_up_through_the_runtime_in_both_engines() {
+    let mut plants: Vec<Box<dyn bk_tools::sim2sim::Plant>> = vec![Box::new(Rapier::new())];
+    if let Some(mjcf) = bk_tests::shared_file("robots/g1/mjcf/g1_29dof_anneal_23dof.xml")
+        && bk_tests::mujoco_available()
+    {
+        plants.push(Box::new(Mujoco::new(&mjcf).unwrap()));
+    }
+    for mut p in plants {
+        let r = run(p.as_mut(), &policy(), 1200).unwrap();
+        sane(&r, 1200);
+        println!("{r}");
+        assert_eq!(r.faults, 0, "{r}");
+        assert_eq!(r.first_foot, "right", "{r}");
+        assert!(r.standing && r.final_pelvis.0 > 0.7, "{r}");
+        assert!(r.min_pelvis_height > 0.6, "{r}");
+        assert!(r.heading_change_deg.abs() > 5.0, "{r}");
+    }
+}
+
+/// `bk-sim2sim --mujoco-sweep`'s settings reach MuJoCo, and the shipped kick's
+/// stand is not one setting's luck: it stays up, no fault, in at least five
+/// of the seven (measured six: all but the softest contact, 0.03 s, where it
+/// faults 2.1 s after the release). A setting MuJoCo does not have is a clear
+/// error, not a silent default.
+#[test]
+fn the_shipped_kick_stays_up_across_mujocos_settings() {
+    let Some(mjcf) = bk_tests::shared_file("robots/g1/mjcf/g1_29dof_anneal_23dof.xml") else {
+        return;
+    };
+    if !bk_tests::mujoco_available() {
+        return;
+    }
+    let mut up = Vec::new();
+    for (name, options) in bk_tools::sim2sim::MUJOCO_SWEEP {
+        let mut m = Mujoco::with_options(&mjcf, ContactPreset::Legacy, Some(options)).unwrap();
+        let r = run(&mut m, &policy(), 1200).unwrap();
+        println!("{}", bk_tools::sim2sim::sweep_line(name, &r));
+        if r.standing && r.faults == 0 {
+            up.push(name);
+        }
+    }
+    assert!(up.len() >= 5, "stays up only in {up:?}");
+    let bad = Mujoco::with_options(
+        &mjcf,
+        ContactPreset::Legacy,
+        Some(r#"{"no_such_field": 1}"#),
+    )
+    .and_then(|mut m| run(&mut m, &policy(), 10).map(|_| ()));
+    assert!(bad.is_err(), "an unknown MuJoCo option was accepted");
 }
 
 /// `bk-sim2sim --trace`: one row per tick, as many fields as the header names,

@@ -170,6 +170,25 @@ def play(mjcf, sc):
     return out
 
 
+def set_options(m, text):
+    """Sets fields of MuJoCo's mjOption from the JSON object `text`
+    (BK_MUJOCO_OPT); a field MuJoCo does not have, or a value it cannot take,
+    ends the plant with one line that names it."""
+    try:
+        options = json.loads(text)
+    except ValueError as e:
+        raise SystemExit("BK_MUJOCO_OPT: not JSON (%s): %s" % (e, text))
+    if not isinstance(options, dict):
+        raise SystemExit("BK_MUJOCO_OPT: expected a JSON object of mjOption fields, got %s" % text)
+    for k, v in options.items():
+        if not hasattr(m.opt, k):
+            raise SystemExit("BK_MUJOCO_OPT: MuJoCo's mjOption has no field %r" % k)
+        try:
+            setattr(m.opt, k, v)
+        except (TypeError, ValueError) as e:
+            raise SystemExit("BK_MUJOCO_OPT: %s = %r: %s" % (k, v, e))
+
+
 def world_angular_velocity(quat, local):
     """A free joint's angular velocity in the world frame: MuJoCo keeps a
     free joint's linear velocity in the world frame but its angular velocity
@@ -197,8 +216,7 @@ class G1:
         self.m = mujoco.MjModel.from_xml_string(xml)
         m = self.m
         m.opt.timestep = c["physics_dt"]
-        for k, v in json.loads(os.environ.get("BK_MUJOCO_OPT", "{}")).items():
-            setattr(m.opt, k, v)
+        set_options(m, os.environ.get("BK_MUJOCO_OPT", "{}"))
         self.sub = int(round(c["tick_dt"] / c["physics_dt"]))
         self.ball_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ball")
         self.soles = only_soles_collide(m, c["ground_friction"], self.ball_geom)
