@@ -258,7 +258,11 @@ impl Mujoco {
         contact: ContactPreset,
         options: Option<&str>,
     ) -> Result<Mujoco, Sim2SimError> {
-        let dir = std::env::temp_dir().join(format!("bk-sim2sim-{}", std::process::id()));
+        // One folder per plant: plants in one process (tests run in parallel)
+        // must not remove each other's script when they end.
+        static PLANTS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let n = PLANTS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("bk-sim2sim-{}-{n}", std::process::id()));
         std::fs::create_dir_all(&dir).map_err(|source| Sim2SimError::Io {
             path: dir.clone(),
             source,

@@ -401,7 +401,11 @@ pub fn standing(ticks: usize, physics_dt: f64) -> Scenario {
 
 /// Plays `scenarios` in MuJoCo on `mjcf` (one Python process for all).
 pub fn run_mujoco(scenarios: &[Scenario], mjcf: &Path) -> Result<Vec<Trajectory>, MujocoError> {
-    let dir = std::env::temp_dir().join(format!("bk-mujoco-{}", std::process::id()));
+    // One folder per call: calls in one process (tests run in parallel) must
+    // not remove each other's files.
+    static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("bk-mujoco-{}-{n}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(|source| MujocoError::Io {
         path: dir.clone(),
         source,
