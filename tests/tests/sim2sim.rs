@@ -159,15 +159,20 @@ fn the_shipped_kick_stays_up_across_mujocos_settings() {
     if !bk_tests::mujoco_available() {
         return;
     }
-    let mut up = Vec::new();
-    for (name, options) in bk_tools::sim2sim::MUJOCO_SWEEP {
-        let mut m = Mujoco::with_options(&mjcf, ContactPreset::Legacy, Some(options)).unwrap();
-        let r = run(&mut m, &policy(), 1200).unwrap();
-        println!("{}", bk_tools::sim2sim::sweep_line(name, &r));
-        if r.standing && r.faults == 0 {
-            up.push(name);
-        }
+    let cfg =
+        bk_firmware_config::DeploymentConfig::parse(bk_firmware_config::G1_SIM_TOML, "g1-sim.toml")
+            .unwrap();
+    let runs = bk_tools::sim2sim::mujoco_sweep(&mjcf, ContactPreset::Legacy, &policy(), 1200, &cfg)
+        .unwrap();
+    assert_eq!(runs.len(), bk_tools::sim2sim::MUJOCO_SWEEP.len());
+    for (name, r) in &runs {
+        println!("{}", bk_tools::sim2sim::sweep_line(name, r));
     }
+    let up: Vec<_> = runs
+        .iter()
+        .filter(|(_, r)| r.stays_up())
+        .map(|(n, _)| n)
+        .collect();
     assert!(up.len() >= 5, "stays up only in {up:?}");
     let bad = Mujoco::with_options(
         &mjcf,

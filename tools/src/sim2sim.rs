@@ -258,11 +258,7 @@ impl Mujoco {
         contact: ContactPreset,
         options: Option<&str>,
     ) -> Result<Mujoco, Sim2SimError> {
-        // One folder per plant: plants in one process (tests run in parallel)
-        // must not remove each other's script when they end.
-        static PLANTS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-        let n = PLANTS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let dir = std::env::temp_dir().join(format!("bk-sim2sim-{}-{n}", std::process::id()));
+        let dir = bk_trainer::mujoco::private_dir("bk-sim2sim");
         std::fs::create_dir_all(&dir).map_err(|source| Sim2SimError::Io {
             path: dir.clone(),
             source,
@@ -628,6 +624,11 @@ impl KickObserver {
         self.released.is_some()
     }
 
+    /// The tick at which the gantry let go, once it has.
+    pub fn released_at(&self) -> Option<u64> {
+        self.released
+    }
+
     /// The runtime's mode and faults and the command it sent at `tick`, with
     /// the plant's state before the step.
     pub fn command(
@@ -738,10 +739,35 @@ pub const MUJOCO_SWEEP: [(&str, &str); 7] = [
     ("implicitfast", r#"{"integrator": 3}"#),
 ];
 
+impl Sim2SimReport {
+    /// Standing at the end with no runtime fault on the way.
+    pub fn stays_up(&self) -> bool {
+        self.standing && self.faults == 0
+    }
+}
+
+/// Runs `policy` in MuJoCo once per setting of [`MUJOCO_SWEEP`] (`cfg`'s
+/// controller, `ticks` ticks): each setting's name and report.
+pub fn mujoco_sweep(
+    mjcf: &Path,
+    contact: ContactPreset,
+    policy: &Path,
+    ticks: u64,
+    cfg: &DeploymentConfig,
+) -> Result<Vec<(&'static str, Sim2SimReport)>, Sim2SimError> {
+    MUJOCO_SWEEP
+        .iter()
+        .map(|&(name, options)| {
+            let mut plant = Mujoco::with_options(mjcf, contact, Some(options))?;
+            Ok((name, run_with(&mut plant, policy, ticks, cfg)?))
+        })
+        .collect()
+}
+
 /// One `--mujoco-sweep` line: the setting, whether the robot stays up with
 /// no fault (else the first fault and when), the first foot, bow and heading.
 pub fn sweep_line(setting: &str, r: &Sim2SimReport) -> String {
-    let up = if r.standing && r.faults == 0 {
+    let up = if r.stays_up() {
         "stays up".to_string()
     } else {
         match r.fault_after_s {
@@ -904,7 +930,7 @@ pub fn run_traced(
     let mut obs = KickObserver::new(plant.name(), ticks, task);
     let dt_ns = 5_000_000u64;
     let model = Model::builtin_g1();
-    let (mut released_at, mut support) = (None::<u64>, Vec::new());
+    let mut support = Vec::new();
     let left_ankle_pitch = JOINTS
         .iter()
         .position(|j| j.name == "left_ankle_pitch_joint")
@@ -929,9 +955,7 @@ pub fn run_traced(
         plant.step(&cmd)?;
         let after = plant.state();
         obs.stepped(tick, &after);
-        if released_at.is_none() && obs.released() {
-            released_at = Some(tick);
-        }
+        let released_at = obs.released_at();
         let foot_poses = (released_at.is_some() || trace.is_some()).then(|| feet(&model, &after));
         if let (Some(at), Some(f)) = (released_at, &foot_poses) {
             support.push([

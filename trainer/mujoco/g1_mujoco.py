@@ -189,14 +189,19 @@ def set_options(m, text):
             raise SystemExit("BK_MUJOCO_OPT: %s = %r: %s" % (k, v, e))
 
 
+def rotation(quat):
+    """The 3 × 3 rotation matrix of a unit quaternion (w, x, y, z)."""
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, np.asarray(quat, dtype=float))
+    return rot.reshape(3, 3)
+
+
 def world_angular_velocity(quat, local):
     """A free joint's angular velocity in the world frame: MuJoCo keeps a
     free joint's linear velocity in the world frame but its angular velocity
     in the body's own frame, so it is rotated by the body's orientation
     (w, x, y, z)."""
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, np.asarray(quat, dtype=float))
-    return rot.reshape(3, 3) @ np.asarray(local, dtype=float)
+    return rotation(quat) @ np.asarray(local, dtype=float)
 
 
 # --------------------------------------------------------------------- live
@@ -300,9 +305,7 @@ class G1:
         the foot's velocity[3]."""
         m, d = self.m, self.d
         quat = d.qpos[3:7]
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, quat)
-        rot = rot.reshape(3, 3)
+        rot = rotation(quat)
         v = d.qvel[0:3].copy()
         acc = (v - self.prev_v) / (m.opt.timestep * self.sub)
         self.prev_v = v

@@ -399,13 +399,18 @@ pub fn standing(ticks: usize, physics_dt: f64) -> Scenario {
     s
 }
 
+/// A temporary folder of its own for one MuJoCo process's files, named
+/// `PREFIX-PID-N`: MuJoCo runs in one process (tests run in parallel) must
+/// not remove each other's script when they end.
+pub fn private_dir(prefix: &str) -> PathBuf {
+    static RUNS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    std::env::temp_dir().join(format!("{prefix}-{}-{n}", std::process::id()))
+}
+
 /// Plays `scenarios` in MuJoCo on `mjcf` (one Python process for all).
 pub fn run_mujoco(scenarios: &[Scenario], mjcf: &Path) -> Result<Vec<Trajectory>, MujocoError> {
-    // One folder per call: calls in one process (tests run in parallel) must
-    // not remove each other's files.
-    static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let n = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!("bk-mujoco-{}-{n}", std::process::id()));
+    let dir = private_dir("bk-mujoco");
     std::fs::create_dir_all(&dir).map_err(|source| MujocoError::Io {
         path: dir.clone(),
         source,

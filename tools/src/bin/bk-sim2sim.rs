@@ -124,18 +124,16 @@ fn main() -> Result<()> {
 
 /// `--mujoco-sweep`: one MuJoCo run per setting, a line each, then the count.
 fn sweep(a: &Args, cfg: &DeploymentConfig) -> Result<()> {
-    use bk_tools::sim2sim::{MUJOCO_SWEEP, sweep_line};
+    use bk_tools::sim2sim::{mujoco_sweep, sweep_line};
     println!("policy {} in MuJoCo, {} ticks", a.policy.display(), a.ticks);
-    let mut up = 0;
-    for (name, options) in MUJOCO_SWEEP {
-        let mut p = Mujoco::with_options(&a.mjcf, a.contact.set, Some(options))?;
-        let r = run_traced(&mut p, &a.policy, a.ticks, cfg, None)?;
-        up += usize::from(r.standing && r.faults == 0);
-        println!("{}", sweep_line(name, &r));
+    let runs = mujoco_sweep(&a.mjcf, a.contact.set, &a.policy, a.ticks, cfg)?;
+    for (name, r) in &runs {
+        println!("{}", sweep_line(name, r));
     }
+    let up = runs.iter().filter(|(_, r)| r.stays_up()).count();
     println!(
         "stays up, no fault, in {up} of {} MuJoCo settings",
-        MUJOCO_SWEEP.len()
+        runs.len()
     );
     Ok(())
 }
