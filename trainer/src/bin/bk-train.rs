@@ -57,22 +57,26 @@ struct RunArgs {
     eta0: Option<bk_trainer::rise::objective::Eta>,
 }
 
+/// `N` comma-separated numbers (`what`, e.g. "three numbers wx,wy,wz", names
+/// them in the error).
+fn numbers<const N: usize>(s: &str, what: &str) -> std::result::Result<[f64; N], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        return Err(format!("expected {what}"));
+    }
+    let mut v = [0.0f64; N];
+    for (x, p) in v.iter_mut().zip(&parts) {
+        *x = p.parse().map_err(|_| format!("{p:?} is not a number"))?;
+    }
+    Ok(v)
+}
+
 /// Parses `--eta0`: six positive numbers, comma-separated.
 fn parse_eta(s: &str) -> std::result::Result<bk_trainer::rise::objective::Eta, String> {
-    let v = s
-        .split(',')
-        .map(|x| {
-            x.trim()
-                .parse::<f64>()
-                .map_err(|_| format!("{x:?} is not a number"))
-        })
-        .collect::<std::result::Result<Vec<f64>, String>>()?;
-    let a: [f64; 6] = v.as_slice().try_into().map_err(|_| {
-        format!(
-            "expected six numbers w_tan,w_spin,w_speed,sigma_patch,sigma_tan,sigma_spin, got {}",
-            v.len()
-        )
-    })?;
+    let a: [f64; 6] = numbers(
+        s,
+        "six numbers w_tan,w_spin,w_speed,sigma_patch,sigma_tan,sigma_spin",
+    )?;
     if a.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
         return Err("every entry of η must be a positive number".into());
     }
@@ -503,17 +507,8 @@ fn flight(
     use bk_trainer::ball::BallParams;
     use bk_trainer::flight::{FlightSettings, PATH_MAX_TIME_S, fly, launch, path};
     use bk_trainer::sim::BallSetup;
-    let parts: Vec<&str> = spin.split(',').map(str::trim).collect();
-    anyhow::ensure!(
-        parts.len() == 3,
-        "--spin {spin:?}: expected three numbers wx,wy,wz"
-    );
-    let mut w = [0.0f64; 3];
-    for (k, p) in parts.iter().enumerate() {
-        w[k] = p
-            .parse()
-            .with_context(|| format!("--spin {spin:?}: {p:?} is not a number"))?;
-    }
+    let w: [f64; 3] = numbers(spin, "three numbers wx,wy,wz")
+        .map_err(|e| anyhow::anyhow!("--spin {spin:?}: {e}"))?;
     for (name, v) in [
         ("--speed", speed),
         ("--distance", distance),
@@ -711,17 +706,8 @@ fn kick(
 ) -> Result<()> {
     use bk_trainer::motion::Motion;
     use bk_trainer::sim::{Context, G1World, KickEnv, KickTask, WorldConfig};
-    let parts: Vec<&str> = offset.split(',').map(str::trim).collect();
-    anyhow::ensure!(
-        parts.len() == 2,
-        "--offset {offset:?}: expected two numbers x,y"
-    );
-    let mut o = [0.0f64; 2];
-    for (k, p) in parts.iter().enumerate() {
-        o[k] = p
-            .parse()
-            .with_context(|| format!("--offset {offset:?}: {p:?} is not a number"))?;
-    }
+    let o: [f64; 2] = numbers(offset, "two numbers x,y")
+        .map_err(|e| anyhow::anyhow!("--offset {offset:?}: {e}"))?;
     anyhow::ensure!(
         o.iter().all(|v| v.is_finite() && v.abs() <= 0.5),
         "--offset must be within ±0.5 m"
