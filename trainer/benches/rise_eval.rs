@@ -2,7 +2,10 @@
 //!
 //! `cargo bench -p bk-trainer --bench rise_eval` prints the median wall time of
 //! - scoring 5 seeds × 4,096 contexts with 10,000 bootstrap resamples (one core),
-//! - ranking the whole Table I candidate grid on a 4,096-response bank.
+//! - ranking the whole Table I candidate grid on a 4,096-response bank,
+//! - the shipped prior on a 512-context bank, episodes run to their end against
+//!   episodes stopped at the first impact (what the bank and the terminal
+//!   evaluation now do; same responses): all cores.
 
 use bk_trainer::evaluation::bootstrap::BootstrapConfig;
 use bk_trainer::evaluation::{EvalConstants, Thresholds, summarize};
@@ -88,6 +91,34 @@ fn main() {
     println!(
         "rank {n} admissible candidates on a 4096-response bank: median {:.3} ms (50 runs)",
         median(times).as_secs_f64() * 1e3
+    );
+
+    // The bank: the shipped prior on 512 matched contexts, both horizons.
+    use bk_trainer::calibration::ContactPreset;
+    use bk_trainer::planting::ReferenceFeet;
+    use bk_trainer::prior::{evaluate_policy, first_impacts};
+    let policy = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/prior.bkp");
+    let bytes = std::fs::read(&policy).expect("the shipped prior");
+    let task = bk_trainer::imitation::task(ContactPreset::Paper, ReferenceFeet::Planted);
+    let contexts = bk_trainer::sim::Context::bank(512, 7, 0.05);
+    let (mut full, mut short) = (Vec::new(), Vec::new());
+    let (mut steps_full, mut steps_short) = (0, 0);
+    for _ in 0..3 {
+        let t = Instant::now();
+        let e = evaluate_policy(&bytes, &task, &contexts, 1.0).expect("evaluates");
+        full.push(t.elapsed());
+        steps_full = e.iter().map(|e| e.steps).sum::<usize>();
+        let t = Instant::now();
+        let e = first_impacts(&bytes, &task, &contexts).expect("evaluates");
+        short.push(t.elapsed());
+        steps_short = e.iter().map(|e| e.steps).sum::<usize>();
+    }
+    println!(
+        "prior on 512 contexts: whole episodes median {:.2} s ({:.1} policy steps each), to the first impact {:.2} s ({:.1} steps each) (3 runs)",
+        median(full).as_secs_f64(),
+        steps_full as f64 / 512.0,
+        median(short).as_secs_f64(),
+        steps_short as f64 / 512.0
     );
     std::hint::black_box(sink);
 }

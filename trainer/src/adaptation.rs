@@ -32,7 +32,7 @@ use crate::evaluation::EvalConstants;
 use crate::evaluation::responses::ResponseTable;
 use crate::imitation::{ImitationEnv, KickObjective, Tally};
 use crate::ppo::{IterationStats, Ppo};
-use crate::prior::{PriorError, evaluate_policy, export};
+use crate::prior::{PriorError, export, first_impacts};
 use crate::rise::{Eta, MeanResponse, Response, Rise, RiseConfig, Step};
 use crate::rise::{Feedback, Selection};
 use crate::rng::SplitMix64;
@@ -372,7 +372,7 @@ pub fn bank_responses(
     contexts: &[Context],
 ) -> Result<Vec<Response>, PriorError> {
     let r = task.ball.ball.radius;
-    Ok(evaluate_policy(bytes, task, contexts, 1.0)?
+    Ok(first_impacts(bytes, task, contexts)?
         .iter()
         .map(|e| scored_response(e, r))
         .collect())

@@ -18,7 +18,7 @@ use crate::evaluation::responses::ResponseTable;
 use crate::evaluation::score::win_rate;
 use crate::evaluation::summary::{Summary, table_header, table_row};
 use crate::evaluation::{EvalConstants, Thresholds, summarize};
-use crate::prior::evaluate_policy;
+use crate::prior::first_impacts;
 use crate::rise::{MeanResponse, Response};
 use crate::sim::{Context, KickTask};
 use serde::{Deserialize, Serialize};
@@ -325,7 +325,7 @@ pub fn terminal_evaluation(
     task: &Arc<KickTask>,
     contexts: &[Context],
 ) -> Result<(Vec<Response>, Vec<FlightFigures>), AdaptError> {
-    let episodes = evaluate_policy(bytes, task, contexts, 1.0)?;
+    let episodes = first_impacts(bytes, task, contexts)?;
     let r = task.ball.ball.radius;
     Ok((
         episodes.iter().map(|e| scored_response(e, r)).collect(),
@@ -829,7 +829,7 @@ pub fn figures(
         &task,
     )?;
     let flights = |bytes: &[u8]| -> Result<Vec<Vec<[f64; 4]>>, AdaptError> {
-        Ok(evaluate_policy(bytes, &task, &contexts, 1.0)?
+        Ok(first_impacts(bytes, &task, &contexts)?
             .into_iter()
             .filter_map(|e| e.flight.map(|f| f.samples))
             .collect())

@@ -444,6 +444,30 @@ mod tests {
     use super::*;
 
     #[test]
+    fn stopping_at_the_first_impact_keeps_every_response_and_flight() {
+        use crate::calibration::ContactPreset;
+        use crate::planting::ReferenceFeet;
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies");
+        let task = crate::imitation::task(ContactPreset::Paper, ReferenceFeet::Planted);
+        let contexts = crate::sim::Context::bank(6, 11, 0.05);
+        for name in ["prior.bkp", "banana_kick.bkp"] {
+            let bytes = std::fs::read(root.join(name)).unwrap();
+            let full = evaluate_policy(&bytes, &task, &contexts, 1.0).unwrap();
+            let short = first_impacts(&bytes, &task, &contexts).unwrap();
+            for (f, s) in full.iter().zip(&short) {
+                assert!(f.response.is_some(), "{name}: every context is struck");
+                assert_eq!(f.response, s.response, "{name}");
+                assert_eq!(f.flight, s.flight, "{name}");
+                assert_eq!(f.foot_point, s.foot_point, "{name}");
+                assert_eq!(s.end, crate::sim::Termination::Struck);
+                assert_ne!(f.end, crate::sim::Termination::Struck);
+                // The kick lands in the first half of the episode.
+                assert!(2 * s.steps < f.steps, "{name}: {} of {}", s.steps, f.steps);
+            }
+        }
+    }
+
+    #[test]
     fn a_checkpoint_is_exported_on_the_task_its_run_settings_name() {
         use crate::calibration::ContactPreset;
         use crate::planting::ReferenceFeet;
@@ -561,6 +585,39 @@ pub struct Episode {
     pub foot_point: Option<nalgebra::Vector3<f64>>,
 }
 
+/// How far an evaluation simulates each episode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Horizon {
+    /// To the episode's own end (window over, fall, …): falls and the
+    /// stance after the kick are measured.
+    Episode,
+    /// To the first impact (or the episode's end if the ball is never
+    /// touched): the response and the ball's path, which depend on that
+    /// impact alone ([`crate::sim::KickEnv::response`],
+    /// [`crate::sim::KickEnv::flight`]), are the same as over the whole
+    /// episode; the episode's `end` is [`crate::sim::Termination::Struck`].
+    FirstImpact,
+}
+
+/// How each episode of an evaluation is rolled out.
+#[derive(Clone, Copy, Debug)]
+pub struct Rollout<'a> {
+    /// Each episode starts with the reference's joint velocities × this
+    /// (1: reference-state initialisation; 0: at rest, as on the robot).
+    pub velocity_scale: f32,
+    /// Robots, balls and sensors are drawn from these ranges (episode `i`'s
+    /// draw seeded by `seed` and `i`; observation noise included).
+    pub randomisation: &'a crate::sim::Randomisation,
+    /// The seed of the draws.
+    pub seed: u64,
+    /// The standard deviation of independent Gaussian noise on each action
+    /// (from the same seeded stream), as PPO's exploration adds in training;
+    /// 0 runs the mean, as deployed.
+    pub action_std: f32,
+    /// How far each episode is simulated.
+    pub horizon: Horizon,
+}
+
 /// Runs a frozen policy file (exactly as the runtime evaluates it: the shared
 /// parser, normalisation and MLP) with its mean action on each context, each
 /// episode starting with the reference's joint velocities × `velocity_scale`
@@ -573,6 +630,32 @@ pub fn evaluate_policy(
 ) -> Result<Vec<Episode>, PriorError> {
     let off = crate::sim::Randomisation::off();
     evaluate_policy_varied(bytes, task, contexts, velocity_scale, &off, 0, 0.0)
+}
+
+/// The first impacts of a frozen policy file (actor mean, nominal robot,
+/// reference-state starts) on `contexts`: [`evaluate_policy`] with each
+/// episode stopped at its first impact ([`Horizon::FirstImpact`]). Its
+/// responses and flights are those of the whole episodes, at a fraction of
+/// the cost: what the adaptation's bank and the comparison's terminal
+/// evaluation measure.
+pub fn first_impacts(
+    bytes: &[u8],
+    task: &Arc<KickTask>,
+    contexts: &[crate::sim::Context],
+) -> Result<Vec<Episode>, PriorError> {
+    let off = crate::sim::Randomisation::off();
+    roll_out(
+        bytes,
+        task,
+        contexts,
+        &Rollout {
+            velocity_scale: 1.0,
+            randomisation: &off,
+            seed: 0,
+            action_std: 0.0,
+            horizon: Horizon::FirstImpact,
+        },
+    )
 }
 
 /// As [`evaluate_policy`] on robots, balls and sensors drawn from
@@ -589,6 +672,28 @@ pub fn evaluate_policy_varied(
     randomisation: &crate::sim::Randomisation,
     seed: u64,
     action_std: f32,
+) -> Result<Vec<Episode>, PriorError> {
+    roll_out(
+        bytes,
+        task,
+        contexts,
+        &Rollout {
+            velocity_scale,
+            randomisation,
+            seed,
+            action_std,
+            horizon: Horizon::Episode,
+        },
+    )
+}
+
+/// Runs a frozen policy file on each context as `how` says (in parallel;
+/// episode `i` is the same whatever the thread count).
+pub fn roll_out(
+    bytes: &[u8],
+    task: &Arc<KickTask>,
+    contexts: &[crate::sim::Context],
+    how: &Rollout<'_>,
 ) -> Result<Vec<Episode>, PriorError> {
     use crate::sim::KickEnv;
     use bk_shared::mlp::normalize;
@@ -614,10 +719,13 @@ pub fn evaluate_policy_varied(
         .par_iter()
         .enumerate()
         .map(|(i, c)| {
-            let mut rng =
-                crate::rng::SplitMix64::new(seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-            let v = randomisation.sample(&mut rng, task.model.bodies.len(), &task.ball, steps);
-            let mut env = KickEnv::reset_varied(task.clone(), *c, velocity_scale, v);
+            let mut rng = crate::rng::SplitMix64::new(
+                how.seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            );
+            let v = how
+                .randomisation
+                .sample(&mut rng, task.model.bodies.len(), &task.ball, steps);
+            let mut env = KickEnv::reset_varied(task.clone(), *c, how.velocity_scale, v);
             let mut scratch = vec![0.0; packed_scratch_len(&widths)];
             let mut norm = vec![0.0; OBS_DIM];
             let end = loop {
@@ -636,13 +744,16 @@ pub fn evaluate_policy_varied(
                 if run.is_err() {
                     break crate::sim::Termination::NonFiniteAction;
                 }
-                if action_std > 0.0 {
+                if how.action_std > 0.0 {
                     for x in &mut a {
-                        *x += action_std * rng.normal() as f32;
+                        *x += how.action_std * rng.normal() as f32;
                     }
                 }
                 if let Some(t) = env.step(&a) {
                     break t;
+                }
+                if how.horizon == Horizon::FirstImpact && env.first_impact().is_some() {
+                    break crate::sim::Termination::Struck;
                 }
             };
             Episode {

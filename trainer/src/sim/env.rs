@@ -340,6 +340,10 @@ pub enum Termination {
     NonFiniteState,
     /// A joint moved faster than its velocity limit.
     JointSpeed,
+    /// Not the environment's: an evaluation that needs only the first
+    /// impact (`prior::Horizon::FirstImpact`) stopped the episode there, so
+    /// what would have followed was not simulated.
+    Struck,
 }
 
 /// One environment.
