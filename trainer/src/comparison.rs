@@ -409,7 +409,8 @@ fn cached_evaluation(
             path: rp.clone(),
             what: e.to_string(),
         })?;
-        if t.rows.len() == contexts.len() {
+        // A cache from before |ω| was recorded is evaluated again.
+        if t.rows.len() == contexts.len() && t.has_spin_total {
             return Ok((t.responses(), read_flights(&fp)?, None));
         }
     }
@@ -1217,6 +1218,39 @@ mod tests {
     }
 
     #[test]
+    fn a_cached_terminal_evaluation_keeps_the_whole_spin_and_an_old_one_is_redone() {
+        use crate::calibration::ContactPreset;
+        use crate::planting::ReferenceFeet;
+        let dir = std::env::temp_dir().join(format!("bk-eval-cache-{}", std::process::id()));
+        let bytes = std::fs::read(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/banana_kick.bkp"),
+        )
+        .unwrap();
+        let task = crate::imitation::task(ContactPreset::Paper, ReferenceFeet::Planted);
+        let contexts = Context::bank(3, 5, 0.05);
+        let (fresh, flights, secs) = cached_evaluation(&dir, 1, &bytes, &task, &contexts).unwrap();
+        assert!(secs.is_some(), "evaluated");
+        assert!(
+            fresh.iter().all(|r| r.spin_total > r.spin + 0.1),
+            "{fresh:?}"
+        );
+        let (cached, again, secs) = cached_evaluation(&dir, 1, &bytes, &task, &contexts).unwrap();
+        assert_eq!(secs, None, "read from the folder");
+        assert_eq!((cached, again), (fresh.clone(), flights));
+        // A file from before the |ω| column is evaluated again, not read.
+        let old: String =
+            ResponseTable::to_csv(&[(1, 0, fresh[0]), (1, 1, fresh[1]), (1, 2, fresh[2])])
+                .lines()
+                .map(|l| l.rsplit_once(',').unwrap().0.to_string() + "\n")
+                .collect();
+        std::fs::write(dir.join("eval.responses.csv"), old).unwrap();
+        let (redone, _, secs) = cached_evaluation(&dir, 1, &bytes, &task, &contexts).unwrap();
+        assert!(secs.is_some());
+        assert_eq!(redone, fresh);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
     fn a_small_comparison_tabulates_resumes_and_plots() {
         let base = std::env::temp_dir().join(format!("bk-compare-{}", std::process::id()));
         let prior = crate::prior::tiny_prior(&base.join("prior"));
@@ -1270,6 +1304,10 @@ mod tests {
             .unwrap()
             .unwrap();
         assert_eq!(again.rows[0].summary, c.rows[0].summary);
+        // |ω| included: the cached evaluations keep it.
+        for (a, b) in again.rows.iter().zip(&c.rows) {
+            assert_eq!(a.mean, b.mean);
+        }
         let figs = figures(&dir, &c, crate::plot::Format::Png).unwrap();
         assert_eq!(figs.len(), 13);
         for (p, _) in &figs {

@@ -473,7 +473,8 @@ enum Command {
     /// Score kick responses with the paper's fixed evaluation protocol (Table II columns).
     ///
     /// The CSV has one row per seed and matched context:
-    /// seed,context,e_patch_m,v_tan_mps,spin_radps,v_ball_mps,alignment,correct_foot
+    /// seed,context,e_patch_m,v_tan_mps,spin_radps,v_ball_mps,alignment,correct_foot[,spin_total_radps]
+    /// (spin_radps: the sidespin; spin_total_radps: |ω|, taken as the sidespin when left out)
     Score {
         /// Responses to score.
         #[arg(long)]

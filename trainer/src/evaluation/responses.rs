@@ -1,9 +1,14 @@
 //! The responses CSV: one row per seed and matched context,
 //!
 //! ```text
-//! seed,context,e_patch_m,v_tan_mps,spin_radps,v_ball_mps,alignment,correct_foot
-//! 0,0,0.0213,8.1,11.9,8.7,0.91,1
+//! seed,context,e_patch_m,v_tan_mps,spin_radps,v_ball_mps,alignment,correct_foot,spin_total_radps
+//! 0,0,0.0213,8.1,11.9,8.7,0.91,1,14.2
 //! ```
+//!
+//! `spin_radps` is the spin channel (sidespin, |ω·z|), `spin_total_radps` the
+//! whole spin |ω|. Files without the last column (written before it existed,
+//! or by hand) are read too, their |ω| taken as the sidespin
+//! ([`ResponseTable::has_spin_total`] says which a file was).
 //!
 //! Every defect — a missing or extra column, a non-numeric or non-finite value, a
 //! correct-foot flag other than 0 or 1, a repeated (seed, context), an empty file,
@@ -14,8 +19,8 @@ use crate::rise::response::Response;
 use std::collections::HashMap;
 use std::path::Path;
 
-/// The header, exactly.
-pub const COLUMNS: [&str; 8] = [
+/// The header, exactly, as written.
+pub const COLUMNS: [&str; 9] = [
     "seed",
     "context",
     "e_patch_m",
@@ -24,6 +29,12 @@ pub const COLUMNS: [&str; 8] = [
     "v_ball_mps",
     "alignment",
     "correct_foot",
+    "spin_total_radps",
+];
+
+/// The header of a file without |ω| (every column but the last), also read.
+pub const COLUMNS_WITHOUT_SPIN_TOTAL: [&str; 8] = [
+    COLUMNS[0], COLUMNS[1], COLUMNS[2], COLUMNS[3], COLUMNS[4], COLUMNS[5], COLUMNS[6], COLUMNS[7],
 ];
 
 pub use crate::csv::CsvError;
@@ -48,6 +59,9 @@ pub struct ResponseTable {
     pub path: String,
     /// Rows in file order.
     pub rows: Vec<Row>,
+    /// Whether the file had the `spin_total_radps` column (without it, each
+    /// row's |ω| is its sidespin).
+    pub has_spin_total: bool,
 }
 
 impl ResponseTable {
@@ -61,7 +75,19 @@ impl ResponseTable {
     pub fn parse(text: &str, path: &str) -> Result<ResponseTable, CsvError> {
         let mut rows = Vec::new();
         let mut seen: HashMap<(u64, u64), usize> = HashMap::new();
-        for rec in crate::csv::records(text, path, &COLUMNS)? {
+        let header = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
+        let short: Vec<&str> = header
+            .trim_end_matches('\r')
+            .split(',')
+            .map(str::trim)
+            .collect();
+        let has_spin_total = short.len() != COLUMNS_WITHOUT_SPIN_TOTAL.len();
+        let columns: &[&str] = if has_spin_total {
+            &COLUMNS
+        } else {
+            &COLUMNS_WITHOUT_SPIN_TOTAL
+        };
+        for rec in crate::csv::records(text, path, columns)? {
             let seed = rec.integer(0)?;
             let context = rec.integer(1)?;
             let correct_foot = match rec.text(7) {
@@ -69,13 +95,13 @@ impl ResponseTable {
                 "1" => true,
                 other => return Err(rec.error(format!("correct_foot = {other:?} must be 0 or 1"))),
             };
-            // the file holds the spin channel (sidespin) only
             let spin = rec.number(4)?;
+            let spin_total = if has_spin_total { rec.number(8)? } else { spin };
             let response = Response {
                 e_patch: rec.number(2)?,
                 v_tan: rec.number(3)?,
                 spin,
-                spin_total: spin,
+                spin_total,
                 v_ball: rec.number(5)?,
                 alignment: rec.number(6)?,
                 correct_foot,
@@ -95,6 +121,7 @@ impl ResponseTable {
         Ok(ResponseTable {
             path: path.to_string(),
             rows,
+            has_spin_total,
         })
     }
 
@@ -155,8 +182,14 @@ impl ResponseTable {
         s.push('\n');
         for (seed, context, r) in rows {
             s.push_str(&format!(
-                "{seed},{context},{},{},{},{},{},{}\n",
-                r.e_patch, r.v_tan, r.spin, r.v_ball, r.alignment, r.correct_foot as u8
+                "{seed},{context},{},{},{},{},{},{},{}\n",
+                r.e_patch,
+                r.v_tan,
+                r.spin,
+                r.v_ball,
+                r.alignment,
+                r.correct_foot as u8,
+                r.spin_total
             ));
         }
         s
@@ -187,6 +220,27 @@ mod tests {
             .collect();
         let again = ResponseTable::parse(&ResponseTable::to_csv(&rows), "r.csv").unwrap();
         assert_eq!(again.responses(), t.responses());
+    }
+
+    #[test]
+    fn the_whole_spin_survives_a_round_trip_and_old_files_still_read() {
+        let mut r = Response::new(0.03, 7.5, 11.0, 8.2, 0.9, true);
+        r.spin_total = 14.25;
+        let text = ResponseTable::to_csv(&[(3, 0, r)]);
+        assert!(text.starts_with(&COLUMNS.join(",")), "{text}");
+        let t = ResponseTable::parse(&text, "w.csv").unwrap();
+        assert!(t.has_spin_total);
+        assert_eq!(t.responses(), vec![r]);
+        let old = parse("0,0,0.02,8.1,11.9,8.7,0.91,1\n").unwrap();
+        assert!(!old.has_spin_total);
+        assert_eq!(old.rows[0].response.spin_total, 11.9);
+        let e = ResponseTable::parse(
+            &format!("{}\n0,0,0.02,8.1,11.9,8.7,0.91,1\n", COLUMNS.join(",")),
+            "w.csv",
+        )
+        .unwrap_err()
+        .to_string();
+        assert_eq!(e, "w.csv:2: 8 fields, expected 9");
     }
 
     #[test]
