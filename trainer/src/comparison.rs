@@ -16,7 +16,7 @@ use crate::adaptation::{
 use crate::evaluation::bootstrap::BootstrapConfig;
 use crate::evaluation::responses::ResponseTable;
 use crate::evaluation::score::win_rate;
-use crate::evaluation::summary::{Summary, table_header, table_row};
+use crate::evaluation::summary::{OverRuns, Summary, over_runs, table_header, table_row};
 use crate::evaluation::{EvalConstants, Thresholds, summarize};
 use crate::prior::first_impacts;
 use crate::rise::{MeanResponse, Response};
@@ -80,6 +80,56 @@ pub struct MethodRow {
     pub median_heading_deg: f64,
     /// Per seed.
     pub runs: Vec<RunResult>,
+    /// The main columns over seeds (`None` for the prior, evaluated once).
+    #[serde(default)]
+    pub over_seeds: Option<SeedSpread>,
+}
+
+/// A method's main columns over its seeds: each seed's mean over its matched
+/// contexts, then the mean and 95 % Student-t interval of those per-seed
+/// values ([`over_runs`]), beside the tables' intervals over all contexts.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SeedSpread {
+    /// Mean `J_eval` (`eq:common-score`).
+    pub score: OverRuns,
+    /// Joint coverage, %.
+    pub coverage_pct: OverRuns,
+    /// Mean response regret (`eq:regret`).
+    pub regret: OverRuns,
+    /// Mean sidespin |ω·z|, rad/s.
+    pub sidespin: OverRuns,
+    /// Mean |ω|, rad/s.
+    pub spin_total: OverRuns,
+    /// Mean patch error, cm.
+    pub patch_cm: OverRuns,
+    /// Mean tangential foot speed, m/s.
+    pub v_tan: OverRuns,
+    /// Mean ball speed, m/s.
+    pub v_ball: OverRuns,
+}
+
+impl SeedSpread {
+    /// The spread of `responses`, `n` matched contexts per seed, seed after seed.
+    pub fn of(responses: &[Response], n: usize, c: &EvalConstants, th: &Thresholds) -> SeedSpread {
+        let blocks: Vec<&[Response]> = responses.chunks(n.max(1)).collect();
+        let over = |f: &dyn Fn(&Response) -> f64| {
+            let per_seed: Vec<f64> = blocks
+                .iter()
+                .map(|b| b.iter().map(f).sum::<f64>() / b.len().max(1) as f64)
+                .collect();
+            over_runs(&per_seed)
+        };
+        SeedSpread {
+            score: over(&|r| c.j_eval(r)),
+            coverage_pct: over(&|r| if th.covered(r) { 100.0 } else { 0.0 }),
+            regret: over(&|r| th.regret(r)),
+            sidespin: over(&|r| r.spin),
+            spin_total: over(&|r| r.spin_total),
+            patch_cm: over(&|r| 100.0 * r.e_patch),
+            v_tan: over(&|r| r.v_tan),
+            v_ball: over(&|r| r.v_ball),
+        }
+    }
 }
 
 /// A number JSON wrote as `null` (serde_json's NaN) read back as NaN.
@@ -572,6 +622,7 @@ pub fn compare(
             mean: MeanResponse::of(r),
             median_bow_m: median(&f.iter().map(|x| x.bow_m).collect::<Vec<_>>()),
             median_heading_deg: median(&f.iter().map(|x| x.heading_change_deg).collect::<Vec<_>>()),
+            over_seeds: method.map(|_| SeedSpread::of(r, n, &c, &th)),
             runs,
         }
     };
@@ -590,6 +641,49 @@ pub fn compare(
     crate::durable::write_atomic(&p, &serde_json::to_vec_pretty(&out).expect("plain data"))
         .map_err(io(&p))?;
     Ok(Some(out))
+}
+
+/// The tables' main columns over seeds ([`SeedSpread`]): mean [95 % interval].
+fn seed_table(c: &Comparison, w: usize) -> String {
+    let cell = |o: &OverRuns, digits: usize| {
+        if o.low.is_nan() {
+            format!("{:.digits$} [-]", o.mean)
+        } else {
+            format!(
+                "{:.digits$} [{:.digits$},{:.digits$}]",
+                o.mean, o.low, o.high
+            )
+        }
+    };
+    let mut s = String::from(
+        "Over seeds (each seed's mean over its matched contexts; mean [95% Student-t interval] over the seeds)\n",
+    );
+    s.push_str(&format!(
+        "{:<w$} {:>5} {:>24} {:>22} {:>22} {:>20} {:>20} {:>20}\n",
+        "Method",
+        "Seeds",
+        "Score",
+        "Coverage (%)",
+        "Regret ↓",
+        "Sidespin",
+        "Patch (cm) ↓",
+        "Tangential"
+    ));
+    for r in &c.rows {
+        let Some(o) = &r.over_seeds else { continue };
+        s.push_str(&format!(
+            "{:<w$} {:>5} {:>24} {:>22} {:>22} {:>20} {:>20} {:>20}\n",
+            label(r),
+            o.score.k,
+            cell(&o.score, 1),
+            cell(&o.coverage_pct, 2),
+            cell(&o.regret, 4),
+            cell(&o.sidespin, 2),
+            cell(&o.patch_cm, 2),
+            cell(&o.v_tan, 2)
+        ));
+    }
+    s
 }
 
 fn label(r: &MethodRow) -> &'static str {
@@ -1119,7 +1213,9 @@ pub fn tables(c: &Comparison) -> String {
         s.push_str(&line(label(r), r));
     }
     s.push_str(&line("(prior, start)", &c.prior));
-    s.push_str("(bow and heading: medians over the kicked balls' flights to 20 m or landing)\n\nWall-clock per run (adaptation incl. bank evaluations + terminal evaluation, `cached` when an earlier invocation made it):\n");
+    s.push_str("(bow and heading: medians over the kicked balls' flights to 20 m or landing)\n\n");
+    s.push_str(&seed_table(c, w));
+    s.push_str("\nWall-clock per run (adaptation incl. bank evaluations + terminal evaluation, `cached` when an earlier invocation made it):\n");
     for r in &c.rows {
         for run in &r.runs {
             s.push_str(&format!(
@@ -1218,6 +1314,30 @@ mod tests {
     }
 
     #[test]
+    fn the_spread_over_seeds_is_over_per_seed_means_hand_computed() {
+        let (c, th) = (EvalConstants::default(), Thresholds::default());
+        let r = |patch: f64, spin: f64| Response::new(patch, 8.0, spin, 9.0, 0.95, true);
+        // seed 1: sidespin 2 and 4 (mean 3); seed 2: 6 and 8 (mean 7).
+        let rows = [r(0.02, 2.0), r(0.04, 4.0), r(0.01, 6.0), r(0.01, 8.0)];
+        let o = SeedSpread::of(&rows, 2, &c, &th);
+        assert_eq!((o.sidespin.k, o.sidespin.mean), (2, 5.0));
+        // s = √8, s/√2 = 2, t(1) = 12.706
+        assert!(
+            (o.sidespin.high - (5.0 + 2.0 * 12.706)).abs() < 1e-9,
+            "{o:?}"
+        );
+        // patch: seed means 3 and 1 cm
+        assert!((o.patch_cm.mean - 2.0).abs() < 1e-12, "{o:?}");
+        let score = |x: &[Response]| x.iter().map(|r| c.j_eval(r)).sum::<f64>() / 2.0;
+        let want = (score(&rows[..2]) + score(&rows[2..])) / 2.0;
+        assert!((o.score.mean - want).abs() < 1e-9);
+        // covered: patch ≤ 6 cm, spin ≥ 10, … — only seed 2's kicks are near; whatever
+        // they are, the mean of the per-seed shares is the share over both seeds here
+        let share = rows.iter().filter(|r| th.covered(r)).count() as f64 / 4.0 * 100.0;
+        assert!((o.coverage_pct.mean - share).abs() < 1e-9);
+    }
+
+    #[test]
     fn a_cached_terminal_evaluation_keeps_the_whole_spin_and_an_old_one_is_redone() {
         use crate::calibration::ContactPreset;
         use crate::planting::ReferenceFeet;
@@ -1299,6 +1419,12 @@ mod tests {
             assert!(total + 1e-9 >= r.mean.y[2], "{:?}", r.mean);
             assert!(text.contains(&format!("{total:.3}")), "{total} in\n{text}");
         }
+        // Over seeds: both seeds of each method, no row for the prior.
+        assert!(text.contains("Over seeds"), "{text}");
+        for r in &c.rows {
+            assert_eq!(r.over_seeds.map(|o| o.score.k), Some(2));
+        }
+        assert_eq!(c.prior.over_seeds, None);
         // A second call reuses every run and evaluation: the same tables.
         let again = compare(&dir, &cfg, &prior, Scope::All, |_| {}, || false)
             .unwrap()

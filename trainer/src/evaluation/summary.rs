@@ -71,6 +71,63 @@ pub fn summarize(
     }
 }
 
+/// A mean over independent runs (seeds) with its 95 % Student-t interval:
+/// `x̄ ± t₀.₉₇₅(k−1) · s/√k` over the `k` per-run values (NaN bounds for one run).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OverRuns {
+    /// Runs.
+    pub k: usize,
+    /// Mean of the per-run values.
+    pub mean: f64,
+    /// Lower bound (NaN, `null` in JSON, with one run).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub low: f64,
+    /// Upper bound.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub high: f64,
+}
+
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// The 0.975 quantile of Student's t with `df` degrees of freedom (tabulated
+/// to 30, then the normal's 1.960; `df` = 0 gives NaN).
+pub fn t_975(df: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    match df {
+        0 => f64::NAN,
+        d if d <= 30 => T[d - 1],
+        _ => 1.960,
+    }
+}
+
+/// The mean of `values` (one per run) and its 95 % Student-t interval.
+pub fn over_runs(values: &[f64]) -> OverRuns {
+    let k = values.len();
+    let mean = values.iter().sum::<f64>() / k.max(1) as f64;
+    if k < 2 {
+        return OverRuns {
+            k,
+            mean,
+            low: f64::NAN,
+            high: f64::NAN,
+        };
+    }
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (k - 1) as f64;
+    let half = t_975(k - 1) * (var / k as f64).sqrt();
+    OverRuns {
+        k,
+        mean,
+        low: mean - half,
+        high: mean + half,
+    }
+}
+
 /// The header of [`table_row`], in the paper's column order.
 pub fn table_header(method_width: usize) -> String {
     format!(
@@ -111,6 +168,26 @@ pub fn table_row(method: &str, s: &Summary, method_width: usize) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_interval_over_runs_is_students_t_hand_computed() {
+        // 1..=5: mean 3, s = √2.5, s/√5 = 0.70711, t(4) = 2.776 → ±1.96293.
+        let o = over_runs(&[1.0, 2.0, 3.0, 4.0, 5.0]);
+        assert_eq!((o.k, o.mean), (5, 3.0));
+        assert!((o.low - 1.037_07).abs() < 1e-4, "{o:?}");
+        assert!((o.high - 4.962_93).abs() < 1e-4, "{o:?}");
+        // two runs 10 and 12: s/√2 = 1, t(1) = 12.706.
+        let two = over_runs(&[10.0, 12.0]);
+        assert!((two.low - (11.0 - 12.706)).abs() < 1e-9, "{two:?}");
+        let one = over_runs(&[7.0]);
+        assert_eq!(one.mean, 7.0);
+        assert!(one.low.is_nan() && one.high.is_nan());
+        assert_eq!(t_975(40), 1.960);
+        assert!(t_975(0).is_nan());
+        let json = serde_json::to_string(&one).unwrap();
+        let back: OverRuns = serde_json::from_str(&json).unwrap();
+        assert!(back.low.is_nan() && back.mean == 7.0);
+    }
 
     fn r(e: f64, t: f64, w: f64, v: f64, a: f64, ok: bool) -> Response {
         Response::new(e, t, w, v, a, ok)
