@@ -743,10 +743,17 @@ pub fn figures(
     let mut out = Vec::new();
     let seed = c.config.seeds[0];
     let k = EvalConstants::default();
+    let finished: usize = c.rows.iter().map(|r| r.runs.len()).sum();
+    let grid = c.config.methods.len() * c.config.seeds.len();
     let conditions = format!(
-        "{} method(s) x {} seed(s), bank {}, {} evaluation contexts (seed {})",
+        "{} method(s) x {} seed(s){}, bank {}, {} evaluation contexts (seed {})",
         c.config.methods.len(),
         c.config.seeds.len(),
+        if finished < grid {
+            format!(" ({finished} of {grid} runs finished)")
+        } else {
+            String::new()
+        },
         c.config.template.bank_size,
         c.config.eval_contexts,
         c.config.eval_seed

@@ -882,11 +882,24 @@ fn prior_export_and_play_end_to_end() {
         text.contains("task 1: Direct PPO seed 1") && text.contains("task 1 finished"),
         "{text}"
     );
-    let text = collect();
+    let text = succeeds(&[
+        "compare",
+        "--out",
+        grid.to_str().unwrap(),
+        "--collect",
+        "--format",
+        "svg",
+    ]);
     assert!(
         text.contains("Not finished, left out of the tables: RISE seed 1")
             && text.contains("Direct PPO"),
         "{text}"
+    );
+    // the figures say how much of the grid they show
+    let svg = std::fs::read_to_string(grid.join("five-outcomes-score.svg")).unwrap();
+    assert!(
+        svg.contains("(1 of 2 runs finished)"),
+        "caption of a part-finished grid"
     );
     let out = array_task(Some("0"));
     assert!(
