@@ -268,12 +268,12 @@ fn score_refuses_bad_csv_with_line_and_reason() {
         &[],
     );
     assert!(e.contains("missing.csv:1: header must be exactly"), "{e}");
-    let e = run("nan.csv", &format!("{good}0,1,0.02,nan,1,1,1,1\n"), &[]);
+    let e = run("nan.csv", &format!("{good}0,1,0.02,nan,1,1,1,1,1\n"), &[]);
     assert!(
         e.contains("nan.csv:3: v_tan_mps = nan is not finite"),
         "{e}"
     );
-    let e = run("text.csv", &format!("{good}0,1,0.02,fast,1,1,1,1\n"), &[]);
+    let e = run("text.csv", &format!("{good}0,1,0.02,fast,1,1,1,1,1\n"), &[]);
     assert!(
         e.contains("text.csv:3: v_tan_mps = \"fast\" is not a number"),
         "{e}"

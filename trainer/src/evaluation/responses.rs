@@ -87,7 +87,14 @@ impl ResponseTable {
         } else {
             &COLUMNS_WITHOUT_SPIN_TOTAL
         };
-        for rec in crate::csv::records(text, path, columns)? {
+        let records = crate::csv::records(text, path, columns).map_err(|mut e| {
+            if e.reason.starts_with("header must be exactly") {
+                e.reason
+                    .push_str(" (the last column, spin_total_radps, may be left out)");
+            }
+            e
+        })?;
+        for rec in records {
             let seed = rec.integer(0)?;
             let context = rec.integer(1)?;
             let correct_foot = match rec.text(7) {
@@ -288,7 +295,8 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(
-            bad_header.contains("missing [\"spin_radps\"], extra [\"spin\"]"),
+            bad_header.contains("missing [\"spin_radps\"], extra [\"spin\"]")
+                && bad_header.contains("spin_total_radps, may be left out"),
             "{bad_header}"
         );
     }
