@@ -594,8 +594,16 @@ pub fn run(
     let bank = Context::bank(cfg.bank_size, cfg.bank_seed, cfg.context_range);
     let state_path = dir.join("state.json");
     let log_path = dir.join("log.csv");
-    let mut state = if resume && state_path.exists() {
-        let s = load_state(dir)?;
+    let loaded = if resume && state_path.exists() {
+        Some(load_state(dir)?)
+    } else {
+        None
+    };
+    // An unfinished run whose incumbent checkpoint is gone (a clone of a
+    // repository that keeps results but not checkpoints) cannot continue: it
+    // starts again from the prior, as a fresh run would.
+    let loaded = loaded.filter(|s| s.finished.is_some() || dir.join(&s.incumbent).exists());
+    let mut state = if let Some(s) = loaded {
         if &s.config != cfg {
             let (a, b) = (
                 serde_json::to_value(&s.config).expect("plain data"),
@@ -879,6 +887,34 @@ mod tests {
             log.lines().count(),
             4,
             "the interrupted round's rows were dropped"
+        );
+        // An unfinished run without its incumbent checkpoint starts again from
+        // the prior: the same bytes as a run from scratch.
+        let bare = base.join("bare");
+        let calls = std::cell::Cell::new(0);
+        run(
+            &bare,
+            &tiny(Method::Rise),
+            &prior,
+            false,
+            |_| {},
+            || {
+                calls.set(calls.get() + 1);
+                calls.get() == 2
+            },
+        )
+        .unwrap();
+        for f in std::fs::read_dir(&bare).unwrap() {
+            let p = f.unwrap().path();
+            if p.extension().is_some_and(|e| e == "bkppo") {
+                std::fs::remove_file(p).unwrap();
+            }
+        }
+        let again = run(&bare, &tiny(Method::Rise), &prior, true, |_| {}, || false).unwrap();
+        assert_eq!(strip(again), strip(load_state(&base.join("rise")).unwrap()));
+        assert_eq!(
+            std::fs::read(bare.join("final.bkp")).unwrap(),
+            std::fs::read(base.join("rise").join("final.bkp")).unwrap()
         );
         // A folder another live process trains in is refused (pid 1 is alive).
         std::fs::write(dir.join("run.lock"), "1").unwrap();
