@@ -854,19 +854,22 @@ mod tests {
         }
         // Interrupted during round 1, then resumed: same state, same final policy.
         let dir = base.join("interrupted");
-        let calls = std::cell::Cell::new(0);
-        let s = run(
-            &dir,
-            &tiny(Method::Rise),
-            &prior,
-            false,
-            |_| {},
-            || {
-                calls.set(calls.get() + 1);
-                calls.get() == 2
-            },
-        )
-        .unwrap();
+        let stopped_in_round_1 = |dir: &Path| {
+            let calls = std::cell::Cell::new(0);
+            run(
+                dir,
+                &tiny(Method::Rise),
+                &prior,
+                false,
+                |_| {},
+                || {
+                    calls.set(calls.get() + 1);
+                    calls.get() == 2
+                },
+            )
+            .unwrap()
+        };
+        let s = stopped_in_round_1(&dir);
         assert_eq!(s.rounds.len(), 1, "stopped in the second round");
         let resumed = run(&dir, &tiny(Method::Rise), &prior, true, |_| {}, || false).unwrap();
         let straight = load_state(&base.join("rise")).unwrap();
@@ -891,19 +894,7 @@ mod tests {
         // An unfinished run without its incumbent checkpoint starts again from
         // the prior: the same bytes as a run from scratch.
         let bare = base.join("bare");
-        let calls = std::cell::Cell::new(0);
-        run(
-            &bare,
-            &tiny(Method::Rise),
-            &prior,
-            false,
-            |_| {},
-            || {
-                calls.set(calls.get() + 1);
-                calls.get() == 2
-            },
-        )
-        .unwrap();
+        stopped_in_round_1(&bare);
         for f in std::fs::read_dir(&bare).unwrap() {
             let p = f.unwrap().path();
             if p.extension().is_some_and(|e| e == "bkppo") {

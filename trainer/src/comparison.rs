@@ -16,7 +16,9 @@ use crate::adaptation::{
 use crate::evaluation::bootstrap::BootstrapConfig;
 use crate::evaluation::responses::ResponseTable;
 use crate::evaluation::score::win_rate;
-use crate::evaluation::summary::{OverRuns, Summary, over_runs, table_header, table_row};
+use crate::evaluation::summary::{
+    OverRuns, Summary, nan_if_null, over_runs, table_header, table_row,
+};
 use crate::evaluation::{EvalConstants, Thresholds, summarize};
 use crate::prior::first_impacts;
 use crate::rise::{MeanResponse, Response};
@@ -130,11 +132,6 @@ impl SeedSpread {
             v_ball: over(&|r| r.v_ball),
         }
     }
-}
-
-/// A number JSON wrote as `null` (serde_json's NaN) read back as NaN.
-fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// The comparison's result (`comparison.json`).

@@ -32,11 +32,6 @@ pub const COLUMNS: [&str; 9] = [
     "spin_total_radps",
 ];
 
-/// The header of a file without |ω| (every column but the last), also read.
-pub const COLUMNS_WITHOUT_SPIN_TOTAL: [&str; 8] = [
-    COLUMNS[0], COLUMNS[1], COLUMNS[2], COLUMNS[3], COLUMNS[4], COLUMNS[5], COLUMNS[6], COLUMNS[7],
-];
-
 pub use crate::csv::CsvError;
 
 /// One row.
@@ -75,17 +70,13 @@ impl ResponseTable {
     pub fn parse(text: &str, path: &str) -> Result<ResponseTable, CsvError> {
         let mut rows = Vec::new();
         let mut seen: HashMap<(u64, u64), usize> = HashMap::new();
+        // A header one field short is the older file without |ω| (every column but the last).
         let header = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
-        let short: Vec<&str> = header
-            .trim_end_matches('\r')
-            .split(',')
-            .map(str::trim)
-            .collect();
-        let has_spin_total = short.len() != COLUMNS_WITHOUT_SPIN_TOTAL.len();
-        let columns: &[&str] = if has_spin_total {
-            &COLUMNS
+        let has_spin_total = header.split(',').count() != COLUMNS.len() - 1;
+        let columns = if has_spin_total {
+            &COLUMNS[..]
         } else {
-            &COLUMNS_WITHOUT_SPIN_TOTAL
+            &COLUMNS[..COLUMNS.len() - 1]
         };
         let records = crate::csv::records(text, path, columns).map_err(|mut e| {
             if e.reason.starts_with("header must be exactly") {
