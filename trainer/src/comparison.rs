@@ -62,6 +62,161 @@ pub struct RunResult {
     pub eval_s: Option<f64>,
     /// The terminal objective.
     pub final_eta: crate::rise::Eta,
+    /// The first accepted objective edit and what followed (`None`: no round
+    /// was accepted, or a result written before it was kept).
+    #[serde(default)]
+    pub first_edit: Option<FirstEdit>,
+}
+
+/// A run's first accepted objective edit on its bank (`sec:mechanism`: the
+/// paper's first accepted RISE edit widens σ_patch from 0.02 to 0.10 m, after
+/// which patch error falls from 15.78 to 4.45 cm and spin rises from 0 to
+/// 12.671 rad/s).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FirstEdit {
+    /// Its round, from 0.
+    pub round: usize,
+    /// The objective before it (the run's η₀).
+    pub eta_before: crate::rise::Eta,
+    /// The objective it accepted.
+    pub eta_after: crate::rise::Eta,
+    /// The prior's mean bank response.
+    pub before: MeanResponse,
+    /// The mean bank response of the edit's checkpoint.
+    pub after: MeanResponse,
+    /// The mean bank response of the run's last accepted checkpoint.
+    pub last: MeanResponse,
+}
+
+impl FirstEdit {
+    /// The first accepted round of `state`, if any.
+    pub fn of(state: &AdaptState) -> Option<FirstEdit> {
+        let mut accepted = state.accepted();
+        let first = accepted.next()?;
+        let last = accepted.last().unwrap_or(first);
+        Some(FirstEdit {
+            round: first.round,
+            eta_before: state.config.eta0,
+            eta_after: first.eta,
+            before: state.prior_mean,
+            after: first.mean,
+            last: last.mean,
+        })
+    }
+
+    /// The η components it changed, `name a → b`, comma-separated.
+    pub fn changes(&self) -> String {
+        let (a, b) = (self.eta_before.to_array(), self.eta_after.to_array());
+        let parts: Vec<String> = crate::rise::Eta::NAMES
+            .iter()
+            .zip(a.iter().zip(b))
+            .filter(|(_, (x, y))| (*x - y).abs() > 1e-12)
+            .map(|(name, (x, y))| format!("{name} {x:.3} → {y:.3}"))
+            .collect();
+        if parts.is_empty() {
+            "η unchanged".to_string()
+        } else {
+            parts.join(", ")
+        }
+    }
+}
+
+/// Table `tab:matched`'s mean scores in the paper; its row order is the
+/// paper's ordering, RISE > LP > No-Rank > No-FB > Direct.
+pub const PAPER_SCORES: [(Method, f64); 5] = [
+    (Method::Rise, 1093.7),
+    (Method::LpCurriculum, 912.8),
+    (Method::RiseNoRanking, 729.6),
+    (Method::RiseNoFeedback, 163.2),
+    (Method::DirectFinal, 71.7),
+];
+
+/// `sec:physical`: the paper's simulated flights' median top-view bow (m) and
+/// median heading change (degrees).
+pub const PAPER_FLIGHT: (f64, f64) = (0.381, 33.1);
+
+/// One step of the paper's ordering ([`PAPER_SCORES`]): the upper method's mean
+/// score minus the lower's, paired by seed over the seeds both ran.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OrderStep {
+    /// The method the paper ranks higher.
+    pub upper: Method,
+    /// The method the paper ranks next.
+    pub lower: Method,
+    /// Per-seed differences of mean `J_eval` (upper − lower), over the common
+    /// seeds: mean and 95 % Student-t interval.
+    pub diff: OverRuns,
+    /// The paper's difference.
+    pub paper_diff: f64,
+}
+
+impl OrderStep {
+    /// `holds` (the interval over seeds is above 0), `reversed` (below),
+    /// `not resolved` (it spans 0); with one common seed, the sign alone.
+    pub fn reading(&self) -> &'static str {
+        let d = &self.diff;
+        match (d.k, d.low.is_nan()) {
+            (0, _) => "no common seed",
+            (_, true) if d.mean > 0.0 => "holds on one seed",
+            (_, true) if d.mean < 0.0 => "reversed on one seed",
+            (_, true) => "tied on one seed",
+            _ if d.low > 0.0 => "holds",
+            _ if d.high < 0.0 => "reversed",
+            _ => "not resolved",
+        }
+    }
+}
+
+/// Each seed's mean of `f` over its `n` matched contexts, seed after seed.
+fn per_seed_means(responses: &[Response], n: usize, f: &dyn Fn(&Response) -> f64) -> Vec<f64> {
+    responses
+        .chunks(n.max(1))
+        .map(|b| b.iter().map(f).sum::<f64>() / b.len().max(1) as f64)
+        .collect()
+}
+
+/// The paper's ordering step by step (`tab:matched`): [`PAPER_SCORES`]
+/// restricted to the methods that have runs, and for each pair of neighbours
+/// in it the per-seed differences of mean `J_eval` over the seeds both ran.
+/// `runs`: each method's responses, `n` matched contexts per seed, in the
+/// order of its seeds.
+pub fn ordering(
+    runs: &[(Method, &[Response], Vec<u64>)],
+    n: usize,
+    c: &EvalConstants,
+) -> Vec<OrderStep> {
+    let seed_scores = |m: Method| {
+        runs.iter().find(|r| r.0 == m).map(|(_, r, seeds)| {
+            seeds
+                .iter()
+                .copied()
+                .zip(per_seed_means(r, n, &|x| c.j_eval(x)))
+                .collect::<Vec<(u64, f64)>>()
+        })
+    };
+    // (method, the paper's score, (seed, mean score) per seed)
+    type Present = ((Method, f64), Vec<(u64, f64)>);
+    let present: Vec<Present> = PAPER_SCORES
+        .iter()
+        .filter_map(|&(m, paper)| Some(((m, paper), seed_scores(m)?)))
+        .collect();
+    present
+        .windows(2)
+        .map(|w| {
+            let ((hi, hi_paper), upper) = &w[0];
+            let ((lo, lo_paper), lower) = &w[1];
+            let diffs: Vec<f64> = upper
+                .iter()
+                .filter_map(|(s, a)| lower.iter().find(|(t, _)| t == s).map(|(_, b)| a - b))
+                .collect();
+            OrderStep {
+                upper: *hi,
+                lower: *lo,
+                diff: over_runs(&diffs),
+                paper_diff: hi_paper - lo_paper,
+            }
+        })
+        .collect()
 }
 
 /// One method's aggregate over seeds.
@@ -113,14 +268,7 @@ pub struct SeedSpread {
 impl SeedSpread {
     /// The spread of `responses`, `n` matched contexts per seed, seed after seed.
     pub fn of(responses: &[Response], n: usize, c: &EvalConstants, th: &Thresholds) -> SeedSpread {
-        let blocks: Vec<&[Response]> = responses.chunks(n.max(1)).collect();
-        let over = |f: &dyn Fn(&Response) -> f64| {
-            let per_seed: Vec<f64> = blocks
-                .iter()
-                .map(|b| b.iter().map(f).sum::<f64>() / b.len().max(1) as f64)
-                .collect();
-            over_runs(&per_seed)
-        };
+        let over = |f: &dyn Fn(&Response) -> f64| over_runs(&per_seed_means(responses, n, f));
         SeedSpread {
             score: over(&|r| c.j_eval(r)),
             coverage_pct: over(&|r| if th.covered(r) { 100.0 } else { 0.0 }),
@@ -147,6 +295,9 @@ pub struct Comparison {
     /// ([`Scope::Collect`]): `(method, seed)`.
     #[serde(default)]
     pub missing: Vec<(Method, u64)>,
+    /// The paper's ordering, step by step ([`ordering`]).
+    #[serde(default)]
+    pub ordering: Vec<OrderStep>,
 }
 
 /// Which runs [`compare`] trains.
@@ -491,6 +642,11 @@ pub fn matched_rows<'a>(
         .collect()
 }
 
+/// The comparison's frozen prior, `<dir>/prior/policy.bkp` (written by [`compare`]).
+pub fn prior_policy(dir: &Path) -> PathBuf {
+    dir.join("prior").join("policy.bkp")
+}
+
 /// A run folder's state if that run has finished and left its policy.
 fn finished_run(rd: &Path) -> Result<Option<AdaptState>, AdaptError> {
     if !rd.join("state.json").exists() || !rd.join("final.bkp").exists() {
@@ -541,6 +697,12 @@ pub fn compare(
     let prior_bytes = crate::prior::export(&crate::ppo::Ppo::load(prior)?, &task)?;
     let (prior_resp, prior_flights, _) =
         cached_evaluation(&dir.join("prior"), 0, &prior_bytes, &task, &contexts)?;
+    // The frozen prior beside its evaluation: the figures read it from here, so
+    // a folder without the runs' checkpoints (a clone) still plots.
+    let p = prior_policy(dir);
+    if std::fs::read(&p).ok().as_deref() != Some(&prior_bytes[..]) {
+        crate::durable::write_atomic(&p, &prior_bytes).map_err(io(&p))?;
+    }
     let mut per_method: Vec<MethodRuns> = Vec::new();
     let mut missing = Vec::new();
     for &method in &cfg.methods {
@@ -623,6 +785,14 @@ pub fn compare(
             runs,
         }
     };
+    let order = ordering(
+        &per_method
+            .iter()
+            .map(|(m, r, _, runs)| (*m, r.as_slice(), runs.iter().map(|x| x.seed).collect()))
+            .collect::<Vec<_>>(),
+        n,
+        &c,
+    );
     let prior_row = row(None, &prior_resp, &prior_flights, Vec::new());
     let rows = per_method
         .into_iter()
@@ -633,6 +803,7 @@ pub fn compare(
         prior: prior_row,
         rows,
         missing,
+        ordering: order,
     };
     let p = dir.join("comparison.json");
     crate::durable::write_atomic(&p, &serde_json::to_vec_pretty(&out).expect("plain data"))
@@ -679,6 +850,89 @@ fn seed_table(c: &Comparison, w: usize) -> String {
             cell(&o.patch_cm, 2),
             cell(&o.v_tan, 2)
         ));
+    }
+    s
+}
+
+/// The paper's ordering step by step ([`Comparison::ordering`]), then the
+/// order the rows' mean scores give.
+fn ordering_table(c: &Comparison) -> String {
+    let mut s = String::from(
+        "\nThe paper's ordering (tab:matched: RISE > LP > No-Rank > No-FB > Direct): upper − lower mean score, paired by seed; mean [95% Student-t interval] over the common seeds\n",
+    );
+    s.push_str(&format!(
+        "{:<42} {:>5} {:>24} {:>8}  Reading\n",
+        "Step", "Seeds", "Difference", "Paper"
+    ));
+    for o in &c.ordering {
+        let d = &o.diff;
+        let cell = if d.low.is_nan() {
+            format!("{:.1} [-]", d.mean)
+        } else {
+            format!("{:.1} [{:.1},{:.1}]", d.mean, d.low, d.high)
+        };
+        s.push_str(&format!(
+            "{:<42} {:>5} {:>24} {:>8.1}  {}\n",
+            format!("{} > {}", o.upper.label(), o.lower.label()),
+            d.k,
+            cell,
+            o.paper_diff,
+            o.reading()
+        ));
+    }
+    let mut by_score: Vec<&MethodRow> = c.rows.iter().collect();
+    by_score.sort_by(|a, b| b.summary.score.total_cmp(&a.summary.score));
+    let order: Vec<String> = by_score
+        .iter()
+        .map(|r| format!("{} {:.1}", label(r), r.summary.score))
+        .collect();
+    s.push_str(&format!(
+        "Observed, by mean score over all rows: {}\n",
+        order.join(" > ")
+    ));
+    s
+}
+
+/// Each run's first accepted objective edit ([`FirstEdit`], `sec:mechanism`):
+/// what it changed, and the bank's patch error and sidespin before it, after
+/// it and at the run's last accepted checkpoint.
+fn mechanism_table(c: &Comparison, w: usize) -> String {
+    let mut s = String::from(
+        "\nsec:mechanism: each run's first accepted objective edit, on its bank (the paper's RISE: σ_patch 0.020 → 0.100, then patch 15.78 → 4.45 cm and spin 0 → 12.671 rad/s)\n",
+    );
+    s.push_str(&format!(
+        "{:<w$} {:>4} {:>5}  {:<26} {:<26}  η changed\n",
+        "Method", "Seed", "Round", "Patch (cm): prior→edit→last", "Sidespin: prior→edit→last"
+    ));
+    for r in &c.rows {
+        for run in &r.runs {
+            let Some(e) = &run.first_edit else {
+                s.push_str(&format!(
+                    "{:<w$} {:>4} {:>5}  no round accepted\n",
+                    label(r),
+                    run.seed,
+                    "-"
+                ));
+                continue;
+            };
+            let three = |f: &dyn Fn(&MeanResponse) -> f64| {
+                format!(
+                    "{:.2} → {:.2} → {:.2}",
+                    f(&e.before),
+                    f(&e.after),
+                    f(&e.last)
+                )
+            };
+            s.push_str(&format!(
+                "{:<w$} {:>4} {:>5}  {:<26} {:<26}  {}\n",
+                label(r),
+                run.seed,
+                e.round,
+                three(&|m| 100.0 * m.y[0]),
+                three(&|m| m.y[2]),
+                e.changes()
+            ));
+        }
     }
     s
 }
@@ -923,10 +1177,8 @@ pub fn figures(
     };
     let task = crate::imitation::task(c.config.template.contact, c.config.template.feet);
     let contexts = Context::bank(20, c.config.eval_seed, c.config.template.context_range);
-    let prior_bytes = crate::prior::export(
-        &crate::ppo::Ppo::load(&run_dir(dir, best, seed).join("prior.bkppo"))?,
-        &task,
-    )?;
+    let pp = prior_policy(dir);
+    let prior_bytes = std::fs::read(&pp).map_err(io(&pp))?;
     let flights = |bytes: &[u8]| -> Result<Vec<Vec<[f64; 4]>>, AdaptError> {
         Ok(first_impacts(bytes, &task, &contexts)?
             .into_iter()
@@ -1148,13 +1400,20 @@ fn run_result(state: &AdaptState, finished: String, eval_s: Option<f64>) -> RunR
         adapt_s: state.rounds.iter().map(|r| r.train_s + r.eval_s).sum(),
         eval_s,
         final_eta: state.incumbent_eta,
+        first_edit: FirstEdit::of(state),
     }
 }
 
 /// Table `tab:matched` and Table `tab:physical-outcomes` as text, with the
 /// prior as a reference row and a line on seeds and contexts.
 pub fn tables(c: &Comparison) -> String {
-    let w = 18;
+    let w = c
+        .rows
+        .iter()
+        .map(|r| label(r).chars().count())
+        .chain([18])
+        .max()
+        .unwrap_or(18);
     let mut s = format!(
         "{} seed(s) × {} matched contexts per method (the paper: 5 × 4,096); actor mean; 95% bootstrap CI ({} resamples); budget {} PPO iterations per run ({} per round)\n\n",
         c.config.seeds.len(),
@@ -1217,13 +1476,18 @@ pub fn tables(c: &Comparison) -> String {
         s.push_str(&line(label(r), r));
     }
     s.push_str(&line("(prior, start)", &c.prior));
-    s.push_str("(bow and heading: medians over the kicked balls' flights to 20 m or landing)\n\n");
+    s.push_str(&format!(
+        "(bow and heading: medians over the kicked balls' flights to 20 m or landing; the paper's simulated flights, sec:physical: bow {:.3} m, heading change {:.1}°)\n\n",
+        PAPER_FLIGHT.0, PAPER_FLIGHT.1
+    ));
     s.push_str(&seed_table(c, w));
+    s.push_str(&ordering_table(c));
+    s.push_str(&mechanism_table(c, w));
     s.push_str("\nWall-clock per run (adaptation incl. bank evaluations + terminal evaluation, `cached` when an earlier invocation made it):\n");
     for r in &c.rows {
         for run in &r.runs {
             s.push_str(&format!(
-                "  {:<18} seed {}: {:.0} s + {}; {} rounds, {} accepted, ended: {}\n",
+                "  {:<w$} seed {}: {:.0} s + {}; {} rounds, {} accepted, ended: {}\n",
                 label(r),
                 run.seed,
                 run.adapt_s,
@@ -1429,6 +1693,34 @@ mod tests {
             assert_eq!(r.over_seeds.map(|o| o.score.k), Some(2));
         }
         assert_eq!(c.prior.over_seeds, None);
+        // The paper's ordering among the two present: RISE > Direct, both seeds.
+        assert_eq!(c.ordering.len(), 1, "{:?}", c.ordering);
+        assert_eq!(
+            (
+                c.ordering[0].upper,
+                c.ordering[0].lower,
+                c.ordering[0].diff.k
+            ),
+            (Method::Rise, Method::DirectFinal, 2)
+        );
+        let (rise, direct) = (
+            &c.rows[0].over_seeds.unwrap(),
+            &c.rows[1].over_seeds.unwrap(),
+        );
+        assert!((c.ordering[0].diff.mean - (rise.score.mean - direct.score.mean)).abs() < 1e-9);
+        assert!(
+            text.contains("The paper's ordering") && text.contains("Observed"),
+            "{text}"
+        );
+        // Direct accepts every round without editing η: its first edit is round 0.
+        for run in &c.rows[1].runs {
+            let e = run.first_edit.expect("direct accepts its rounds");
+            assert_eq!((e.round, e.changes().as_str()), (0, "η unchanged"));
+        }
+        assert!(
+            text.contains("sec:mechanism") && text.contains("η unchanged"),
+            "{text}"
+        );
         // A second call reuses every run and evaluation: the same tables.
         let again = compare(&dir, &cfg, &prior, Scope::All, |_| {}, || false)
             .unwrap()
@@ -1437,6 +1729,18 @@ mod tests {
         // |ω| included: the cached evaluations keep it.
         for (a, b) in again.rows.iter().zip(&c.rows) {
             assert_eq!(a.mean, b.mean);
+        }
+        // A clone has no checkpoints (`*.bkppo` are not committed): the figures
+        // need none.
+        for m in &cfg.methods {
+            for s in &cfg.seeds {
+                for e in std::fs::read_dir(run_dir(&dir, *m, *s)).unwrap() {
+                    let p = e.unwrap().path();
+                    if p.extension().is_some_and(|x| x == "bkppo") {
+                        std::fs::remove_file(p).unwrap();
+                    }
+                }
+            }
         }
         let figs = figures(&dir, &c, crate::plot::Format::Png).unwrap();
         assert_eq!(figs.len(), 13);
@@ -1485,6 +1789,96 @@ mod tests {
             Err(AdaptError::Config(_))
         ));
         let _ = std::fs::remove_dir_all(&base);
+    }
+
+    #[test]
+    fn the_paper_ordering_pairs_neighbours_by_seed() {
+        let c = EvalConstants::default();
+        let r = |patch: f64, spin: f64| Response {
+            e_patch: patch,
+            v_tan: 3.0,
+            spin,
+            spin_total: spin,
+            v_ball: 8.0,
+            alignment: 1.0,
+            correct_foot: true,
+        };
+        // 2 contexts a seed. RISE: seeds 1, 2; LP: seeds 2, 3; No-FB: seed 9 only
+        // (No-Rank left out: LP's neighbour is No-FB).
+        let rise = [r(0.02, 12.0), r(0.03, 11.0), r(0.04, 10.0), r(0.05, 9.0)];
+        let lp = [r(0.06, 2.0), r(0.05, 3.0), r(0.01, 1.0), r(0.01, 1.0)];
+        let nofb = [r(0.1, 0.0), r(0.1, 0.0)];
+        let runs = [
+            (Method::Rise, &rise[..], vec![1, 2]),
+            (Method::LpCurriculum, &lp[..], vec![2, 3]),
+            (Method::RiseNoFeedback, &nofb[..], vec![9]),
+        ];
+        let steps = ordering(&runs, 2, &c);
+        assert_eq!(steps.len(), 2, "{steps:?}");
+        // RISE > LP on seed 2 alone: RISE's second block minus LP's first.
+        let mean = |x: &[Response]| x.iter().map(|y| c.j_eval(y)).sum::<f64>() / 2.0;
+        let (s0, s1) = (&steps[0], &steps[1]);
+        assert_eq!(
+            (s0.upper, s0.lower, s0.diff.k),
+            (Method::Rise, Method::LpCurriculum, 1)
+        );
+        assert!((s0.diff.mean - (mean(&rise[2..]) - mean(&lp[..2]))).abs() < 1e-9);
+        assert!((s0.paper_diff - 180.9).abs() < 1e-9, "1093.7 − 912.8");
+        assert_eq!(s0.reading(), "holds on one seed", "{s0:?}");
+        // LP > No-FB: no seed in common; the paper's step is 912.8 − 163.2.
+        assert_eq!((s1.lower, s1.diff.k), (Method::RiseNoFeedback, 0));
+        assert!((s1.paper_diff - 749.6).abs() < 1e-9);
+        assert_eq!(s1.reading(), "no common seed");
+        // Readings over several seeds: the interval's side of zero.
+        let step = |low: f64, high: f64| OrderStep {
+            diff: OverRuns {
+                k: 3,
+                mean: (low + high) / 2.0,
+                low,
+                high,
+            },
+            ..*s0
+        };
+        assert_eq!(step(1.0, 5.0).reading(), "holds");
+        assert_eq!(step(-5.0, -1.0).reading(), "reversed");
+        assert_eq!(step(-1.0, 5.0).reading(), "not resolved");
+        let one = |mean: f64| OrderStep {
+            diff: OverRuns {
+                k: 1,
+                mean,
+                low: f64::NAN,
+                high: f64::NAN,
+            },
+            ..*s0
+        };
+        assert_eq!(one(-2.0).reading(), "reversed on one seed");
+        assert_eq!(one(0.0).reading(), "tied on one seed");
+    }
+
+    #[test]
+    fn a_first_edit_names_what_it_changed() {
+        let m = MeanResponse::of(&[]);
+        let e = FirstEdit {
+            round: 0,
+            eta_before: crate::rise::Eta::initial(),
+            eta_after: crate::rise::Eta {
+                sigma_patch: 0.10,
+                w_spin: 1.5,
+                ..crate::rise::Eta::initial()
+            },
+            before: m,
+            after: m,
+            last: m,
+        };
+        assert_eq!(
+            e.changes(),
+            "w_spin 1.000 → 1.500, sigma_patch 0.020 → 0.100"
+        );
+        let same = FirstEdit {
+            eta_after: e.eta_before,
+            ..e
+        };
+        assert_eq!(same.changes(), "η unchanged");
     }
 
     #[test]
