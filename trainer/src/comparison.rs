@@ -449,13 +449,15 @@ pub struct SlurmResources {
 /// A Slurm job-array script for the grid in `dir`: one array task per
 /// method × seed ([`tasks`]), each running `bk-train compare --out DIR
 /// --task $SLURM_ARRAY_TASK_ID` with the binary at `bk_train` (`$BK_TRAIN`
-/// overrides it), on a filesystem every node shares. `sbatch` it, then
+/// overrides it), on a filesystem every node shares. `script` is where the
+/// script is written (its comments say how to submit it). `sbatch` it, then
 /// `bk-train compare --out DIR --collect`.
 pub fn slurm_script(
     dir: &Path,
     cfg: &CompareConfig,
     bk_train: &Path,
     res: &SlurmResources,
+    script: &Path,
 ) -> String {
     let n = tasks(cfg).len();
     let list: Vec<String> = tasks(cfg)
@@ -485,7 +487,7 @@ set -euo pipefail
 BK_TRAIN="${{BK_TRAIN:-{bin}}}"
 exec "$BK_TRAIN" compare --out {qdir} --task "$SLURM_ARRAY_TASK_ID"
 "#,
-        script = dir.join("compare.sbatch").display(),
+        script = script.display(),
         dir = dir.display(),
         list = list.join("\n"),
         last = n.saturating_sub(1),
@@ -1559,6 +1561,7 @@ mod tests {
             &cfg,
             Path::new("/opt/bk/bk-train"),
             &res,
+            Path::new("/shared/grid/slurm/compare.sbatch"),
         );
         assert!(s.starts_with("#!/bin/bash\n"));
         for want in [
@@ -1568,6 +1571,8 @@ mod tests {
             "#SBATCH --time=12:00:00\n",
             "#SBATCH --output=/shared/grid/slurm-%A_%a.log\n",
             "#     2  lp seed 4\n",
+            "# Submit:   sbatch /shared/grid/slurm/compare.sbatch\n",
+            "(sbatch --array=K /shared/grid/slurm/compare.sbatch)",
             "BK_TRAIN=\"${BK_TRAIN:-/opt/bk/bk-train}\"",
             "exec \"$BK_TRAIN\" compare --out '/shared/grid' --task \"$SLURM_ARRAY_TASK_ID\"",
         ] {
@@ -1577,7 +1582,13 @@ mod tests {
         let first_cmd = s.lines().position(|l| l.starts_with("set ")).unwrap();
         assert!(s.lines().skip(first_cmd).all(|l| !l.starts_with("#SBATCH")));
         // a quote in the path stays inside the quoting
-        let odd = slurm_script(Path::new("/a'b"), &cfg, Path::new("x"), &res);
+        let odd = slurm_script(
+            Path::new("/a'b"),
+            &cfg,
+            Path::new("x"),
+            &res,
+            Path::new("/a'b/compare.sbatch"),
+        );
         assert!(odd.contains("--out '/a'\\''b'"), "{odd}");
     }
 

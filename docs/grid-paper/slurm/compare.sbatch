@@ -1,10 +1,10 @@
 #!/bin/bash
 # The paper's comparison grid as a Slurm job array, written by `bk-train compare --emit-slurm`.
-# Submit:   sbatch /work/main/docs/grid-paper/compare.sbatch
+# Submit:   sbatch /work/main/docs/grid-paper/slurm/compare.sbatch
 # Then:     bk-train compare --out /work/main/docs/grid-paper --collect
 # Each task resumes its run folder under /work/main/docs/grid-paper (which every node must see) and
 # caches its terminal evaluation there; a task that hits the time limit
-# continues where it stopped when resubmitted (sbatch --array=K /work/main/docs/grid-paper/compare.sbatch).
+# continues where it stopped when resubmitted (sbatch --array=K /work/main/docs/grid-paper/slurm/compare.sbatch).
 # Tasks (SLURM_ARRAY_TASK_ID: method, seed):
 #     0  rise seed 1
 #     1  rise seed 2

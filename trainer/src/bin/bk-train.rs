@@ -1227,9 +1227,13 @@ fn compare_cmd(
         .write(&out)?;
         std::fs::create_dir_all(dir).with_context(|| dir.display().to_string())?;
         let exe = std::env::current_exe().context("locating bk-train")?;
-        let script = dir.join("compare.sbatch");
-        std::fs::write(&script, slurm_script(&out, &cfg, &exe, &grid.resources))
-            .with_context(|| format!("writing {}", script.display()))?;
+        let script = std::path::absolute(dir.join("compare.sbatch"))
+            .with_context(|| dir.display().to_string())?;
+        std::fs::write(
+            &script,
+            slurm_script(&out, &cfg, &exe, &grid.resources, &script),
+        )
+        .with_context(|| format!("writing {}", script.display()))?;
         println!(
             "{}: a job array of {} tasks ({} methods × {} seeds), {} cores, {} GiB, {} h each; settings in {}",
             script.display(),
