@@ -814,17 +814,19 @@ pub fn compare(
 }
 
 /// The tables' main columns over seeds ([`SeedSpread`]): mean [95 % interval].
+/// `mean [low,high]`, or `mean [-]` without an interval (one run).
+fn interval_cell(o: &OverRuns, digits: usize) -> String {
+    if o.low.is_nan() {
+        format!("{:.digits$} [-]", o.mean)
+    } else {
+        format!(
+            "{:.digits$} [{:.digits$},{:.digits$}]",
+            o.mean, o.low, o.high
+        )
+    }
+}
+
 fn seed_table(c: &Comparison, w: usize) -> String {
-    let cell = |o: &OverRuns, digits: usize| {
-        if o.low.is_nan() {
-            format!("{:.digits$} [-]", o.mean)
-        } else {
-            format!(
-                "{:.digits$} [{:.digits$},{:.digits$}]",
-                o.mean, o.low, o.high
-            )
-        }
-    };
     let mut s = String::from(
         "Over seeds (each seed's mean over its matched contexts; mean [95% Student-t interval] over the seeds)\n",
     );
@@ -845,12 +847,12 @@ fn seed_table(c: &Comparison, w: usize) -> String {
             "{:<w$} {:>5} {:>24} {:>22} {:>22} {:>20} {:>20} {:>20}\n",
             label(r),
             o.score.k,
-            cell(&o.score, 1),
-            cell(&o.coverage_pct, 2),
-            cell(&o.regret, 4),
-            cell(&o.sidespin, 2),
-            cell(&o.patch_cm, 2),
-            cell(&o.v_tan, 2)
+            interval_cell(&o.score, 1),
+            interval_cell(&o.coverage_pct, 2),
+            interval_cell(&o.regret, 4),
+            interval_cell(&o.sidespin, 2),
+            interval_cell(&o.patch_cm, 2),
+            interval_cell(&o.v_tan, 2)
         ));
     }
     s
@@ -867,17 +869,11 @@ fn ordering_table(c: &Comparison) -> String {
         "Step", "Seeds", "Difference", "Paper"
     ));
     for o in &c.ordering {
-        let d = &o.diff;
-        let cell = if d.low.is_nan() {
-            format!("{:.1} [-]", d.mean)
-        } else {
-            format!("{:.1} [{:.1},{:.1}]", d.mean, d.low, d.high)
-        };
         s.push_str(&format!(
             "{:<42} {:>5} {:>24} {:>8.1}  {}\n",
             format!("{} > {}", o.upper.label(), o.lower.label()),
-            d.k,
-            cell,
+            o.diff.k,
+            interval_cell(&o.diff, 1),
             o.paper_diff,
             o.reading()
         ));
