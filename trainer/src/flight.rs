@@ -78,6 +78,47 @@ pub struct Flight {
     /// Bounces on the way ([`path`]; 0 for [`fly`] and [`roll`]).
     #[serde(default)]
     pub bounces: usize,
+    /// The part in the air before the first landing ([`path`] of a lofted
+    /// ball; `None` for one launched along the ground, and for [`fly`] and
+    /// [`roll`]): how much of the curve is in flight rather than rolling.
+    #[serde(default)]
+    pub carry: Option<Carry>,
+}
+
+/// The first flight of a path, launch to first landing (or to the target
+/// plane if it gets there in the air): the paper's "curved flight"
+/// (`sec:physical`) as distinct from the bounces and roll after it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Carry {
+    /// Time in the air, s.
+    pub time_s: f64,
+    /// Top-view distance from the launch to the landing, m.
+    pub distance_m: f64,
+    /// Highest point of the ball's centre above the launch height, m.
+    pub apex_m: f64,
+    /// Top-view bow of the flight from its own chord, m.
+    pub bow_m: f64,
+    /// Heading change from the launch to the landing, degrees (positive
+    /// towards +y, as [`Flight::heading_change_deg`]).
+    pub heading_change_deg: f64,
+}
+
+impl Carry {
+    /// The figures of one flight leg ([`fly`]) launched from `start`.
+    pub fn of(leg: &Flight, start: &BallState) -> Carry {
+        let (x0, y0) = (start.p[0], start.p[1]);
+        Carry {
+            time_s: leg.flight_time_s,
+            distance_m: (leg.end.p[0] - x0).hypot(leg.end.p[1] - y0),
+            apex_m: leg
+                .samples
+                .iter()
+                .map(|p| p[3] - start.p[2])
+                .fold(0.0, f64::max),
+            bow_m: leg.bow_m,
+            heading_change_deg: leg.heading_change_deg,
+        }
+    }
 }
 
 /// Time limit of a path over the pitch, s: a ball that rolls to a plane 20 m
@@ -307,6 +348,7 @@ fn finish(
         lateral_m: end.p[1],
         reached_target: reached,
         bounces: 0,
+        carry: None,
     }
 }
 
@@ -365,6 +407,7 @@ pub fn path(
     let mut s = start;
     let mut t = 0.0;
     let mut bounces = 0;
+    let mut carry = None;
     // each leg starts where the one before ended: its first sample is a repeat
     let append = |leg: &Flight, t0: f64, samples: &mut Vec<[f64; 4]>| {
         let skip = usize::from(!samples.is_empty());
@@ -382,6 +425,9 @@ pub fn path(
         };
         if s.v[2] > ground.min_hop_mps && bounces <= ground.max_bounces {
             let leg = fly(ball, aero, &remaining, s);
+            if bounces == 0 {
+                carry = Some(Carry::of(&leg, &s));
+            }
             append(&leg, t, &mut samples);
             t += leg.flight_time_s;
             s = leg.end;
@@ -403,6 +449,7 @@ pub fn path(
     samples.pop();
     let mut f = finish(samples, &start, s, t, reached);
     f.bounces = bounces;
+    f.carry = carry;
     f
 }
 
@@ -466,6 +513,41 @@ mod tests {
         assert!(f.samples.iter().all(|p| (p[3] - 0.11).abs() < 1e-12));
         assert!(!f.reached_target);
         assert!(f.bow_m < 1e-9);
+    }
+
+    #[test]
+    fn a_paths_carry_is_its_first_flight_hand_computed() {
+        // No air: a launch at 10 m/s, 30° from the ground height lands after
+        // t = 2 · 5 / 9.81 = 1.0194 s, 8.660 · t = 8.828 m on, 5² / (2 · 9.81)
+        // = 1.274 m up, and a vacuum flight neither bows nor turns.
+        let ball = BallParams::default();
+        let aero = constant(0.0, 0.0);
+        let settings = FlightSettings {
+            target_x: 100.0,
+            max_time: PATH_MAX_TIME_S,
+            ..FlightSettings::default()
+        };
+        let ground = Ground::on(0.6, 0.5);
+        let start = launch(10.0, 30f64.to_radians(), settings.ground_z, [0.0; 3]);
+        let f = path(&ball, &aero, &settings, &ground, start);
+        let c = f.carry.expect("a lofted ball flies first");
+        assert!((c.time_s - 1.0194).abs() < 2e-3, "{c:?}");
+        assert!((c.distance_m - 8.828).abs() < 0.01, "{c:?}");
+        assert!((c.apex_m - 1.274).abs() < 0.01, "{c:?}");
+        assert!(c.bow_m < 1e-9 && c.heading_change_deg.abs() < 1e-9, "{c:?}");
+        assert!(
+            f.bounces > 0 && f.end.p[0] > c.distance_m,
+            "the path goes on"
+        );
+        // Launched along the ground, the ball has no carry.
+        let rolled = path(
+            &ball,
+            &aero,
+            &settings,
+            &ground,
+            launch(3.0, 0.0, 0.11, [0.0; 3]),
+        );
+        assert_eq!(rolled.carry, None);
     }
 
     #[test]
@@ -561,7 +643,15 @@ mod tests {
             },
             start,
         );
-        assert_eq!(near, direct, "a path that ends in flight is that flight");
+        assert_eq!(near.carry, Some(Carry::of(&direct, &start)));
+        assert_eq!(
+            Flight {
+                carry: None,
+                ..near
+            },
+            direct,
+            "a path that ends in flight is that flight"
+        );
     }
 
     #[test]

@@ -104,6 +104,26 @@ pub struct ImitationWeights {
     /// top of `kick`'s penalty on |ω|: the paper's straight prior has none
     /// (0: off, as the priors before).
     pub sidespin: f32,
+    /// A bonus for the ball's launch elevation at the first right-foot
+    /// contact ([`crate::sim::KickEnv::launch_elevation`]): weight, the
+    /// elevation it peaks at and its width, degrees, as a bell
+    /// `w exp(−(θ − θ*)² / (2 s²))` ([`ImitationWeights::loft_bonus`]). A
+    /// lofted ball curves in the air before it lands; a ground pass curves
+    /// only as it rolls. Not a term of the paper's objective (0: off, as
+    /// every run before).
+    pub loft: (f32, f32, f32),
+}
+
+impl ImitationWeights {
+    /// The loft bonus of a launch at `elevation` radians ([`ImitationWeights::loft`]).
+    pub fn loft_bonus(&self, elevation: f64) -> f32 {
+        let (w, peak, width) = self.loft;
+        if w == 0.0 || width <= 0.0 {
+            return 0.0;
+        }
+        let d = elevation.to_degrees() as f32 - peak;
+        w * (-d * d / (2.0 * width * width)).exp()
+    }
 }
 
 impl Default for ImitationWeights {
@@ -124,6 +144,7 @@ impl Default for ImitationWeights {
             speed_limit: 1.0,
             stance_slip: 0.0,
             sidespin: 0.0,
+            loft: (0.0, 20.0, 8.0),
         }
     }
 }
@@ -446,7 +467,7 @@ fn reward(
         && let Some(resp) = env.response()
     {
         if resp.correct_foot {
-            r += objective.reward(w, &resp);
+            r += objective.reward(w, &resp) + w.loft_bonus(env.launch_elevation().unwrap_or(0.0));
         } else {
             r -= w.wrong_foot;
         }
@@ -630,6 +651,20 @@ mod tests {
         assert!((KickObjective::Straight.reward(&w, &y) - 3.0).abs() < 1e-5);
         w.sidespin = 0.5;
         assert!((KickObjective::Straight.reward(&w, &y) - 1.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_loft_bonus_hand_computed() {
+        // Off by default: nothing whatever the elevation.
+        let mut w = ImitationWeights::default();
+        assert_eq!(w.loft_bonus(0.4), 0.0);
+        // Weight 5 peaking at 20° with width 8°: 5 at 20°; at 12° and 28°
+        // (one width off) 5 e^-0.5 = 3.0327; at 0°, 5 e^-3.125 = 0.2197.
+        w.loft = (5.0, 20.0, 8.0);
+        assert!((w.loft_bonus(20f64.to_radians()) - 5.0).abs() < 1e-5);
+        assert!((w.loft_bonus(12f64.to_radians()) - 3.0327).abs() < 1e-3);
+        assert!((w.loft_bonus(28f64.to_radians()) - 3.0327).abs() < 1e-3);
+        assert!((w.loft_bonus(0.0) - 0.2197).abs() < 1e-3);
     }
 
     #[test]

@@ -583,6 +583,9 @@ pub struct Episode {
     /// Where on the striking sole the first contact was, in its ankle-roll
     /// frame, m.
     pub foot_point: Option<nalgebra::Vector3<f64>>,
+    /// The ball's launch elevation after the first contact, radians
+    /// ([`crate::sim::KickEnv::launch_elevation`]).
+    pub launch_elevation: Option<f64>,
 }
 
 /// How far an evaluation simulates each episode.
@@ -763,6 +766,7 @@ pub fn roll_out(
                 flight: env.flight(TARGET_DISTANCE_M),
                 steps: env.steps,
                 foot_point: env.first_impact().map(|i| i.foot_point),
+                launch_elevation: env.launch_elevation(),
             }
         })
         .collect())
@@ -817,6 +821,35 @@ pub fn summary(episodes: &[Episode]) -> String {
         .iter()
         .filter_map(|e| e.flight.as_ref().map(|f| f.heading_change_deg))
         .collect();
+    // The flight before the first landing, and what the ground adds after it.
+    let med = |f: &dyn Fn(&crate::flight::Flight) -> Option<f64>| {
+        crate::comparison::median(
+            &episodes
+                .iter()
+                .filter_map(|e| e.flight.as_ref().and_then(f))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let elevations: Vec<f64> = episodes
+        .iter()
+        .filter_map(|e| e.launch_elevation.map(f64::to_degrees))
+        .collect();
+    let carried = episodes
+        .iter()
+        .filter(|e| e.flight.as_ref().is_some_and(|f| f.carry.is_some()))
+        .count();
+    let air = format!(
+        "\nin the air (launch to first landing): median launch elevation {:+.1}°, {} of {} kicks fly; median carry {:.2} m in {:.2} s (apex {:.2} m), bow {:.3} m, heading change {:+.1}° (the rest of the path, on the ground: {:+.1}°)",
+        crate::comparison::median(&elevations),
+        carried,
+        bows.len(),
+        med(&|f| f.carry.map(|c| c.distance_m)),
+        med(&|f| f.carry.map(|c| c.time_s)),
+        med(&|f| f.carry.map(|c| c.apex_m)),
+        med(&|f| f.carry.map(|c| c.bow_m)),
+        med(&|f| f.carry.map(|c| c.heading_change_deg)),
+        med(&|f| Some(f.heading_change_deg - f.carry.map_or(0.0, |c| c.heading_change_deg))),
+    );
     // Where the right sole struck, and how far that is from the instep (a
     // straight kick's place) and the medial forefoot (an inside curl's).
     let points: Vec<nalgebra::Vector3<f64>> = episodes
@@ -864,5 +897,6 @@ pub fn summary(episodes: &[Episode]) -> String {
         crate::comparison::median(&bows),
         crate::comparison::median(&headings),
         bows.len()
-    ) + &foot
+    ) + &air
+        + &foot
 }

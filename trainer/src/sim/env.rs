@@ -584,6 +584,15 @@ impl KickEnv {
         self.world.ball.as_ref().and_then(|b| b.impacts.first())
     }
 
+    /// The ball's launch elevation after the first impact, radians: its
+    /// velocity's angle above the horizontal (positive: lofted, a ball that
+    /// flies and curves in the air before it lands); `None` before the ball
+    /// is touched.
+    pub fn launch_elevation(&self) -> Option<f64> {
+        let v = self.first_impact()?.ball_velocity;
+        Some(v.z.atan2(v.x.hypot(v.y)))
+    }
+
     /// The kick's response (`eq:task-param` plus alignment and the correct-foot
     /// flag), measured at the first impact; `None` before the ball is touched.
     pub fn response(&self) -> Option<Response> {
@@ -730,6 +739,9 @@ mod tests {
                 && r.spin_total == 20.0
         );
         assert!((r.alignment - 1.0).abs() < 1e-9 && r.v_tan < 1e-9);
+        // 15 m/s along the ground, 3 m/s up: atan(3 / 15) = 11.31° of loft
+        let e = env.launch_elevation().unwrap().to_degrees();
+        assert!((e - 11.3099).abs() < 1e-3, "{e}");
         // topspin does not count as the spin channel: only the part about the vertical
         env.world.ball.as_mut().unwrap().impacts[0].ball_spin = Vector3::new(3.0, 30.0, -4.0);
         let r = env.response().unwrap();
