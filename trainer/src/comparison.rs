@@ -235,6 +235,14 @@ pub struct MethodRow {
     /// Median heading change, degrees (as the bow).
     #[serde(deserialize_with = "nan_if_null")]
     pub median_heading_deg: f64,
+    /// Median bow of the flight before the first landing
+    /// ([`FlightFigures::carry_bow_m`]), m, over the kicks that fly (`None`:
+    /// none does, or none was recorded).
+    #[serde(default)]
+    pub median_carry_bow_m: Option<f64>,
+    /// Median heading change of that flight, degrees.
+    #[serde(default)]
+    pub median_carry_heading_deg: Option<f64>,
     /// Per seed.
     pub runs: Vec<RunResult>,
     /// The main columns over seeds (`None` for the prior, evaluated once).
@@ -509,7 +517,19 @@ pub struct FlightFigures {
     pub heading_change_deg: f64,
     /// Lateral error at the target plane, m.
     pub lateral_m: f64,
+    /// Bow of the flight before the first landing ([`crate::flight::Carry`]),
+    /// m (`None`: launched along the ground, or evaluated before carries were
+    /// recorded).
+    #[serde(default)]
+    pub carry_bow_m: Option<f64>,
+    /// Heading change of that flight, degrees.
+    #[serde(default)]
+    pub carry_heading_deg: Option<f64>,
 }
+
+/// The header of `eval.flights.csv`.
+const FLIGHTS_HEADER: &str =
+    "bow_m,heading_change_deg,lateral_m,carry_bow_m,carry_heading_change_deg";
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> AdaptError + '_ {
     move |source| AdaptError::Io {
@@ -536,45 +556,82 @@ pub fn terminal_evaluation(
                 bow_m: f.bow_m,
                 heading_change_deg: f.heading_change_deg,
                 lateral_m: f.lateral_m,
+                carry_bow_m: f.carry.map(|c| c.bow_m),
+                carry_heading_deg: f.carry.map(|c| c.heading_change_deg),
             })
             .collect(),
     ))
 }
 
 fn flights_csv(f: &[FlightFigures]) -> String {
-    let mut s = String::from("bow_m,heading_change_deg,lateral_m\n");
+    let cell = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
+    let mut s = format!("{FLIGHTS_HEADER}\n");
     for x in f {
         s.push_str(&format!(
-            "{},{},{}\n",
-            x.bow_m, x.heading_change_deg, x.lateral_m
+            "{},{},{},{},{}\n",
+            x.bow_m,
+            x.heading_change_deg,
+            x.lateral_m,
+            cell(x.carry_bow_m),
+            cell(x.carry_heading_deg)
         ));
     }
     s
 }
 
-fn read_flights(path: &Path) -> Result<Vec<FlightFigures>, AdaptError> {
+/// `eval.flights.csv`: the flights, and whether the file records carries (a
+/// file written before them has only the first three columns).
+fn read_flights_table(path: &Path) -> Result<(Vec<FlightFigures>, bool), AdaptError> {
     let text = std::fs::read_to_string(path).map_err(io(path))?;
-    text.lines()
+    let has_carry = text.lines().next() == Some(FLIGHTS_HEADER);
+    let bad = |i: usize| AdaptError::State {
+        path: path.to_path_buf(),
+        what: format!("line {}: expected {FLIGHTS_HEADER}", i + 1),
+    };
+    let rows = text
+        .lines()
         .enumerate()
         .skip(1)
         .map(|(i, l)| {
-            let v: Vec<f64> = l.split(',').filter_map(|x| x.parse().ok()).collect();
-            match v[..] {
-                [bow_m, heading_change_deg, lateral_m] => Ok(FlightFigures {
-                    bow_m,
-                    heading_change_deg,
-                    lateral_m,
+            let cells: Vec<&str> = l.split(',').collect();
+            let num = |c: &str| c.parse::<f64>().map_err(|_| bad(i));
+            let opt = |c: &str| -> Result<Option<f64>, AdaptError> {
+                if c.is_empty() {
+                    Ok(None)
+                } else {
+                    num(c).map(Some)
+                }
+            };
+            match cells[..] {
+                [b, h, l] if !has_carry => Ok(FlightFigures {
+                    bow_m: num(b)?,
+                    heading_change_deg: num(h)?,
+                    lateral_m: num(l)?,
+                    carry_bow_m: None,
+                    carry_heading_deg: None,
                 }),
-                _ => Err(AdaptError::State {
-                    path: path.to_path_buf(),
-                    what: format!(
-                        "line {}: expected bow_m,heading_change_deg,lateral_m",
-                        i + 1
-                    ),
+                [b, h, l, cb, ch] if has_carry => Ok(FlightFigures {
+                    bow_m: num(b)?,
+                    heading_change_deg: num(h)?,
+                    lateral_m: num(l)?,
+                    carry_bow_m: opt(cb)?,
+                    carry_heading_deg: opt(ch)?,
                 }),
+                _ => Err(bad(i)),
             }
         })
-        .collect()
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((rows, has_carry))
+}
+
+fn read_flights(path: &Path) -> Result<Vec<FlightFigures>, AdaptError> {
+    read_flights_table(path).map(|(rows, _)| rows)
+}
+
+/// The median of the values that are there (`None` for none).
+fn median_of_some(v: impl Iterator<Item = Option<f64>>) -> Option<f64> {
+    let v: Vec<f64> = v.flatten().collect();
+    (!v.is_empty()).then(|| median(&v))
 }
 
 /// The median (NaN for none).
@@ -609,9 +666,10 @@ fn cached_evaluation(
             path: rp.clone(),
             what: e.to_string(),
         })?;
-        // A cache from before |ω| was recorded is evaluated again.
-        if t.rows.len() == contexts.len() && t.has_spin_total {
-            return Ok((t.responses(), read_flights(&fp)?, None));
+        // A cache from before |ω| or the carries were recorded is evaluated again.
+        let (flights, has_carry) = read_flights_table(&fp)?;
+        if t.rows.len() == contexts.len() && t.has_spin_total && has_carry {
+            return Ok((t.responses(), flights, None));
         }
     }
     let t0 = std::time::Instant::now();
@@ -783,6 +841,8 @@ pub fn compare(
             mean: MeanResponse::of(r),
             median_bow_m: median(&f.iter().map(|x| x.bow_m).collect::<Vec<_>>()),
             median_heading_deg: median(&f.iter().map(|x| x.heading_change_deg).collect::<Vec<_>>()),
+            median_carry_bow_m: median_of_some(f.iter().map(|x| x.carry_bow_m)),
+            median_carry_heading_deg: median_of_some(f.iter().map(|x| x.carry_heading_deg)),
             over_seeds: method.map(|_| SeedSpread::of(r, n, &c, &th)),
             runs,
         }
@@ -1443,7 +1503,7 @@ pub fn tables(c: &Comparison) -> String {
     s.push_str(&table_row("(prior, start)", &c.prior.summary, w));
     s.push_str("\n\nTable tab:physical-outcomes (means over all rows; sidespin |ω·z| (the paper's spin channel) and |ω| in rad/s, patch error cm, speeds m/s)\n");
     s.push_str(&format!(
-        "{:<w$} {:>8} {:>8} {:>14} {:>17} {:>11} {:>10} {:>10} {:>12}\n",
+        "{:<w$} {:>8} {:>8} {:>14} {:>17} {:>11} {:>10} {:>10} {:>12} {:>15} {:>16}\n",
         "Method",
         "Sidespin",
         "|ω|",
@@ -1452,11 +1512,13 @@ pub fn tables(c: &Comparison) -> String {
         "Ball speed",
         "Alignment",
         "Bow (m)",
-        "Heading (°)"
+        "Heading (°)",
+        "Air: bow (m)",
+        "Air: heading (°)"
     ));
     let line = |label: &str, r: &MethodRow| {
         format!(
-            "{:<w$} {:>8.3} {:>8} {:>14.3} {:>17.3} {:>11.3} {:>10.3} {:>10.3} {:>12.1}\n",
+            "{:<w$} {:>8.3} {:>8} {:>14.3} {:>17.3} {:>11.3} {:>10.3} {:>10.3} {:>12.1} {:>15} {:>16}\n",
             label,
             r.mean.y[2],
             r.mean
@@ -1467,7 +1529,11 @@ pub fn tables(c: &Comparison) -> String {
             r.mean.y[3],
             r.mean.alignment,
             r.median_bow_m,
-            r.median_heading_deg
+            r.median_heading_deg,
+            r.median_carry_bow_m
+                .map_or("-".to_string(), |v| format!("{v:.3}")),
+            r.median_carry_heading_deg
+                .map_or("-".to_string(), |v| format!("{v:.1}"))
         )
     };
     for r in &c.rows {
@@ -1475,7 +1541,7 @@ pub fn tables(c: &Comparison) -> String {
     }
     s.push_str(&line("(prior, start)", &c.prior));
     s.push_str(&format!(
-        "(bow and heading: medians over the kicked balls' flights to 20 m or landing; the paper's simulated flights, sec:physical: bow {:.3} m, heading change {:.1}°)\n\n",
+        "(bow and heading: medians over the kicked balls' paths to 20 m, flights, bounces and roll; air: the flight before the first landing alone, the part the paper's \"simulated flights\" name; the paper, sec:physical: bow {:.3} m, heading change {:.1}°)\n\n",
         PAPER_FLIGHT.0, PAPER_FLIGHT.1
     ));
     s.push_str(&seed_table(c, w));
@@ -1503,6 +1569,51 @@ pub fn tables(c: &Comparison) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn flights_files_keep_their_carries_and_old_ones_still_read() {
+        let dir = std::env::temp_dir().join(format!("bk-flights-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = [
+            FlightFigures {
+                bow_m: 0.5,
+                heading_change_deg: -14.0,
+                lateral_m: 1.25,
+                carry_bow_m: Some(0.0625),
+                carry_heading_deg: Some(-3.5),
+            },
+            FlightFigures {
+                bow_m: 0.25,
+                heading_change_deg: -2.0,
+                lateral_m: 0.5,
+                carry_bow_m: None,
+                carry_heading_deg: None,
+            },
+        ];
+        let p = dir.join("new.csv");
+        std::fs::write(&p, flights_csv(&f)).unwrap();
+        assert_eq!(read_flights_table(&p).unwrap(), (f.to_vec(), true));
+        // the medians of the carries skip the ground passes
+        assert_eq!(
+            median_of_some(f.iter().map(|x| x.carry_heading_deg)),
+            Some(-3.5)
+        );
+        assert_eq!(median_of_some(std::iter::once(None)), None);
+        // a file from before the carries: read, and marked for a new evaluation
+        let old = dir.join("old.csv");
+        std::fs::write(&old, "bow_m,heading_change_deg,lateral_m\n0.5,-14,1.25\n").unwrap();
+        let (rows, has_carry) = read_flights_table(&old).unwrap();
+        assert!(!has_carry && rows[0].carry_bow_m.is_none() && rows[0].bow_m == 0.5);
+        // a broken row names its line
+        std::fs::write(
+            &old,
+            format!("{FLIGHTS_HEADER}\n0.5,-14,1.25,,\n0.5,x,1,2,3\n"),
+        )
+        .unwrap();
+        let e = read_flights_table(&old).unwrap_err().to_string();
+        assert!(e.contains("line 3"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn rows_are_matched_by_seed_not_by_position() {
