@@ -493,6 +493,10 @@ pub struct Sim2SimReport {
     pub bow_m: f64,
     /// Heading change, degrees.
     pub heading_change_deg: f64,
+    /// The flight before the first landing alone (our flight model; `None`:
+    /// launched along the ground, or no kick).
+    #[serde(default)]
+    pub carry: Option<bk_trainer::flight::Carry>,
     /// Per joint (joint-table order): peak |q̇| after release, rad/s.
     pub peak_joint_speed: Vec<f64>,
     /// RMS of command − measured angle while running, rad.
@@ -594,6 +598,7 @@ impl KickObserver {
                 ball_spin: [0.0; 3],
                 bow_m: 0.0,
                 heading_change_deg: 0.0,
+                carry: None,
                 peak_joint_speed: vec![0.0; NUM_JOINTS],
                 tracking_rms: 0.0,
                 tracking_max: 0.0,
@@ -698,6 +703,7 @@ impl KickObserver {
             );
             r.bow_m = f.bow_m;
             r.heading_change_deg = f.heading_change_deg;
+            r.carry = f.carry;
         }
     }
 
@@ -1071,6 +1077,13 @@ impl std::fmt::Display for Sim2SimReport {
             "  flight: bow {:.3} m, heading change {:.1} deg",
             self.bow_m, self.heading_change_deg
         )?;
+        if let Some(c) = &self.carry {
+            writeln!(
+                f,
+                "  in the air (to the first landing): {:.2} m in {:.2} s, apex {:.2} m, bow {:.3} m, heading change {:.1} deg",
+                c.distance_m, c.time_s, c.apex_m, c.bow_m, c.heading_change_deg
+            )?;
+        }
         writeln!(
             f,
             "  tracking (command - measured): RMS {:.3} rad, max {:.3} rad; at the end of the hold {:.3} rad",
