@@ -602,23 +602,18 @@ fn read_flights_table(path: &Path) -> Result<(Vec<FlightFigures>, bool), AdaptEr
                     num(c).map(Some)
                 }
             };
-            match cells[..] {
-                [b, h, l] if !has_carry => Ok(FlightFigures {
-                    bow_m: num(b)?,
-                    heading_change_deg: num(h)?,
-                    lateral_m: num(l)?,
-                    carry_bow_m: None,
-                    carry_heading_deg: None,
-                }),
-                [b, h, l, cb, ch] if has_carry => Ok(FlightFigures {
-                    bow_m: num(b)?,
-                    heading_change_deg: num(h)?,
-                    lateral_m: num(l)?,
-                    carry_bow_m: opt(cb)?,
-                    carry_heading_deg: opt(ch)?,
-                }),
-                _ => Err(bad(i)),
-            }
+            let (b, h, l, cb, ch) = match cells[..] {
+                [b, h, l] if !has_carry => (b, h, l, "", ""),
+                [b, h, l, cb, ch] if has_carry => (b, h, l, cb, ch),
+                _ => return Err(bad(i)),
+            };
+            Ok(FlightFigures {
+                bow_m: num(b)?,
+                heading_change_deg: num(h)?,
+                lateral_m: num(l)?,
+                carry_bow_m: opt(cb)?,
+                carry_heading_deg: opt(ch)?,
+            })
         })
         .collect::<Result<Vec<_>, _>>()?;
     Ok((rows, has_carry))
@@ -629,7 +624,7 @@ fn read_flights(path: &Path) -> Result<Vec<FlightFigures>, AdaptError> {
 }
 
 /// The median of the values that are there (`None` for none).
-fn median_of_some(v: impl Iterator<Item = Option<f64>>) -> Option<f64> {
+pub fn median_of_some(v: impl Iterator<Item = Option<f64>>) -> Option<f64> {
     let v: Vec<f64> = v.flatten().collect();
     (!v.is_empty()).then(|| median(&v))
 }

@@ -823,12 +823,8 @@ pub fn summary(episodes: &[Episode]) -> String {
         .collect();
     // The flight before the first landing, and what the ground adds after it.
     let med = |f: &dyn Fn(&crate::flight::Flight) -> Option<f64>| {
-        crate::comparison::median(
-            &episodes
-                .iter()
-                .filter_map(|e| e.flight.as_ref().and_then(f))
-                .collect::<Vec<_>>(),
-        )
+        crate::comparison::median_of_some(episodes.iter().map(|e| e.flight.as_ref().and_then(f)))
+            .unwrap_or(f64::NAN)
     };
     let elevations: Vec<f64> = episodes
         .iter()
