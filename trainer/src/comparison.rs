@@ -57,8 +57,8 @@ pub struct RunResult {
     pub finished: String,
     /// Seconds of training and bank evaluation (from the run's rounds).
     pub adapt_s: f64,
-    /// Seconds of the terminal evaluation (`None`: read from an earlier
-    /// invocation's cache).
+    /// Seconds of the terminal evaluation (`None`: its cache was written
+    /// before the seconds were kept beside it).
     pub eval_s: Option<f64>,
     /// The terminal objective.
     pub final_eta: crate::rise::Eta,
@@ -644,8 +644,13 @@ pub fn median(values: &[f64]) -> f64 {
     }
 }
 
-/// Responses, flights and the seconds the evaluation took (`None`: cached).
+/// Responses, flights and the seconds the evaluation took (`None`: a cache
+/// written before its seconds were kept).
 type CachedEvaluation = (Vec<Response>, Vec<FlightFigures>, Option<f64>);
+
+/// The file beside a run's cached terminal evaluation that keeps the seconds
+/// it took, so a later `--collect` still reports them.
+const EVAL_SECONDS: &str = "eval.seconds";
 
 /// Evaluated once, cached in `dir`: the responses and flights of `bytes`.
 fn cached_evaluation(
@@ -664,7 +669,11 @@ fn cached_evaluation(
         // A cache from before |ω| or the carries were recorded is evaluated again.
         let (flights, has_carry) = read_flights_table(&fp)?;
         if t.rows.len() == contexts.len() && t.has_spin_total && has_carry {
-            return Ok((t.responses(), flights, None));
+            // The seconds the evaluation took, when it was recorded.
+            let secs = std::fs::read_to_string(dir.join(EVAL_SECONDS))
+                .ok()
+                .and_then(|s| s.trim().parse::<f64>().ok());
+            return Ok((t.responses(), flights, secs));
         }
     }
     let t0 = std::time::Instant::now();
@@ -674,6 +683,8 @@ fn cached_evaluation(
     crate::durable::write_atomic(&rp, responses_csv(seed, &responses).as_bytes())
         .map_err(io(&rp))?;
     crate::durable::write_atomic(&fp, flights_csv(&flights).as_bytes()).map_err(io(&fp))?;
+    let sp = dir.join(EVAL_SECONDS);
+    crate::durable::write_atomic(&sp, format!("{secs:.1}\n").as_bytes()).map_err(io(&sp))?;
     Ok((responses, flights, Some(secs)))
 }
 
@@ -1219,13 +1230,12 @@ pub fn figures(
             out.push((p, "fig:geom (a): patch-channel excitation over sigma_patch in {0.02, 0.06, 0.10} m, one line per round".into()));
         }
     }
-    // fig:flight: 20 kicks, the prior vs the first method's terminal policy
-    // (its first seed).
-    let Some((best, seed)) = c
-        .rows
-        .iter()
-        .find_map(|r| Some((r.method?, r.runs.first()?.seed)))
-    else {
+    // fig:flight: 20 kicks, the prior vs the terminal policy of the first
+    // method (in table order, RISE first) and seed that accepted a round: a
+    // run that accepted none ends on the prior itself, and would draw the
+    // same paths twice.
+    let finished = c.rows.iter().flat_map(|r| r.runs.iter());
+    let Some((best, seed)) = flight_run(finished.map(|r| (r.method, r.seed, r.accepted))) else {
         return Ok(out); // nothing finished yet
     };
     let task = crate::imitation::task(c.config.template.contact, c.config.template.feet);
@@ -1542,7 +1552,7 @@ pub fn tables(c: &Comparison) -> String {
     s.push_str(&seed_table(c, w));
     s.push_str(&ordering_table(c));
     s.push_str(&mechanism_table(c, w));
-    s.push_str("\nWall-clock per run (adaptation incl. bank evaluations + terminal evaluation, `cached` when an earlier invocation made it):\n");
+    s.push_str("\nWall-clock per run (adaptation incl. bank evaluations + terminal evaluation, `not recorded` for a cache written before its seconds were kept):\n");
     for r in &c.rows {
         for run in &r.runs {
             s.push_str(&format!(
@@ -1551,7 +1561,7 @@ pub fn tables(c: &Comparison) -> String {
                 run.seed,
                 run.adapt_s,
                 run.eval_s
-                    .map_or("cached".to_string(), |e| format!("{e:.0} s")),
+                    .map_or("not recorded".to_string(), |e| format!("{e:.0} s")),
                 run.rounds,
                 run.accepted,
                 run.finished
@@ -1559,6 +1569,21 @@ pub fn tables(c: &Comparison) -> String {
         }
     }
     s
+}
+
+/// The run `fig:flight` draws beside the prior: the first run, in table order,
+/// that accepted a round (its terminal policy differs from the prior), or the
+/// first finished run when none did.
+/// Each run is (method, seed, rounds accepted).
+fn flight_run(runs: impl Iterator<Item = (Method, u64, usize)>) -> Option<(Method, u64)> {
+    let mut first = None;
+    for (method, seed, accepted) in runs {
+        if accepted > 0 {
+            return Some((method, seed));
+        }
+        first = first.or(Some((method, seed)));
+    }
+    first
 }
 
 #[cfg(test)]
@@ -1608,6 +1633,20 @@ mod tests {
         let e = read_flights_table(&old).unwrap_err().to_string();
         assert!(e.contains("line 3"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_flight_figure_skips_runs_that_ended_on_the_prior() {
+        use Method::*;
+        let runs = [
+            (Rise, 1, 0),
+            (Rise, 2, 0),
+            (LpCurriculum, 1, 2),
+            (DirectFinal, 1, 1),
+        ];
+        assert_eq!(flight_run(runs.into_iter()), Some((LpCurriculum, 1)));
+        assert_eq!(flight_run(runs[..2].iter().copied()), Some((Rise, 1)));
+        assert_eq!(flight_run(std::iter::empty()), None);
     }
 
     #[test]
@@ -1735,8 +1774,10 @@ mod tests {
             fresh.iter().all(|r| r.spin_total > r.spin + 0.1),
             "{fresh:?}"
         );
+        // The cache is read, with the seconds kept beside it.
+        std::fs::write(dir.join(EVAL_SECONDS), "1234.5\n").unwrap();
         let (cached, again, secs) = cached_evaluation(&dir, 1, &bytes, &task, &contexts).unwrap();
-        assert_eq!(secs, None, "read from the folder");
+        assert_eq!(secs, Some(1234.5), "read from the folder");
         assert_eq!((cached, again), (fresh.clone(), flights));
         // A file from before the |ω| column is evaluated again, not read.
         let old: String =
@@ -1746,8 +1787,12 @@ mod tests {
                 .collect();
         std::fs::write(dir.join("eval.responses.csv"), old).unwrap();
         let (redone, _, secs) = cached_evaluation(&dir, 1, &bytes, &task, &contexts).unwrap();
-        assert!(secs.is_some());
+        assert!(secs.is_some_and(|s| s != 1234.5), "evaluated again");
         assert_eq!(redone, fresh);
+        // A cache without its seconds file is still read.
+        std::fs::remove_file(dir.join(EVAL_SECONDS)).unwrap();
+        let (_, _, secs) = cached_evaluation(&dir, 1, &bytes, &task, &contexts).unwrap();
+        assert_eq!(secs, None);
         let _ = std::fs::remove_dir_all(&dir);
     }
 

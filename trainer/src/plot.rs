@@ -31,14 +31,18 @@ const FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 /// The family name the figures' text asks for.
 const FAMILY: &str = "sans-serif";
 
-/// The palette colours cycle through (orange, blue, green, red, purple, grey).
-pub const PALETTE: [RGBColor; 6] = [
+/// The palette colours cycle through (orange, blue, green, red, purple, grey,
+/// teal, brown): eight, so a figure of the prior and the paper's six methods
+/// never repeats a colour.
+pub const PALETTE: [RGBColor; 8] = [
     RGBColor(240, 130, 0),
     RGBColor(30, 110, 220),
     RGBColor(40, 160, 60),
     RGBColor(200, 40, 40),
     RGBColor(130, 60, 180),
     RGBColor(90, 90, 90),
+    RGBColor(0, 150, 160),
+    RGBColor(140, 85, 30),
 ];
 
 /// The image format of a figure file.
@@ -663,6 +667,16 @@ mod tests {
         y.flat_map(|j| x.clone().map(move |i| (i, j)))
             .filter(|&(i, j)| img.get_pixel(i, j).0 != [255, 255, 255])
             .count()
+    }
+
+    #[test]
+    fn the_prior_and_six_methods_get_seven_distinct_colours() {
+        let c: Vec<_> = (0..7).map(|i| PALETTE[i % PALETTE.len()]).collect();
+        for i in 0..c.len() {
+            for j in 0..i {
+                assert_ne!(c[i], c[j], "series {i} and {j} share a colour");
+            }
+        }
     }
 
     #[test]
