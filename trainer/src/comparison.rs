@@ -680,11 +680,13 @@ fn cached_evaluation(
     let (responses, flights) = terminal_evaluation(bytes, task, contexts)?;
     let secs = t0.elapsed().as_secs_f64();
     std::fs::create_dir_all(dir).map_err(io(dir))?;
+    // The seconds first: the cache is whole only once both tables are
+    // written, so a run killed in between evaluates again and keeps them.
+    let sp = dir.join(EVAL_SECONDS);
+    crate::durable::write_atomic(&sp, format!("{secs:.1}\n").as_bytes()).map_err(io(&sp))?;
     crate::durable::write_atomic(&rp, responses_csv(seed, &responses).as_bytes())
         .map_err(io(&rp))?;
     crate::durable::write_atomic(&fp, flights_csv(&flights).as_bytes()).map_err(io(&fp))?;
-    let sp = dir.join(EVAL_SECONDS);
-    crate::durable::write_atomic(&sp, format!("{secs:.1}\n").as_bytes()).map_err(io(&sp))?;
     Ok((responses, flights, Some(secs)))
 }
 

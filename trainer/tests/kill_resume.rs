@@ -186,6 +186,15 @@ fn contents(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
                     .collect::<Vec<_>>()
                     .join("\n")
                     .into_bytes()
+            } else if name == "eval.seconds" {
+                // Wall-clock: compared for being there and being a number.
+                let text = String::from_utf8(bytes).unwrap();
+                assert!(
+                    text.trim().parse::<f64>().is_ok(),
+                    "{}: {text}",
+                    p.display()
+                );
+                Vec::new()
             } else if name == "tables.txt" {
                 let text = String::from_utf8(bytes).unwrap();
                 text.lines()
