@@ -1309,9 +1309,12 @@ pub fn figures(
         ),
     ] {
         let p = file(name);
-        let mut fig = Figure::new(title, what, "fraction of kicks per bin")
-            .caption(format!("every evaluated kick; {conditions}"));
-        for s in histogram_series(&groups(f)?, 30) {
+        let series = histogram_series(&groups(f)?, 30);
+        let mut fig = Figure::new(title, what, "fraction of kicks per bin").caption(format!(
+            "every evaluated kick; {conditions}{}",
+            coinciding(&series)
+        ));
+        for s in series {
             fig = fig.with(s);
         }
         fig.write(&p).map_err(plot)?;
@@ -1573,6 +1576,23 @@ pub fn tables(c: &Comparison) -> String {
     s
 }
 
+/// The series drawn exactly over an earlier one (the same points), as a
+/// second caption line: "\nRISE is drawn over prior (the same histogram)";
+/// empty when none coincide.
+fn coinciding(series: &[crate::plot::Series]) -> String {
+    let mut out = String::new();
+    for (j, b) in series.iter().enumerate() {
+        if let Some(a) = series[..j].iter().find(|a| a.points == b.points) {
+            let sep = if out.is_empty() { "\n" } else { "; " };
+            out.push_str(&format!("{sep}{} is drawn over {}", b.name, a.name));
+        }
+    }
+    if !out.is_empty() {
+        out.push_str(" (the same histogram)");
+    }
+    out
+}
+
 /// The run `fig:flight` draws beside the prior: the first run, in table order,
 /// that accepted a round (its terminal policy differs from the prior), or the
 /// first finished run when none did.
@@ -1635,6 +1655,24 @@ mod tests {
         let e = read_flights_table(&old).unwrap_err().to_string();
         assert!(e.contains("line 3"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_caption_names_the_histograms_drawn_over_each_other() {
+        let g = |name: &str, v: &[f64]| (name.to_string(), v.to_vec());
+        let s = crate::plot::histogram_series(
+            &[
+                g("prior", &[1.0, 2.0, 2.0]),
+                g("RISE", &[2.0, 1.0, 2.0, 2.0, 1.0, 2.0]),
+                g("LP", &[1.0, 1.0, 2.0]),
+            ],
+            4,
+        );
+        assert_eq!(
+            coinciding(&s),
+            "\nRISE is drawn over prior (the same histogram)"
+        );
+        assert_eq!(coinciding(&s[1..]), "");
     }
 
     #[test]

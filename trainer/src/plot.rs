@@ -173,7 +173,7 @@ impl Figure {
         }
     }
 
-    /// With this caption line.
+    /// With this caption (one line, or several separated by `\n`).
     pub fn caption(mut self, caption: impl Into<String>) -> Figure {
         self.caption = caption.into();
         self
@@ -279,13 +279,15 @@ fn titled<'a>(
         .titled(title, (FAMILY, 22).into_font())
         .map_err(|e| e.to_string())?;
     let h = area.dim_in_pixel().1 as i32;
-    let (main, bottom) = area.split_vertically(h - 26);
-    if !caption.is_empty() {
+    // One 16-pixel band per caption line (`\n` separates them).
+    let lines: Vec<&str> = caption.lines().collect();
+    let (main, bottom) = area.split_vertically(h - 10 - 16 * lines.len().max(1) as i32);
+    for (i, line) in lines.iter().enumerate() {
         bottom
             .draw_text(
-                caption,
+                line,
                 &(FAMILY, 13).into_font().color(&RGBColor(70, 70, 70)),
-                (12, 4),
+                (12, 4 + 16 * i as i32),
             )
             .map_err(|e| e.to_string())?;
     }
