@@ -1354,9 +1354,12 @@ pub fn figures(
             .iter()
             .map(|(m, rs)| (m.label().to_string(), rs.iter().map(f).collect()))
             .collect();
-        let mut fig = Figure::new(title, what, "fraction of contexts per bin")
-            .caption(format!("all seeds' terminal policies; {conditions}"));
-        for s in histogram_series(&groups, 30) {
+        let series = histogram_series(&groups, 30);
+        let mut fig = Figure::new(title, what, "fraction of contexts per bin").caption(format!(
+            "all seeds' terminal policies; {conditions}{}",
+            coinciding(&series)
+        ));
+        for s in series {
             fig = fig.with(s);
         }
         let p = file(name);
