@@ -1309,15 +1309,15 @@ pub fn figures(
         ),
     ] {
         let p = file(name);
-        let series = histogram_series(&groups(f)?, 30);
-        let mut fig = Figure::new(title, what, "fraction of kicks per bin").caption(format!(
-            "every evaluated kick; {conditions}{}",
-            coinciding(&series)
-        ));
-        for s in series {
-            fig = fig.with(s);
-        }
-        fig.write(&p).map_err(plot)?;
+        histogram_figure(
+            title,
+            what,
+            "fraction of kicks per bin",
+            format!("every evaluated kick; {conditions}"),
+            &groups(f)?,
+        )
+        .write(&p)
+        .map_err(plot)?;
         out.push((
             p,
             format!("histogram of {what} over all evaluated kicks, per method"),
@@ -1354,16 +1354,16 @@ pub fn figures(
             .iter()
             .map(|(m, rs)| (m.label().to_string(), rs.iter().map(f).collect()))
             .collect();
-        let series = histogram_series(&groups, 30);
-        let mut fig = Figure::new(title, what, "fraction of contexts per bin").caption(format!(
-            "all seeds' terminal policies; {conditions}{}",
-            coinciding(&series)
-        ));
-        for s in series {
-            fig = fig.with(s);
-        }
         let p = file(name);
-        fig.write(&p).map_err(plot)?;
+        histogram_figure(
+            title,
+            what,
+            "fraction of contexts per bin",
+            format!("all seeds' terminal policies; {conditions}"),
+            &groups,
+        )
+        .write(&p)
+        .map_err(plot)?;
         out.push((
             p,
             format!("fig:five-outcomes: {what}, distribution per method"),
@@ -1577,6 +1577,24 @@ pub fn tables(c: &Comparison) -> String {
         }
     }
     s
+}
+
+/// A 30-bin histogram figure of each group, its caption followed by the
+/// series drawn exactly over an earlier one (`coinciding`).
+fn histogram_figure(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    caption: String,
+    groups: &[(String, Vec<f64>)],
+) -> crate::plot::Figure {
+    let series = crate::plot::histogram_series(groups, 30);
+    let mut fig = crate::plot::Figure::new(title, x_label, y_label)
+        .caption(format!("{caption}{}", coinciding(&series)));
+    for s in series {
+        fig = fig.with(s);
+    }
+    fig
 }
 
 /// The series drawn exactly over an earlier one (the same points), as a
