@@ -21,7 +21,7 @@ use crate::evaluation::summary::{
 };
 use crate::evaluation::{EvalConstants, Thresholds, summarize};
 use crate::prior::first_impacts;
-use crate::rise::{MeanResponse, Response};
+use crate::rise::{MeanResponse, Response, RiseConfig};
 use crate::sim::{Context, KickTask};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -1062,8 +1062,9 @@ pub fn figures(
     let k = EvalConstants::default();
     let finished: usize = c.rows.iter().map(|r| r.runs.len()).sum();
     let grid = c.config.methods.len() * c.config.seeds.len();
+    let kappa = c.config.template.rise.kappa;
     let conditions = format!(
-        "{} method(s) x {} seed(s){}, bank {}, {} evaluation contexts (seed {})",
+        "{} method(s) x {} seed(s){}, bank {}, {} evaluation contexts (seed {}){}",
         c.config.methods.len(),
         c.config.seeds.len(),
         if finished < grid {
@@ -1073,7 +1074,12 @@ pub fn figures(
         },
         c.config.template.bank_size,
         c.config.eval_contexts,
-        c.config.eval_seed
+        c.config.eval_seed,
+        if kappa_note(kappa).is_empty() {
+            String::new()
+        } else {
+            format!(", RISE's κ {kappa}{}", kappa_note(kappa))
+        }
     );
     // The finished runs' seeds per method (all of the grid, unless collected
     // part-way): figures show what is there.
@@ -1475,6 +1481,17 @@ fn run_result(state: &AdaptState, finished: String, eval_s: Option<f64>) -> RunR
     }
 }
 
+/// `" (not the paper's 0.15)"` when RISE's acceptance threshold κ
+/// (`eq:acceptance`) is not Table `tab:exp-config`'s, else nothing: the tables
+/// and figures of such a grid say so.
+fn kappa_note(kappa: f64) -> &'static str {
+    if kappa == RiseConfig::default().kappa {
+        ""
+    } else {
+        " (not the paper's 0.15)"
+    }
+}
+
 /// Table `tab:matched` and Table `tab:physical-outcomes` as text, with the
 /// prior as a reference row and a line on seeds and contexts.
 pub fn tables(c: &Comparison) -> String {
@@ -1486,12 +1503,15 @@ pub fn tables(c: &Comparison) -> String {
         .max()
         .unwrap_or(18);
     let mut s = format!(
-        "{} seed(s) × {} matched contexts per method (the paper: 5 × 4,096); actor mean; 95% bootstrap CI ({} resamples); budget {} PPO iterations per run ({} per round)\n\n",
+        "{} seed(s) × {} matched contexts per method (the paper: 5 × 4,096); actor mean; 95% bootstrap CI ({} resamples); budget {} PPO iterations per run ({} per round); contact set `{}`; RISE's κ {}{}\n\n",
         c.config.seeds.len(),
         c.config.eval_contexts,
         BootstrapConfig::default().resamples,
         c.config.template.budget_iterations,
-        c.config.template.inner_iterations
+        c.config.template.inner_iterations,
+        c.config.template.contact.name(),
+        c.config.template.rise.kappa,
+        kappa_note(c.config.template.rise.kappa)
     );
     if !c.missing.is_empty() {
         let runs: Vec<String> = c
@@ -1896,9 +1916,18 @@ mod tests {
             "Direct PPO",
             "(prior, start)",
             "2 seed(s) × 5",
+            "contact set `legacy`; RISE's κ 0.15\n",
         ] {
             assert!(text.contains(want), "{want} missing from\n{text}");
         }
+        // A grid run at another acceptance threshold says so in its header.
+        let mut other = c.clone();
+        other.config.template.rise.kappa = 0.02;
+        assert!(
+            tables(&other).contains("RISE's κ 0.02 (not the paper's 0.15)\n"),
+            "{}",
+            tables(&other)
+        );
         // Sidespin and |ω| side by side, |ω| from the responses (never below the sidespin).
         assert!(text.contains("Sidespin") && text.contains("|ω|"), "{text}");
         for r in c.rows.iter().chain([&c.prior]) {

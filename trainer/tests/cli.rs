@@ -1114,3 +1114,46 @@ fn calibrate_writes_a_named_sets_residual_table() {
     assert!(String::from_utf8_lossy(&out2.stderr).contains("impacts.csv"));
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn kappa_sets_rise_acceptance_threshold_and_a_bad_one_is_refused() {
+    let dir = std::env::temp_dir().join(format!("bk-kappa-cli-{}", std::process::id()));
+    let (grid, slurm) = (dir.join("grid"), dir.join("slurm"));
+    let emit = |kappa: Option<&str>| {
+        let mut a = vec![
+            "compare",
+            "--out",
+            grid.to_str().unwrap(),
+            "--methods",
+            "rise",
+            "--seeds",
+            "1",
+            "--emit-slurm",
+            slurm.to_str().unwrap(),
+        ];
+        let flag = kappa.map(|k| format!("--kappa={k}"));
+        a.extend(flag.as_deref());
+        bk_train(&a)
+    };
+    let kappa_written = || -> f64 {
+        let text = std::fs::read_to_string(grid.join("compare-config.json")).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v["config"]["template"]["rise"]["kappa"].as_f64().unwrap()
+    };
+    assert!(emit(None).status.success());
+    assert_eq!(kappa_written(), 0.15, "Table tab:exp-config's κ by default");
+    assert!(emit(Some("0.02")).status.success());
+    assert_eq!(kappa_written(), 0.02);
+    for (bad, says) in [
+        ("-1", "κ must be a finite number ≥ 0"),
+        ("inf", "κ must be a finite number ≥ 0"),
+        ("x", "\"x\" is not a number"),
+    ] {
+        let out = emit(Some(bad));
+        assert!(!out.status.success(), "--kappa {bad} accepted");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("--kappa") && err.contains(says), "{err}");
+    }
+    assert_eq!(kappa_written(), 0.02, "a refused flag writes nothing");
+    let _ = std::fs::remove_dir_all(&dir);
+}

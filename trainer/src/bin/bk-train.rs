@@ -55,6 +55,26 @@ struct RunArgs {
     /// (`incumbent_eta` in its state.json) with `--method direct`.
     #[arg(long, value_parser = parse_eta)]
     eta0: Option<bk_trainer::rise::objective::Eta>,
+    /// RISE's acceptance threshold κ on the frontier advance Δ
+    /// (`eq:acceptance`; Table `tab:exp-config`: 0.15): a candidate is kept
+    /// when Δ ≥ κ (and its correct-foot rate ≥ q_min). RISE and RISE w/o
+    /// ranking use it; the other methods do not test Δ.
+    #[arg(long, value_parser = parse_kappa)]
+    kappa: Option<f64>,
+}
+
+/// Parses `--kappa`: a finite number ≥ 0.
+fn parse_kappa(s: &str) -> std::result::Result<f64, String> {
+    let k: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?} is not a number"))?;
+    if !(k.is_finite() && k >= 0.0) {
+        return Err(format!(
+            "κ must be a finite number ≥ 0 (the paper's: 0.15), not {s}"
+        ));
+    }
+    Ok(k)
 }
 
 /// `N` comma-separated numbers (`what`, e.g. "three numbers wx,wy,wz", names
@@ -89,6 +109,7 @@ impl RunArgs {
         method: bk_trainer::adaptation::Method,
         seed: u64,
     ) -> Result<bk_trainer::adaptation::AdaptConfig> {
+        let base = bk_trainer::adaptation::AdaptConfig::cpu(method, seed);
         Ok(bk_trainer::adaptation::AdaptConfig {
             inner_iterations: self.inner,
             budget_iterations: self.budget,
@@ -103,7 +124,11 @@ impl RunArgs {
             eta0: self
                 .eta0
                 .unwrap_or_else(bk_trainer::adaptation::final_objective),
-            ..bk_trainer::adaptation::AdaptConfig::cpu(method, seed)
+            rise: bk_trainer::rise::continuation::RiseConfig {
+                kappa: self.kappa.unwrap_or(base.rise.kappa),
+                ..base.rise.clone()
+            },
+            ..base
         })
     }
 }
