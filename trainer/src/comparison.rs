@@ -1075,10 +1075,10 @@ pub fn figures(
         c.config.template.bank_size,
         c.config.eval_contexts,
         c.config.eval_seed,
-        if kappa_note(kappa).is_empty() {
+        if kappa == RiseConfig::default().kappa {
             String::new()
         } else {
-            format!(", RISE's κ {kappa}{}", kappa_note(kappa))
+            format!(", {}", kappa_text(kappa))
         }
     );
     // The finished runs' seeds per method (all of the grid, unless collected
@@ -1481,14 +1481,14 @@ fn run_result(state: &AdaptState, finished: String, eval_s: Option<f64>) -> RunR
     }
 }
 
-/// `" (not the paper's 0.15)"` when RISE's acceptance threshold κ
-/// (`eq:acceptance`) is not Table `tab:exp-config`'s, else nothing: the tables
-/// and figures of such a grid say so.
-fn kappa_note(kappa: f64) -> &'static str {
+/// `"RISE's κ K"`, RISE's acceptance threshold (`eq:acceptance`), followed by
+/// `" (not the paper's 0.15)"` when it is not Table `tab:exp-config`'s: the
+/// tables always say it, and the figures of such a grid say so too.
+fn kappa_text(kappa: f64) -> String {
     if kappa == RiseConfig::default().kappa {
-        ""
+        format!("RISE's κ {kappa}")
     } else {
-        " (not the paper's 0.15)"
+        format!("RISE's κ {kappa} (not the paper's 0.15)")
     }
 }
 
@@ -1503,15 +1503,14 @@ pub fn tables(c: &Comparison) -> String {
         .max()
         .unwrap_or(18);
     let mut s = format!(
-        "{} seed(s) × {} matched contexts per method (the paper: 5 × 4,096); actor mean; 95% bootstrap CI ({} resamples); budget {} PPO iterations per run ({} per round); contact set `{}`; RISE's κ {}{}\n\n",
+        "{} seed(s) × {} matched contexts per method (the paper: 5 × 4,096); actor mean; 95% bootstrap CI ({} resamples); budget {} PPO iterations per run ({} per round); contact set `{}`; {}\n\n",
         c.config.seeds.len(),
         c.config.eval_contexts,
         BootstrapConfig::default().resamples,
         c.config.template.budget_iterations,
         c.config.template.inner_iterations,
         c.config.template.contact.name(),
-        c.config.template.rise.kappa,
-        kappa_note(c.config.template.rise.kappa)
+        kappa_text(c.config.template.rise.kappa)
     );
     if !c.missing.is_empty() {
         let runs: Vec<String> = c

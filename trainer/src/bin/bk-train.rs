@@ -126,7 +126,7 @@ impl RunArgs {
                 .unwrap_or_else(bk_trainer::adaptation::final_objective),
             rise: bk_trainer::rise::continuation::RiseConfig {
                 kappa: self.kappa.unwrap_or(base.rise.kappa),
-                ..base.rise.clone()
+                ..base.rise
             },
             ..base
         })
