@@ -1376,7 +1376,13 @@ pub fn figures(
         ));
     }
     // fig:five-paired: RISE against each baseline on the same (seed, context) rows.
-    if let Some((_, rise)) = by_method.iter().find(|(m, _)| *m == Method::Rise) {
+    // A RISE-only grid (`docs/grid-kappa`) has nothing to pair: no empty charts.
+    let baselines = by_method.iter().any(|(m, _)| *m != Method::Rise);
+    if let Some((_, rise)) = by_method
+        .iter()
+        .find(|(m, _)| *m == Method::Rise)
+        .filter(|_| baselines)
+    {
         let others: Vec<&(Method, Vec<Response>)> = by_method
             .iter()
             .filter(|(m, _)| *m != Method::Rise)
@@ -2020,6 +2026,20 @@ mod tests {
         assert!(
             svgs.iter()
                 .any(|(p, _)| p.ends_with("geom-mismatch-change.svg"))
+        );
+        // RISE alone: no baseline to pair with, so no fig:five-paired charts.
+        let mut solo = c.clone();
+        solo.rows.retain(|r| r.method == Some(Method::Rise));
+        solo.config.methods = vec![Method::Rise];
+        let names: Vec<String> = figures(&dir, &solo, crate::plot::Format::Svg)
+            .unwrap()
+            .iter()
+            .map(|(p, _)| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names.len(), 11, "{names:?}");
+        assert!(
+            !names.iter().any(|n| n.starts_with("five-paired")),
+            "{names:?}"
         );
         assert!(matches!(
             compare(

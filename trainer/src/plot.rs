@@ -278,20 +278,46 @@ fn titled<'a>(
     let area = root
         .titled(title, (FAMILY, 22).into_font())
         .map_err(|e| e.to_string())?;
-    let h = area.dim_in_pixel().1 as i32;
-    // One 16-pixel band per caption line (`\n` separates them).
-    let lines: Vec<&str> = caption.lines().collect();
-    let (main, bottom) = area.split_vertically(h - 10 - 16 * lines.len().max(1) as i32);
+    let (w, h) = area.dim_in_pixel();
+    let style = (FAMILY, 13).into_font().color(&RGBColor(70, 70, 70));
+    // `\n` separates lines; a line wider than the figure is wrapped at spaces
+    // (12 pixels of margin each side) rather than cut off at its right edge.
+    let measure = |text: &str| {
+        area.estimate_text_size(text, &style)
+            .map_or(u32::MAX, |(tw, _)| tw)
+    };
+    let lines = wrap(caption, w.saturating_sub(24), measure);
+    // One 16-pixel band per caption line.
+    let (main, bottom) = area.split_vertically(h as i32 - 10 - 16 * lines.len().max(1) as i32);
     for (i, line) in lines.iter().enumerate() {
         bottom
-            .draw_text(
-                line,
-                &(FAMILY, 13).into_font().color(&RGBColor(70, 70, 70)),
-                (12, 4 + 16 * i as i32),
-            )
+            .draw_text(line, &style, (12, 4 + 16 * i as i32))
             .map_err(|e| e.to_string())?;
     }
     Ok(main)
+}
+
+/// `text`'s lines (split at `\n`), each wrapped greedily at spaces so that
+/// `width(line) <= max`; a single word wider than `max` keeps a line of its own.
+fn wrap(text: &str, max: u32, width: impl Fn(&str) -> u32) -> Vec<String> {
+    let mut out = Vec::new();
+    for line in text.lines() {
+        let mut current = String::new();
+        for word in line.split(' ') {
+            let joined = if current.is_empty() {
+                word.to_string()
+            } else {
+                format!("{current} {word}")
+            };
+            if current.is_empty() || width(&joined) <= max {
+                current = joined;
+            } else {
+                out.push(std::mem::replace(&mut current, word.to_string()));
+            }
+        }
+        out.push(current);
+    }
+    out
 }
 
 /// The x and y ranges of a figure's finite points and marks, padded.
@@ -679,6 +705,39 @@ mod tests {
                 assert_ne!(c[i], c[j], "series {i} and {j} share a colour");
             }
         }
+    }
+
+    #[test]
+    fn a_long_caption_line_wraps_at_spaces_and_keeps_every_word() {
+        let chars = |t: &str| t.chars().count() as u32;
+        assert_eq!(
+            wrap("aa bb cc dd\neeeeeeeee f", 5, chars),
+            ["aa bb", "cc dd", "eeeeeeeee", "f"]
+        );
+        assert_eq!(wrap("short", 80, chars), ["short"]);
+        // Rendered: a caption three times the figure's width takes three or
+        // more bands, and nothing is drawn in the right margin.
+        let d = dir();
+        let p = d.join("long-caption.png");
+        let long = "word ".repeat(120);
+        Figure::new("T", "x", "y")
+            .caption(long.trim_end())
+            .with(Series::new(
+                "",
+                vec![(0.0, 0.0), (1.0, 1.0)],
+                Style::Line,
+                0,
+            ))
+            .write(&p)
+            .unwrap();
+        let img = image::open(&p).unwrap().to_rgb8();
+        for band in [504..520, 520..536, 536..552] {
+            assert!(
+                ink(&img, 0..400, band.clone()) > 50,
+                "caption band {band:?}"
+            );
+        }
+        assert_eq!(ink(&img, 892..900, 490..560), 0, "right margin");
     }
 
     #[test]
