@@ -1329,9 +1329,14 @@ fn compare_cmd(
         .write(out)?;
     }
     println!(
-        "{} methods × {} seed(s) (the paper: 5 seeds; fewer here for 2 CPU cores), {budget} PPO iterations each in rounds of {inner}, bank {bank}, {contexts} evaluation contexts",
+        "{} method(s) × {} seed(s){}, {budget} PPO iterations each in rounds of {inner}, bank {bank}, {contexts} evaluation contexts",
         cfg.methods.len(),
-        cfg.seeds.len()
+        cfg.seeds.len(),
+        if cfg.seeds.len() < 5 {
+            " (the paper: 5 seeds)"
+        } else {
+            ""
+        }
     );
     let total = budget * (cfg.methods.len() * cfg.seeds.len()) as u64;
     let bar = bar(total);
