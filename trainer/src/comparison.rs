@@ -1210,28 +1210,33 @@ pub fn figures(
             .write(&p)
             .map_err(plot)?;
             out.push((p, "fig:geom (c): each round's scale mismatch of the bell channels against their change over the round".into()));
+            let lines: Vec<Series> = r
+                .history()
+                .iter()
+                .map(|h| {
+                    let pts = h
+                        .scales
+                        .iter()
+                        .filter(|s| s.channel == crate::rise::Channel::Patch)
+                        .map(|s| (s.sigma, s.excitation))
+                        .collect();
+                    Series::new(format!("round {}", h.round), pts, Style::LineDots, h.round)
+                })
+                .collect();
+            // A rejected round keeps the incumbent: the next line is the
+            // same, and the caption says which one hides which.
             let mut fig = Figure::new(
                 "Patch-channel excitation over the admissible scales (fig:geom a)",
                 "sigma_patch (m)",
                 "excitation (w/Z) mean g",
             )
             .caption(format!(
-                "RISE seed {seed}, at each round's incumbent; {conditions}"
+                "RISE seed {seed}, at each round's incumbent; {conditions}{}",
+                coinciding(&lines, "line")
             ))
             .mark(0.0, "");
-            for h in r.history() {
-                let pts = h
-                    .scales
-                    .iter()
-                    .filter(|s| s.channel == crate::rise::Channel::Patch)
-                    .map(|s| (s.sigma, s.excitation))
-                    .collect();
-                fig = fig.with(Series::new(
-                    format!("round {}", h.round),
-                    pts,
-                    Style::LineDots,
-                    h.round,
-                ));
+            for s in lines {
+                fig = fig.with(s);
             }
             let p = file("geom-patch-scales");
             fig.write(&p).map_err(plot)?;
@@ -1615,7 +1620,7 @@ fn histogram_figure(
 ) -> crate::plot::Figure {
     let series = crate::plot::histogram_series(groups, 30);
     let mut fig = crate::plot::Figure::new(title, x_label, y_label)
-        .caption(format!("{caption}{}", coinciding(&series)));
+        .caption(format!("{caption}{}", coinciding(&series, "histogram")));
     for s in series {
         fig = fig.with(s);
     }
@@ -1623,9 +1628,9 @@ fn histogram_figure(
 }
 
 /// The series drawn exactly over an earlier one (the same points), as a
-/// second caption line: "\nRISE is drawn over prior (the same histogram)";
-/// empty when none coincide.
-fn coinciding(series: &[crate::plot::Series]) -> String {
+/// second caption line: "\nRISE is drawn over prior (the same histogram)",
+/// `what` naming what a series is; empty when none coincide.
+fn coinciding(series: &[crate::plot::Series], what: &str) -> String {
     let mut out = String::new();
     for (j, b) in series.iter().enumerate() {
         if let Some(a) = series[..j].iter().find(|a| a.points == b.points) {
@@ -1634,7 +1639,7 @@ fn coinciding(series: &[crate::plot::Series]) -> String {
         }
     }
     if !out.is_empty() {
-        out.push_str(" (the same histogram)");
+        out.push_str(&format!(" (the same {what})"));
     }
     out
 }
@@ -1715,10 +1720,24 @@ mod tests {
             4,
         );
         assert_eq!(
-            coinciding(&s),
+            coinciding(&s, "histogram"),
             "\nRISE is drawn over prior (the same histogram)"
         );
-        assert_eq!(coinciding(&s[1..]), "");
+        assert_eq!(coinciding(&s[1..], "histogram"), "");
+        // fig:geom (a): a rejected round keeps its incumbent, so the next
+        // round's line is the same.
+        let line = |name: &str, y: f64| {
+            crate::plot::Series::new(
+                name,
+                vec![(0.02, 0.0), (0.06, y)],
+                crate::plot::Style::LineDots,
+                0,
+            )
+        };
+        assert_eq!(
+            coinciding(&[line("round 0", 0.7), line("round 1", 0.7)], "line"),
+            "\nround 1 is drawn over round 0 (the same line)"
+        );
     }
 
     #[test]
