@@ -1268,8 +1268,14 @@ pub fn figures(
     top_view(
         "Straight vs adapted kick: ball paths from above (fig:flight)",
         &format!(
-            "20 kicks each, matched contexts (seed {}); {conditions}",
-            c.config.eval_seed
+            "20 kicks each, matched contexts (seed {}); {conditions}{}",
+            c.config.eval_seed,
+            if a == b {
+                // Only until a run accepts a round (`flight_run`).
+                format!("\n{final_name}'s paths are drawn over the prior's (the same kicks: no run has accepted a round yet)")
+            } else {
+                String::new()
+            }
         ),
         &[("prior", 1, &a[..]), (final_name.as_str(), 0, &b[..])],
         &p,
@@ -2060,6 +2066,13 @@ mod tests {
             !names.iter().any(|n| n.starts_with("five-paired")),
             "{names:?}"
         );
+        // fig:flight draws a RISE run; when none accepted a round its paths
+        // are the prior's, and the caption says that one hides the other.
+        let accepted = solo.rows[0].runs.iter().any(|r| r.accepted > 0);
+        let flight = std::fs::read_to_string(dir.join("flight.svg")).unwrap();
+        let note = flight.contains("drawn over the prior&apos;s")
+            || flight.contains("drawn over the prior's");
+        assert_eq!(note, !accepted, "accepted {accepted}");
         assert!(matches!(
             compare(
                 &dir,
