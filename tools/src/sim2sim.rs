@@ -43,6 +43,29 @@ pub enum Sim2SimError {
     /// The MuJoCo process.
     #[error("MuJoCo (python3 with the `mujoco` package, `pip install mujoco==4.0.1`): {0}")]
     Mujoco(String),
+    /// The MuJoCo model of the G1 is not at the path given.
+    #[error(
+        "--mjcf {path}: {source} (the G1's MuJoCo model with its meshes/ beside it is not part of \
+         this repository: take ASAP's g1_29dof_anneal_23dof.xml (LeCAR-Lab/ASAP) or \
+         unitree_mujoco's G1 model (unitreerobotics/unitree_mujoco) and pass its path with --mjcf)"
+    )]
+    Mjcf {
+        /// The path given.
+        path: PathBuf,
+        /// Why it cannot be read.
+        source: std::io::Error,
+    },
+}
+
+/// The MuJoCo model `mjcf` made absolute, or [`Sim2SimError::Mjcf`] naming it
+/// and where to get one; checked before any other process starts.
+pub fn find_mjcf(mjcf: &Path) -> Result<PathBuf, Sim2SimError> {
+    std::fs::canonicalize(mjcf)
+        .and_then(|p| std::fs::File::open(&p).map(|_| p))
+        .map_err(|source| Sim2SimError::Mjcf {
+            path: mjcf.to_path_buf(),
+            source,
+        })
 }
 
 /// What a plant reports after each tick.
@@ -258,6 +281,7 @@ impl Mujoco {
         contact: ContactPreset,
         options: Option<&str>,
     ) -> Result<Mujoco, Sim2SimError> {
+        let mjcf = find_mjcf(mjcf)?;
         let dir = bk_trainer::mujoco::private_dir("bk-sim2sim");
         std::fs::create_dir_all(&dir).map_err(|source| Sim2SimError::Io {
             path: dir.clone(),
@@ -284,10 +308,6 @@ impl Mujoco {
         let stdout = BufReader::new(child.stdout.take().expect("piped"));
         let cfg = WorldConfig::default();
         let ball = contact.ball_setup();
-        let mjcf = std::fs::canonicalize(mjcf).map_err(|source| Sim2SimError::Io {
-            path: mjcf.to_path_buf(),
-            source,
-        })?;
         let init = Init {
             mjcf: &mjcf,
             drives: bk_trainer::mujoco::drive_specs(&cfg),

@@ -203,11 +203,24 @@ fn cell(r: &csv::Record, i: usize) -> Result<Option<f64>, CsvError> {
     }
 }
 
+/// The published kick figures the `literature` set is fitted on, as carried in
+/// the repository (`data/kick-calibration/impacts.csv`, sources in
+/// `data/kick-calibration/sources.md`).
+pub const EMBEDDED_IMPACTS_CSV: &str = include_str!("../../data/kick-calibration/impacts.csv");
+
+/// The paper's simulated G1 responses the `paper` set is fitted on
+/// (`data/kick-calibration/g1-paper-responses.csv`).
+pub const EMBEDDED_PAPER_CSV: &str =
+    include_str!("../../data/kick-calibration/g1-paper-responses.csv");
+
 /// Reads `impacts.csv`.
 pub fn read_impacts(path: &Path) -> Result<Vec<ImpactRow>, CsvError> {
-    let text = csv::read(path)?;
-    let name = path.display().to_string();
-    csv::records(&text, &name, &IMPACT_COLUMNS)?
+    parse_impacts(&csv::read(path)?, &path.display().to_string())
+}
+
+/// Parses the text of an `impacts.csv` file called `name` (in errors).
+pub fn parse_impacts(text: &str, name: &str) -> Result<Vec<ImpactRow>, CsvError> {
+    csv::records(text, name, &IMPACT_COLUMNS)?
         .iter()
         .map(|r| {
             Ok(ImpactRow {
@@ -230,9 +243,12 @@ pub fn read_impacts(path: &Path) -> Result<Vec<ImpactRow>, CsvError> {
 
 /// Reads `g1-paper-responses.csv`.
 pub fn read_paper(path: &Path) -> Result<Vec<PaperRow>, CsvError> {
-    let text = csv::read(path)?;
-    let name = path.display().to_string();
-    csv::records(&text, &name, &PAPER_COLUMNS)?
+    parse_paper(&csv::read(path)?, &path.display().to_string())
+}
+
+/// Parses the text of a `g1-paper-responses.csv` file called `name`.
+pub fn parse_paper(text: &str, name: &str) -> Result<Vec<PaperRow>, CsvError> {
+    csv::records(text, name, &PAPER_COLUMNS)?
         .iter()
         .map(|r| {
             Ok(PaperRow {

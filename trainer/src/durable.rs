@@ -9,6 +9,30 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// Set (to anything) in a trainer's environment, this makes every
+/// [`write_atomic`] a *stop point*: the process stops itself (`SIGSTOP`) once
+/// the `.part` file is written and synced, before the rename, and again once
+/// the rename is done, and goes on when it is sent `SIGCONT`.
+///
+/// It is how the kill/resume tests place a `SIGKILL` by the run's progress
+/// rather than by the clock: a parent that waits for the stops (`waitpid`
+/// with `WUNTRACED`) knows how far the run has got and can kill it inside a
+/// write, at a write's end, or at a random moment between two of them, and the
+/// number of kills does not depend on how fast the machine is. Unset (as
+/// always outside those tests) it costs one cached look-up per write.
+pub const STOP_AT_WRITES_ENV: &str = "BK_STOP_AT_WRITES";
+
+/// Where a [`write_atomic`] stops when [`STOP_AT_WRITES_ENV`] is set.
+fn stop_point() {
+    static ON: OnceLock<bool> = OnceLock::new();
+    if *ON.get_or_init(|| std::env::var_os(STOP_AT_WRITES_ENV).is_some()) {
+        // Stops every thread of the process until SIGCONT; an error (which
+        // raise(3) does not give for a valid signal) just skips the stop.
+        let _ = signal_hook::low_level::raise(signal_hook::consts::SIGSTOP);
+    }
+}
 
 /// Where [`write_atomic`] writes before the rename.
 pub fn part_path(path: &Path) -> PathBuf {
@@ -30,7 +54,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let _ = std::fs::remove_file(&part);
         return Err(e);
     }
-    std::fs::rename(&part, path)
+    stop_point();
+    std::fs::rename(&part, path)?;
+    stop_point();
+    Ok(())
 }
 
 #[cfg(test)]

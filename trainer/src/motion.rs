@@ -47,8 +47,10 @@ pub fn robot_csv_columns() -> Vec<&'static str> {
 }
 
 /// The embedded default reference: ASAP's `kick_level2` right-foot kick
-/// retargeted to the G1 (MIT licence, see THIRD_PARTY.md), 101 frames at 30 fps.
-pub const EMBEDDED_KICK_CSV: &str = include_str!("../data/kick_level2.robot.csv");
+/// retargeted to the G1 (MIT licence, see THIRD_PARTY.md), 101 frames at 30 fps
+/// (`data/motions/g1_kick/kick_level2.robot.csv`).
+pub const EMBEDDED_KICK_CSV: &str =
+    include_str!("../../data/motions/g1_kick/kick_level2.robot.csv");
 
 impl Motion {
     /// The embedded default kick reference ([`EMBEDDED_KICK_CSV`]).

@@ -1,5 +1,5 @@
 //! The two contact sets refitted on the published figures
-//! (`../shared/data/kick-calibration/`): the fits give the shipped constants,
+//! carried in the repository (`data/kick-calibration/`): the fits give the shipped constants,
 //! and every figure the model can reach lies within its published spread.
 
 use bk_trainer::calibration::{
@@ -8,7 +8,7 @@ use bk_trainer::calibration::{
 use std::path::PathBuf;
 
 fn data() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/kick-calibration")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../data/kick-calibration")
 }
 
 #[test]

@@ -462,12 +462,9 @@ fn calibrate_fits_and_reports_bad_rows() {
 
 #[test]
 fn kick_plays_a_reference_and_reports_the_response() {
+    // The reference carried in the repository (data/motions/g1_kick).
     let motion = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/motions/g1_kick/kick_level2.robot.csv");
-    if !motion.exists() {
-        println!("SKIPPED: {} not found", motion.display());
-        return;
-    }
+        .join("../data/motions/g1_kick/kick_level2.robot.csv");
     let out = bk_train(&["kick", "--motion", motion.to_str().unwrap(), "--json"]);
     assert!(
         out.status.success(),
@@ -1083,9 +1080,11 @@ fn export_needs_a_checkpoint_or_a_policy_and_names_a_bad_file() {
 
 #[test]
 fn calibrate_writes_a_named_sets_residual_table() {
-    let data =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/kick-calibration");
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/kick-calibration");
     let out = std::env::temp_dir().join(format!("bk-calibrate-{}", std::process::id()));
+    // With no --data-dir: the tables built into the binary, which are the
+    // repository's: the same table as from the folder.
+    let embedded = succeeds(&["calibrate", "--preset", "paper"]);
     let text = succeeds(&[
         "calibrate",
         "--preset",
@@ -1096,6 +1095,7 @@ fn calibrate_writes_a_named_sets_residual_table() {
         out.to_str().unwrap(),
     ]);
     assert!(text.starts_with("# Contact set `paper`"), "{text}");
+    assert_eq!(embedded, text);
     let md = std::fs::read_to_string(out.join("paper.md")).unwrap();
     assert_eq!(md, text);
     let json: serde_json::Value =

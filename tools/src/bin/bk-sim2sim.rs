@@ -63,6 +63,11 @@ struct Args {
 fn main() -> Result<()> {
     bk_cli::quiet_user_errors();
     let a = Args::parse();
+    // Every input is checked before MuJoCo (another process) is started.
+    bk_runtime::FrozenPolicy::load(&a.policy)?;
+    if a.mujoco_sweep || a.only.as_deref() != Some("rapier") {
+        bk_tools::sim2sim::find_mjcf(&a.mjcf)?;
+    }
     let cfg = match &a.config {
         Some(path) => DeploymentConfig::load(path)?,
         None => DeploymentConfig::parse(G1_SIM_TOML, "g1-sim.toml")?,

@@ -225,7 +225,7 @@ enum Command {
     /// Fit the foot-ball contact parameters (restitution, its speed slope, friction,
     /// tangential restitution) to measured kicks by least squares (--data), or fit
     /// a named contact set to the published figures and write its residual table
-    /// (--preset with --data-dir).
+    /// (--preset; the figures are carried in data/kick-calibration/).
     ///
     /// --data CSV: impact_speed_mps,impact_angle_deg,offset_m,foot_mass_kg,ball_speed_mps,ball_spin_radps,source
     Calibrate {
@@ -234,10 +234,12 @@ enum Command {
         data: Option<PathBuf>,
         /// A named contact set to fit: `literature` (impacts.csv) or `paper`
         /// (g1-paper-responses.csv, with literature's restitution).
-        #[arg(long, value_parser = ["literature", "paper"], requires = "data_dir")]
+        #[arg(long, value_parser = ["literature", "paper"])]
         preset: Option<String>,
-        /// The calibration data folder (impacts.csv, g1-paper-responses.csv).
-        #[arg(long, value_name = "DIR")]
+        /// The calibration data folder (impacts.csv, g1-paper-responses.csv);
+        /// default: the tables carried in the repository and built into this
+        /// binary (data/kick-calibration/).
+        #[arg(long, value_name = "DIR", requires = "preset")]
         data_dir: Option<PathBuf>,
         /// With --preset: write the residual table (NAME.md) and the fit
         /// (NAME.json) to this folder.
@@ -637,18 +639,29 @@ fn flight(
 
 fn calibrate_preset(
     preset: &str,
-    dir: &std::path::Path,
+    dir: Option<&std::path::Path>,
     out: Option<&std::path::Path>,
     json: bool,
 ) -> Result<()> {
-    use bk_trainer::calibration::{fit_literature, fit_paper, read_impacts, read_paper, table};
-    let impacts = read_impacts(&dir.join("impacts.csv"))?;
+    use bk_trainer::calibration::{
+        EMBEDDED_IMPACTS_CSV, EMBEDDED_PAPER_CSV, fit_literature, fit_paper, parse_impacts,
+        parse_paper, read_impacts, read_paper, table,
+    };
+    const CARRIED: &str = "data/kick-calibration";
+    let impacts = match dir {
+        Some(dir) => read_impacts(&dir.join("impacts.csv"))?,
+        None => parse_impacts(EMBEDDED_IMPACTS_CSV, &format!("{CARRIED}/impacts.csv"))?,
+    };
     let literature = fit_literature(&impacts);
     let c = if preset == "paper" {
-        fit_paper(
-            &read_paper(&dir.join("g1-paper-responses.csv"))?,
-            &literature.params,
-        )
+        let rows = match dir {
+            Some(dir) => read_paper(&dir.join("g1-paper-responses.csv"))?,
+            None => parse_paper(
+                EMBEDDED_PAPER_CSV,
+                &format!("{CARRIED}/g1-paper-responses.csv"),
+            )?,
+        };
+        fit_paper(&rows, &literature.params)
     } else {
         literature
     };
@@ -1713,12 +1726,12 @@ fn main() -> Result<()> {
             out,
             foot_radius,
             json,
-        } => match (data, preset, data_dir) {
-            (Some(data), _, _) => calibrate(&data, foot_radius, json)?,
-            (None, Some(preset), Some(dir)) => {
-                calibrate_preset(&preset, &dir, out.as_deref(), json)?
+        } => match (data, preset) {
+            (Some(data), _) => calibrate(&data, foot_radius, json)?,
+            (None, Some(preset)) => {
+                calibrate_preset(&preset, data_dir.as_deref(), out.as_deref(), json)?
             }
-            _ => anyhow::bail!("calibrate: give --data FILE, or --preset NAME with --data-dir DIR"),
+            (None, None) => anyhow::bail!("calibrate: give --data FILE or --preset NAME"),
         },
         Command::Crosscheck { mjcf, out } => crosscheck(&mjcf, &out, fmt)?,
         Command::Report { run } => {
