@@ -219,3 +219,53 @@ pub fn validate_mcap(mcap: &std::path::Path) -> Option<String> {
     );
     Some(text)
 }
+
+/// Waits until a sample on the iceoryx2 service `service` satisfies `done`,
+/// and returns it: how a test knows that another process is up and has got
+/// so far (a simulator publishing the robot's state, a runtime past its first
+/// ticks) instead of sleeping and hoping. `limit` only guards against a hang:
+/// it panics, naming the service, when it passes first.
+pub fn await_sample<T>(
+    service: &str,
+    limit: std::time::Duration,
+    mut done: impl FnMut(&T) -> bool,
+) -> T
+where
+    T: bk_shared::ipc::Message + std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy,
+{
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static NODES: AtomicU64 = AtomicU64::new(0);
+    let name = format!(
+        "bk_tests_await_{}_{}",
+        std::process::id(),
+        NODES.fetch_add(1, Ordering::Relaxed)
+    );
+    let node = bk_runtime::ipc::create_node(&name).expect("iceoryx2 node");
+    let sub = bk_runtime::ipc::subscriber_with_buffer::<T>(&node, service, 64)
+        .unwrap_or_else(|e| panic!("subscribing to {service}: {e}"));
+    let t0 = std::time::Instant::now();
+    loop {
+        while let Ok(Some(s)) = sub.receive() {
+            if done(s.payload()) {
+                return *s.payload();
+            }
+        }
+        assert!(
+            t0.elapsed() < limit,
+            "no sample on {service} as awaited within {limit:?}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+}
+
+/// Waits until the producer behind `config`'s `low_state` service (the
+/// simulator) publishes the robot's state; see [`await_sample`].
+pub fn await_low_state(config: &std::path::Path) -> bk_shared::ipc::LowState {
+    let cfg = bk_firmware_config::DeploymentConfig::load(config)
+        .unwrap_or_else(|e| panic!("{}: {e}", config.display()));
+    await_sample(&cfg.services.low_state, HANG_GUARD, |_| true)
+}
+
+/// How long a multi-process test waits for an event before calling it a hang:
+/// far beyond what any of them takes on a loaded 2-core machine (seconds).
+pub const HANG_GUARD: std::time::Duration = std::time::Duration::from_secs(120);

@@ -40,11 +40,17 @@ fn spawn(program: &str, args: &[&str]) -> Child {
         .unwrap_or_else(|e| panic!("{program}: {e}"))
 }
 
-/// `bk-sim --pin-pelvis`, and 0.3 s later `bk-runtime --log warn EXTRA…`,
-/// both on `cfg`.
-fn sim_and_runtime(cfg: &str, extra: &[&str]) -> (Child, Child) {
+/// `bk-sim --pin-pelvis` on `cfg`, returned once it publishes the robot's
+/// state.
+fn sim(cfg: &str) -> Child {
     let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
-    std::thread::sleep(Duration::from_millis(300));
+    bk_tests::await_low_state(Path::new(cfg));
+    sim
+}
+
+/// [`sim`], and once it is up `bk-runtime --log warn EXTRA…`, both on `cfg`.
+fn sim_and_runtime(cfg: &str, extra: &[&str]) -> (Child, Child) {
+    let sim = sim(cfg);
     let mut args = vec!["--config", cfg, "--log", "warn"];
     args.extend_from_slice(extra);
     (sim, spawn("bk-runtime", &args))
@@ -107,7 +113,15 @@ fn a_recorder_killed_mid_run_leaves_a_recording_that_replays_and_recovers() {
         bk_tools::record::await_recording(recorder.stderr.take().unwrap(), Duration::from_secs(30))
             .unwrap();
     let (sim, runtime) = sim_and_runtime(cfg, &["--max-ticks", "1400"]);
-    std::thread::sleep(Duration::from_secs(3));
+    // Killed once the runtime has ticked 3 s (600 ticks), mid-run.
+    let services = bk_firmware_config::DeploymentConfig::load(&config)
+        .unwrap()
+        .services;
+    bk_tests::await_sample::<bk_shared::ipc::TickRecord>(
+        &services.tick_record,
+        bk_tests::HANG_GUARD,
+        |r| r.sequence >= 600,
+    );
     let killed_ns = monotonic_ns();
     signal(&recorder, "-KILL");
     let status = recorder.wait().unwrap();
@@ -533,14 +547,20 @@ fn a_simulator_killed_and_restarted_damps_the_runtime_which_runs_again_after_a_r
         "{line}"
     );
     // The producer returns: its states are refused, the runtime stays damped.
-    let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
-    std::thread::sleep(Duration::from_millis(800));
-    while let Ok(Some(s)) = console.status.receive() {
-        console.last = *s.payload();
-    }
-    assert_eq!(console.last.mode, RuntimeMode::Damping as u32);
-    assert!(
-        console.last.rejected_low_states > 0,
+    let sim = self::sim(cfg);
+    // The runtime's status once it has refused some of the new states: still
+    // damping.
+    let status = bk_tests::await_sample::<bk_shared::ipc::RuntimeStatus>(
+        &bk_firmware_config::DeploymentConfig::load(&config)
+            .unwrap()
+            .services
+            .status,
+        bk_tests::HANG_GUARD,
+        |s| s.rejected_low_states > 0,
+    );
+    assert_eq!(
+        status.mode,
+        RuntimeMode::Damping as u32,
         "the new producer's states refused"
     );
     // An operator reset: soft start from the new producer, hold, run.
@@ -676,8 +696,23 @@ fn a_runtime_killed_leaves_the_drivers_damping_and_a_new_one_starts_cleanly() {
     let (dir, config) = setup("rtkill");
     let cfg = config.to_str().unwrap();
     let mut console = Console::open(&config);
-    let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
-    std::thread::sleep(Duration::from_millis(300));
+    let mut sim = sim(cfg);
+    // The simulator's stderr, line by line as it comes: each kill is followed
+    // by the drivers' own timeout before the next runtime starts.
+    let (lines_tx, lines) = std::sync::mpsc::channel::<String>();
+    let sim_err = {
+        let e = sim.stderr.take().unwrap();
+        std::thread::spawn(move || {
+            use std::io::BufRead;
+            let mut all = String::new();
+            for l in std::io::BufReader::new(e).lines().map_while(Result::ok) {
+                all.push_str(&l);
+                all.push('\n');
+                let _ = lines_tx.send(l);
+            }
+            all
+        })
+    };
     let kills = 5;
     for k in 0..=kills {
         let runtime = spawn("bk-runtime", &["--config", cfg, "--log", "warn"]);
@@ -692,10 +727,15 @@ fn a_runtime_killed_leaves_the_drivers_damping_and_a_new_one_starts_cleanly() {
         signal(&runtime, "-KILL");
         let (status, _, _) = wait_output(runtime, "bk-runtime (killed)", Duration::from_secs(10));
         assert!(!status.success());
-        std::thread::sleep(Duration::from_millis(150));
+        while !lines
+            .recv_timeout(bk_tests::HANG_GUARD)
+            .expect("the drivers damp by themselves after a kill")
+            .contains("the drivers damp by themselves")
+        {}
     }
     signal(&sim, "-INT");
-    let (out, err) = ok(sim, "bk-sim", 30);
+    let (out, _) = ok(sim, "bk-sim", 30);
+    let err = sim_err.join().unwrap();
     println!("{out}");
     let timeouts = err.matches("the drivers damp by themselves").count();
     let resumed = err.matches("commands resumed").count();
@@ -757,8 +797,7 @@ fn in_a_terminal_the_live_status_line_says_what_damped_the_runtime() {
     let (dir, config) = setup("tty");
     let cfg = config.to_str().unwrap();
     let mut console = Console::open(&config);
-    let sim = spawn("bk-sim", &["--config", cfg, "--pin-pelvis"]);
-    std::thread::sleep(Duration::from_millis(300));
+    let sim = sim(cfg);
     let runtime = format!(
         "{} --config {cfg} --max-ticks 1400 --log warn",
         bin("bk-runtime").display()

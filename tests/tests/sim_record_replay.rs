@@ -21,11 +21,14 @@ fn wait(mut child: Child, what: &str, limit: Duration) -> String {
     let t0 = Instant::now();
     loop {
         if let Some(status) = child.try_wait().unwrap() {
-            let mut out = String::new();
+            let (mut out, mut err) = (String::new(), String::new());
             if let Some(mut o) = child.stdout.take() {
                 std::io::Read::read_to_string(&mut o, &mut out).unwrap();
             }
-            assert!(status.success(), "{what} failed: {status}\n{out}");
+            if let Some(mut e) = child.stderr.take() {
+                std::io::Read::read_to_string(&mut e, &mut err).unwrap();
+            }
+            assert!(status.success(), "{what} failed: {status}\n{out}\n{err}");
             return out;
         }
         if t0.elapsed() > limit {
@@ -74,7 +77,8 @@ fn run_stack(tag: &str, lockstep: bool, ticks: u64, recorder_args: &[&str]) -> R
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
+    // The runtime starts once the simulator publishes the robot's state.
+    bk_tests::await_low_state(&config);
     let t0 = Instant::now();
     let runtime = Command::new(bin("bk-runtime"))
         .args(&rt_args)
@@ -311,27 +315,40 @@ fn sim_runtime_and_recorder_then_a_bit_exact_replay() {
     assert!(text.contains("1000 identical (bit-exact)"), "{text}");
 
     // HIL: the recorded inputs into a fresh runtime at the recorded timing.
-    let hil = Command::new(bin("bk-replay"))
+    let mut hil = Command::new(bin("bk-replay"))
         .args([
             mcap_path.to_str().unwrap(),
             "--config",
             cfg,
             "--hil",
             "--wait-s",
-            "20",
+            "60",
         ])
         .stdout(Stdio::piped())
-        .stderr(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
+    // The runtime starts once bk-replay listens (it must hear tick 1).
+    let hil_err = bk_tools::record::await_line(
+        hil.stderr.take().unwrap(),
+        bk_tools::hil::HIL_READY_LINE,
+        "bk-replay --hil",
+        Duration::from_secs(60),
+    )
+    .unwrap();
     let runtime = Command::new(bin("bk-runtime"))
         .args(["--config", cfg, "--max-ticks", "1100", "--log", "warn"])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let hil_out = wait(hil, "bk-replay --hil", Duration::from_secs(60));
+    let (status, hil_out, _) =
+        bk_tests::wait_output(hil, "bk-replay --hil", Duration::from_secs(120));
+    let said = hil_err.join().unwrap();
+    assert!(
+        status.success(),
+        "bk-replay --hil failed: {status}\n{hil_out}\n{said}"
+    );
     wait(runtime, "bk-runtime (HIL)", Duration::from_secs(60));
     println!("{hil_out}");
     assert!(

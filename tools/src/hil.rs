@@ -59,14 +59,21 @@ pub struct HilReport {
     pub max_abs_diff: f32,
 }
 
+/// What `bk-replay --hil` prints on stderr once its subscribers exist: a
+/// runtime started from then on has every tick heard (a test waits for it
+/// before starting the runtime).
+pub const HIL_READY_LINE: &str = "bk-replay --hil: waiting for bk-runtime on";
+
 /// Feeds `recording` into the runtime behind `services`; `check` is a fresh
-/// controller with the runtime's configuration and policy.
+/// controller with the runtime's configuration and policy. `ready` is called
+/// once the tick-record and command subscribers exist, before any waiting.
 pub fn run(
     services: &ServiceNames,
     recording: &Recording,
     mut check: Controller,
     wait_for_runtime: Duration,
     stop: &AtomicBool,
+    ready: impl FnOnce(),
 ) -> Result<HilReport, HilError> {
     let node = create_node(&format!("bk_replay_hil_{}", std::process::id()))?;
     let low = publisher(&node, &services.low_state)?;
@@ -74,6 +81,7 @@ pub fn run(
     let operator = publisher::<OperatorCommand>(&node, &services.operator)?;
     let records_in = subscriber_with_buffer::<TickRecord>(&node, &services.tick_record, 256)?;
     let commands_in = subscriber_with_buffer::<JointCommand>(&node, &services.joint_command, 256)?;
+    ready();
     let mut records: Vec<TickRecord> = Vec::new();
     let mut commands: Vec<JointCommand> = Vec::new();
     let drain = |records: &mut Vec<TickRecord>, commands: &mut Vec<JointCommand>| {

@@ -694,11 +694,23 @@ pub fn record(
 pub const RECORDING_LINE: &str = "bk-record: recording to";
 
 /// Waits (at most `limit`) until a `bk-record` child's `stderr` has printed
-/// [`RECORDING_LINE`], then keeps draining it in a thread (so the child never
-/// blocks on, or dies of, a closed pipe); the thread returns everything read.
-/// `Err` says what came instead: the output so far, or that it timed out.
+/// [`RECORDING_LINE`]; see [`await_line`].
 pub fn await_recording(
     stderr: impl std::io::Read + Send + 'static,
+    limit: Duration,
+) -> Result<std::thread::JoinHandle<String>, String> {
+    await_line(stderr, RECORDING_LINE, "bk-record", limit)
+}
+
+/// Waits (at most `limit`, a guard against a hang) until a child's `stderr`
+/// has printed a line containing `line` (the child `what` saying it is ready),
+/// then keeps draining it in a thread (so the child never blocks on, or dies
+/// of, a closed pipe); the thread returns everything read. `Err` says what
+/// came instead: the output so far, or that it timed out.
+pub fn await_line(
+    stderr: impl std::io::Read + Send + 'static,
+    line: &'static str,
+    what: &str,
     limit: Duration,
 ) -> Result<std::thread::JoinHandle<String>, String> {
     use std::io::BufRead;
@@ -706,11 +718,11 @@ pub fn await_recording(
     let reader = std::thread::spawn(move || {
         let mut all = String::new();
         let mut told = false;
-        for line in std::io::BufReader::new(stderr).lines() {
-            let Ok(line) = line else { break };
-            all.push_str(&line);
+        for l in std::io::BufReader::new(stderr).lines() {
+            let Ok(l) = l else { break };
+            all.push_str(&l);
             all.push('\n');
-            if !told && line.contains(RECORDING_LINE) {
+            if !told && l.contains(line) {
                 told = true;
                 let _ = tx.send(Ok(()));
             }
@@ -722,10 +734,8 @@ pub fn await_recording(
     });
     match rx.recv_timeout(limit) {
         Ok(Ok(())) => Ok(reader),
-        Ok(Err(said)) => Err(format!("bk-record ended without recording: {said}")),
-        Err(_) => Err(format!(
-            "bk-record did not start recording within {limit:?}"
-        )),
+        Ok(Err(said)) => Err(format!("{what} ended without saying {line:?}: {said}")),
+        Err(_) => Err(format!("{what} did not say {line:?} within {limit:?}")),
     }
 }
 

@@ -52,16 +52,14 @@ fn main() -> Result<()> {
             .context("loading the run's configuration and policy")?;
         let controller = Controller::new(prepared.controller, prepared.policy);
         let stop = bk_tools::stop_on_signals().context("signal handler")?;
-        eprintln!(
-            "bk-replay --hil: waiting for bk-runtime on {} …",
-            prepared.config.services.tick_record
-        );
+        let tick_record = prepared.config.services.tick_record.clone();
         let r = bk_tools::hil::run(
             &prepared.config.services,
             &recording,
             controller,
             std::time::Duration::from_secs_f64(cli.wait_s),
             &stop,
+            || eprintln!("{} {tick_record} …", bk_tools::hil::HIL_READY_LINE),
         )?;
         println!(
             "HIL: fed {} recorded ticks; the runtime ran {} ticks; its commands against a replay of its own ticks: {} of {} identical (bit-exact){}",
