@@ -3,7 +3,7 @@
 //! this test process, sends joint commands back at 200 Hz.
 
 use bk_firmware_config::G1_SIM_TOML;
-use bk_runtime::ipc::{create_node, publisher, subscriber};
+use bk_runtime::ipc::{MAX_SUBSCRIBER_BUFFER, create_node, publisher, subscriber_with_buffer};
 use bk_runtime::policy::synthetic_policy_bytes;
 use bk_shared::action::{ACTION_DIM, ActionOrigin};
 use bk_shared::ipc::{BallState, CommandMode, JointCommand, LowState};
@@ -12,6 +12,9 @@ use bk_shared::observation::OBS_DIM;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
+
+/// How long a run of a few seconds may take before it counts as a hang.
+const HANG_GUARD: Duration = Duration::from_secs(120);
 
 struct Setup {
     dir: PathBuf,
@@ -190,7 +193,14 @@ fn commands_come_back_at_200_hz_over_iceoryx2() {
     let low_pub = publisher::<LowState>(&node, &format!("{}/low_state", s.prefix)).unwrap();
     let ball_pub = publisher::<BallState>(&node, &format!("{}/ball_state", s.prefix)).unwrap();
     let cmd_sub =
-        subscriber::<JointCommand>(&node, &format!("{}/joint_command", s.prefix)).unwrap();
+        // Buffering every command of the run: none is lost while this
+    // thread waits for the CPU on a busy machine.
+    subscriber_with_buffer::<JointCommand>(
+        &node,
+        &format!("{}/joint_command", s.prefix),
+        MAX_SUBSCRIBER_BUFFER,
+    )
+    .unwrap();
     let mut commands: Vec<JointCommand> = Vec::new();
     let start = Instant::now();
     let mut seq = 0u64;
@@ -211,7 +221,7 @@ fn commands_come_back_at_200_hz_over_iceoryx2() {
         while let Some(sample) = cmd_sub.receive().unwrap() {
             commands.push(*sample.payload());
         }
-        if child.try_wait().unwrap().is_some() || start.elapsed() > Duration::from_secs(20) {
+        if child.try_wait().unwrap().is_some() || start.elapsed() > HANG_GUARD {
             break;
         }
         std::thread::sleep(Duration::from_micros(2500));
@@ -264,12 +274,19 @@ fn sigint_shuts_down_through_damping() {
     let node = create_node(&format!("{}_feeder", s.prefix)).unwrap();
     let low_pub = publisher::<LowState>(&node, &format!("{}/low_state", s.prefix)).unwrap();
     let cmd_sub =
-        subscriber::<JointCommand>(&node, &format!("{}/joint_command", s.prefix)).unwrap();
+        // Buffering every command of the run: none is lost while this
+    // thread waits for the CPU on a busy machine.
+    subscriber_with_buffer::<JointCommand>(
+        &node,
+        &format!("{}/joint_command", s.prefix),
+        MAX_SUBSCRIBER_BUFFER,
+    )
+    .unwrap();
     let mut commands: Vec<JointCommand> = Vec::new();
     let start = Instant::now();
     let mut signalled = false;
     let mut seq = 0;
-    while child.try_wait().unwrap().is_none() && start.elapsed() < Duration::from_secs(20) {
+    while child.try_wait().unwrap().is_none() && start.elapsed() < HANG_GUARD {
         seq += 1;
         let mut low = LowState::new();
         low.sequence = seq;

@@ -7,7 +7,8 @@ pub mod fuzz;
 
 /// The project data folder `shared/` beside the repository (robots, motions,
 /// paper), or `$BK_SHARED_DIR` if set. `None`, with the reason printed, when it
-/// is absent: tests that need it then skip (in CI it is present).
+/// is absent: tests that need it then skip (in CI, where it is present, its
+/// absence fails).
 pub fn shared_data_dir() -> Option<PathBuf> {
     let dir = match std::env::var_os("BK_SHARED_DIR") {
         Some(d) => PathBuf::from(d),
@@ -16,6 +17,11 @@ pub fn shared_data_dir() -> Option<PathBuf> {
     if dir.join("robots/g1").is_dir() {
         Some(dir)
     } else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI has the project data folder beside the repository: {} is missing",
+            dir.display()
+        );
         println!(
             "SKIPPED: project data folder {} not found (set BK_SHARED_DIR to run this test)",
             dir.display()

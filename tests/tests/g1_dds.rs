@@ -341,6 +341,11 @@ fn stderr_of(mut child: Child) -> String {
     if let Some(mut e) = child.stderr.take() {
         std::io::Read::read_to_string(&mut e, &mut err).unwrap();
     }
+    strip_colours(&err)
+}
+
+/// `err` without its terminal colour codes.
+fn strip_colours(err: &str) -> String {
     let mut out = String::with_capacity(err.len());
     let mut chars = err.chars();
     while let Some(c) = chars.next() {
@@ -696,7 +701,7 @@ fn the_bridge_releases_motion_control_over_dds() {
         },
         "motion_switcher",
     );
-    let bridge = spawn(
+    let mut bridge = spawn(
         {
             let mut c = ns.command(&bin("bk-g1-bridge"));
             c.arg("--config").arg(&cfg).arg("--release-motion-control");
@@ -704,9 +709,20 @@ fn the_bridge_releases_motion_control_over_dds() {
         },
         "bk-g1-bridge",
     );
-    std::thread::sleep(Duration::from_secs(6));
+    // Stopped once it says the switcher has released (it checks again until
+    // no mode is active before it says so).
+    let said = bk_tools::record::await_line(
+        bridge.stderr.take().unwrap(),
+        "motion control released",
+        "bk-g1-bridge",
+        bk_tests::HANG_GUARD,
+    );
     signal(&bridge, "-INT");
-    let err = stderr_of(bridge);
+    let _ = bridge.wait();
+    let err = match said {
+        Ok(reader) => strip_colours(&reader.join().unwrap()),
+        Err(e) => strip_colours(&e),
+    };
     assert!(
         err.contains("motion control released (was \"ai\")"),
         "{err}"

@@ -988,8 +988,12 @@ fn browser_loads(page: &std::path::Path, figures: usize) {
             .output()
             .is_ok_and(|o| o.status.success())
     }) else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must install chromium (.ci/run)"
+        );
         println!(
-            "SKIPPED: the browser check of {} (no chromium installed)",
+            "SKIPPED: the browser check of {} (no chromium installed: apt-get install chromium)",
             page.display()
         );
         return;
