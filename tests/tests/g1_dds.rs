@@ -718,7 +718,7 @@ fn the_bridge_releases_motion_control_over_dds() {
         bk_tests::HANG_GUARD,
     );
     signal(&bridge, "-INT");
-    let _ = bridge.wait();
+    let _ = bk_tests::wait_output(bridge, "bk-g1-bridge", bk_tests::HANG_GUARD);
     let err = match said {
         Ok(reader) => strip_colours(&reader.join().unwrap()),
         Err(e) => strip_colours(&e),

@@ -21,7 +21,9 @@ struct Cli {
     /// `mujoco` (ASAP's MJCF; python3 with `mujoco`) or `rapier` (ours).
     #[arg(long, default_value = "mujoco", value_parser = ["mujoco", "rapier"])]
     engine: String,
-    /// ASAP's G1 MJCF (its meshes/ beside it).
+    /// The G1's MuJoCo model, its meshes/ beside it (not in this repository:
+    /// ASAP's g1_29dof_anneal_23dof.xml from LeCAR-Lab/ASAP, or the G1 of
+    /// unitreerobotics/unitree_mujoco).
     #[arg(
         long,
         default_value = "../shared/robots/g1/mjcf/g1_29dof_anneal_23dof.xml"

@@ -16,7 +16,9 @@ struct Args {
     /// The policy file.
     #[arg(long, default_value = "policies/banana_kick.bkp")]
     policy: PathBuf,
-    /// ASAP's G1 MJCF (its meshes/ beside it); needs python3 with `mujoco`.
+    /// The G1's MuJoCo model, its meshes/ beside it (not in this repository:
+    /// ASAP's g1_29dof_anneal_23dof.xml from LeCAR-Lab/ASAP, or the G1 of
+    /// unitreerobotics/unitree_mujoco); needs python3 with `mujoco`.
     #[arg(
         long,
         default_value = "../shared/robots/g1/mjcf/g1_29dof_anneal_23dof.xml"

@@ -258,7 +258,9 @@ enum Command {
     /// crosscheck.json and one PNG per scenario (orange rapier, blue MuJoCo,
     /// dashed: the target) to --out.
     Crosscheck {
-        /// ASAP's G1 MJCF (its meshes/ beside it).
+        /// The G1's MuJoCo model, its meshes/ beside it (not in this repository:
+        /// ASAP's g1_29dof_anneal_23dof.xml from LeCAR-Lab/ASAP, or the G1 of
+        /// unitreerobotics/unitree_mujoco).
         #[arg(
             long,
             default_value = "../shared/robots/g1/mjcf/g1_29dof_anneal_23dof.xml"
@@ -1009,7 +1011,7 @@ fn crosscheck(
     use bk_trainer::mujoco::{cross_check, table, tilt};
     anyhow::ensure!(
         mjcf.is_file(),
-        "--mjcf {}: no such file (ASAP's G1 MJCF, e.g. ../shared/robots/g1/mjcf/g1_29dof_anneal_23dof.xml)",
+        "--mjcf {}: no such file (the G1's MuJoCo model with its meshes/ beside it is not part of this repository: take ASAP's g1_29dof_anneal_23dof.xml (LeCAR-Lab/ASAP) or unitree_mujoco's G1 model (unitreerobotics/unitree_mujoco) and pass its path with --mjcf)",
         mjcf.display()
     );
     std::fs::create_dir_all(out).with_context(|| out.display().to_string())?;

@@ -57,6 +57,13 @@ fn main() -> Result<()> {
             robot_address: cli.robot_address,
         },
     )?;
+    // The handlers first: a SIGINT or SIGTERM at any moment from here on is a
+    // clean stop (one that came during the release, before them, was lost
+    // where the parent had SIGINT ignored, as a shell's background job does).
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, stop.clone()).context("signal handler")?;
+    }
     if cli.release_motion_control {
         use bk_g1_bridge::motion_switcher::MotionSwitcher;
         let dp = bk_g1_bridge::dds::participant(b.domain, b.interface.as_deref())?;
@@ -69,10 +76,6 @@ fn main() -> Result<()> {
         } else {
             tracing::info!("motion control released (was {was:?})");
         }
-    }
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, stop.clone()).context("signal handler")?;
     }
     tracing::info!(
         "domain {}, interface {}, robot {}, {} → {}, {} → {} at {} Hz",
