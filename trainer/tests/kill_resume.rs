@@ -118,16 +118,23 @@ impl Stopping {
         std::fs::read_to_string(&self.err).unwrap_or_default()
     }
 
-    /// SIGKILL now, and reap it: it must die of that signal.
+    /// SIGKILL now, and reap it: it must die of that signal. (A stop it
+    /// reached just before the kill, not yet reported, is reported first.)
     fn kill(self) {
         self.signal(libc::SIGKILL);
-        match self.event(true) {
-            Event::Ended(s) => assert!(
-                libc::WIFSIGNALED(s) && libc::WTERMSIG(s) == libc::SIGKILL,
-                "not killed: status {s}\n{}",
-                self.stderr()
-            ),
-            _ => unreachable!("a killed process does not stop"),
+        loop {
+            match self.event(true) {
+                Event::Ended(s) => {
+                    assert!(
+                        libc::WIFSIGNALED(s) && libc::WTERMSIG(s) == libc::SIGKILL,
+                        "not killed: status {s}\n{}",
+                        self.stderr()
+                    );
+                    return;
+                }
+                Event::Stopped => continue,
+                Event::Running => unreachable!("waited"),
+            }
         }
     }
 
