@@ -17,7 +17,8 @@
 #         chromium, Slurm, munge, node, npm) and python3 run as `python3 -I -S`
 #         (no site packages: no mujoco, mcap, jsonschema, onnxruntime): the
 #         tests that need those must skip, saying so, and everything else pass.
-#         The skipped tests' lines are printed at the end.
+#         Run with `-- --show-output` so that the SKIPPED lines the tests print
+#         can be listed at the end, each under the test that printed it.
 #
 # Each run's full output is kept under $BK_REPEAT_LOGS (default
 # target/repeat-logs). Exits non-zero if any run failed.
@@ -118,11 +119,13 @@ bare() {
     (
         cd "$tmp/main" || exit 1
         unset CI BK_SHARED_DIR
-        PATH="$bin" run bare cargo test --workspace
+        # --show-output: the harness prints what each passing test printed,
+        # so that the SKIPPED lines can be listed (the tests run are the same).
+        PATH="$bin" run bare cargo test --workspace -- --show-output
         exit "$failed"
     ) || failed=1
     echo "bare: skipped tests say why:"
-    grep -h 'SKIPPED' "$logs/bare.log" | sort | uniq -c | sed 's/^/    /'
+    awk '/^---- .* stdout ----$/ { t = $2 } /SKIPPED/ { print "    " t ": " $0 }' "$logs/bare.log" | sort -u
     rm -rf "$tmp"
 }
 
