@@ -30,6 +30,14 @@ pub fn shared_data_dir() -> Option<PathBuf> {
     }
 }
 
+/// A file of the data carried in the repository (`data/RELATIVE`: the
+/// calibration tables and the mocap kicks), always there.
+pub fn carried_file(relative: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../data")
+        .join(relative)
+}
+
 /// A file inside [`shared_data_dir`], if the folder is present.
 pub fn shared_file(relative: &str) -> Option<PathBuf> {
     shared_data_dir().map(|d| d.join(relative))

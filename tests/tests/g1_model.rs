@@ -180,11 +180,8 @@ fn unitree_23dof_reports_exactly_which_joints_differ() {
 
 #[test]
 fn motion_csv_columns_follow_the_joint_table() {
-    let Some(dir) = bk_tests::shared_data_dir() else {
-        return;
-    };
     for level in 1..=3 {
-        let path = dir.join(format!("motions/g1_kick/kick_level{level}.robot.csv"));
+        let path = bk_tests::carried_file(&format!("motions/g1_kick/kick_level{level}.robot.csv"));
         let text = std::fs::read_to_string(&path).unwrap();
         let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
         assert_eq!(header.len(), 9 + 23, "{}", path.display());

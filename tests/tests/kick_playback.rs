@@ -12,9 +12,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 
 #[test]
 fn the_reference_kick_through_pd_strikes_with_the_right_foot() {
-    let Some(path) = shared_file("motions/g1_kick/kick_level2.robot.csv") else {
-        return;
-    };
+    let path = bk_tests::carried_file("motions/g1_kick/kick_level2.robot.csv");
     let motion = Motion::read_robot_csv(&path).unwrap().resampled(200.0);
     let model = Model::builtin_g1();
     let cfg = WorldConfig {
@@ -90,12 +88,10 @@ fn the_embedded_reference_is_the_shared_kick_level2() {
 #[test]
 fn retargeting_the_human_kick_lands_near_the_shipped_robot_reference() {
     use bk_trainer::retarget::{HumanMotion, joint_rms, retarget};
-    let (Some(h), Some(r)) = (
-        shared_file("motions/g1_kick/kick_level2.human.csv"),
-        shared_file("motions/g1_kick/kick_level2.robot.csv"),
-    ) else {
-        return;
-    };
+    let (h, r) = (
+        bk_tests::carried_file("motions/g1_kick/kick_level2.human.csv"),
+        bk_tests::carried_file("motions/g1_kick/kick_level2.robot.csv"),
+    );
     let human = HumanMotion::read(&h).unwrap();
     let (m, report) = retarget(&Model::builtin_g1(), &human);
     assert_eq!(m.frames.len(), 101);
