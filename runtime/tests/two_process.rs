@@ -55,6 +55,20 @@ fn bk_runtime(args: &[&str]) -> Command {
     c
 }
 
+/// A subscriber to the runtime's commands that buffers every one of a run:
+/// none is lost while this test's thread waits for the CPU on a busy machine.
+fn commands_of(
+    node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+    s: &Setup,
+) -> iceoryx2::port::subscriber::Subscriber<iceoryx2::prelude::ipc::Service, JointCommand, ()> {
+    subscriber_with_buffer::<JointCommand>(
+        node,
+        &format!("{}/joint_command", s.prefix),
+        MAX_SUBSCRIBER_BUFFER,
+    )
+    .unwrap()
+}
+
 fn path(p: &Path) -> &str {
     p.to_str().unwrap()
 }
@@ -192,15 +206,7 @@ fn commands_come_back_at_200_hz_over_iceoryx2() {
     let node = create_node(&format!("{}_feeder", s.prefix)).unwrap();
     let low_pub = publisher::<LowState>(&node, &format!("{}/low_state", s.prefix)).unwrap();
     let ball_pub = publisher::<BallState>(&node, &format!("{}/ball_state", s.prefix)).unwrap();
-    let cmd_sub =
-        // Buffering every command of the run: none is lost while this
-    // thread waits for the CPU on a busy machine.
-    subscriber_with_buffer::<JointCommand>(
-        &node,
-        &format!("{}/joint_command", s.prefix),
-        MAX_SUBSCRIBER_BUFFER,
-    )
-    .unwrap();
+    let cmd_sub = commands_of(&node, &s);
     let mut commands: Vec<JointCommand> = Vec::new();
     let start = Instant::now();
     let mut seq = 0u64;
@@ -273,15 +279,7 @@ fn sigint_shuts_down_through_damping() {
         .unwrap();
     let node = create_node(&format!("{}_feeder", s.prefix)).unwrap();
     let low_pub = publisher::<LowState>(&node, &format!("{}/low_state", s.prefix)).unwrap();
-    let cmd_sub =
-        // Buffering every command of the run: none is lost while this
-    // thread waits for the CPU on a busy machine.
-    subscriber_with_buffer::<JointCommand>(
-        &node,
-        &format!("{}/joint_command", s.prefix),
-        MAX_SUBSCRIBER_BUFFER,
-    )
-    .unwrap();
+    let cmd_sub = commands_of(&node, &s);
     let mut commands: Vec<JointCommand> = Vec::new();
     let start = Instant::now();
     let mut signalled = false;

@@ -44,11 +44,7 @@ pub enum Sim2SimError {
     #[error("MuJoCo (python3 with the `mujoco` package, `pip install mujoco==4.0.1`): {0}")]
     Mujoco(String),
     /// The MuJoCo model of the G1 is not at the path given.
-    #[error(
-        "--mjcf {path}: {source} (the G1's MuJoCo model with its meshes/ beside it is not part of \
-         this repository: take ASAP's g1_29dof_anneal_23dof.xml (LeCAR-Lab/ASAP) or \
-         unitree_mujoco's G1 model (unitreerobotics/unitree_mujoco) and pass its path with --mjcf)"
-    )]
+    #[error("--mjcf {path}: {source} ({})", bk_trainer::mujoco::MJCF_SOURCES)]
     Mjcf {
         /// The path given.
         path: PathBuf,

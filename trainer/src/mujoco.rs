@@ -23,6 +23,12 @@ use std::path::{Path, PathBuf};
 /// The MuJoCo side (both modes), embedded so the product carries it.
 pub const SCRIPT: &str = include_str!("../mujoco/g1_mujoco.py");
 
+/// Where a user gets the G1's MuJoCo model, which this repository does not
+/// carry: said by every command that takes `--mjcf` when the path is missing.
+pub const MJCF_SOURCES: &str = "the G1's MuJoCo model with its meshes/ beside it is not part of \
+     this repository: take ASAP's g1_29dof_anneal_23dof.xml (LeCAR-Lab/ASAP) or unitree_mujoco's \
+     G1 model (unitreerobotics/unitree_mujoco) and pass its path with --mjcf";
+
 /// One joint's drive as the MuJoCo script needs it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DriveSpec {

@@ -1011,8 +1011,9 @@ fn crosscheck(
     use bk_trainer::mujoco::{cross_check, table, tilt};
     anyhow::ensure!(
         mjcf.is_file(),
-        "--mjcf {}: no such file (the G1's MuJoCo model with its meshes/ beside it is not part of this repository: take ASAP's g1_29dof_anneal_23dof.xml (LeCAR-Lab/ASAP) or unitree_mujoco's G1 model (unitreerobotics/unitree_mujoco) and pass its path with --mjcf)",
-        mjcf.display()
+        "--mjcf {}: no such file ({})",
+        mjcf.display(),
+        bk_trainer::mujoco::MJCF_SOURCES
     );
     std::fs::create_dir_all(out).with_context(|| out.display().to_string())?;
     let checks = cross_check(mjcf)?;
