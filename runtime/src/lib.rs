@@ -25,6 +25,7 @@ pub mod policy;
 pub mod realtime;
 pub mod replay;
 pub mod run;
+pub mod tick_record;
 
 pub use controller::{Controller, ControllerConfig, RejectedStates, TickInputs};
 pub use policy::{FrozenPolicy, PolicyLoadError};

@@ -5,64 +5,18 @@
 //!
 //! What makes it exact: every tick the live loop publishes a [`TickRecord`] —
 //! its deadline, wake time, the inputs it received, the previous tick's work time
-//! and whether shutdown had begun ([`record_of`]). Those are all the loop's inputs,
+//! and whether shutdown had begun ([`record_of`](crate::tick_record::record_of)). Those are all the loop's inputs,
 //! so the controller, given the same configuration and policy, computes the same
-//! bytes. [`inputs_of`] is the inverse of [`record_of`].
+//! bytes ([`crate::tick_record`]).
 
 use crate::clock::Clock;
 use crate::controller::{Controller, TickInputs};
 use crate::ipc::{Inputs, Outputs};
 use crate::run::{RunLimits, RunReport, run_loop};
-use bk_shared::ipc::{JointCommand, OperatorAction, RuntimeStatus, TickRecord, tick_flags};
+use crate::tick_record::inputs_of;
+use bk_shared::ipc::{JointCommand, RuntimeStatus, TickRecord, tick_flags};
 use bk_shared::joints::{JOINTS, NUM_JOINTS};
 use std::sync::atomic::{AtomicBool, Ordering};
-
-/// The record of one tick, as the live loop publishes it.
-pub fn record_of(
-    tick: u64,
-    deadline_ns: u64,
-    inputs: &TickInputs,
-    prev_work_ns: u64,
-    stopping: bool,
-    policy_crc: u32,
-) -> TickRecord {
-    let mut r = TickRecord::new();
-    r.sequence = tick;
-    r.deadline_ns = deadline_ns;
-    r.now_ns = inputs.now_ns;
-    r.prev_work_ns = prev_work_ns;
-    r.policy_crc = policy_crc;
-    if let Some(s) = inputs.low_state {
-        r.flags |= tick_flags::LOW_STATE;
-        r.low_state = s;
-    }
-    if let Some(b) = inputs.ball_state {
-        r.flags |= tick_flags::BALL_STATE;
-        r.ball_state = b;
-    }
-    if let Some(a) = inputs.operator {
-        r.flags |= tick_flags::OPERATOR;
-        r.operator_action = a as u32;
-    }
-    if stopping {
-        r.flags |= tick_flags::STOPPING;
-    }
-    r.flags |= inputs.many_sources & tick_flags::MANY_SOURCES;
-    r
-}
-
-/// The tick inputs a record holds (the inverse of [`record_of`]).
-pub fn inputs_of(r: &TickRecord) -> TickInputs {
-    TickInputs {
-        now_ns: r.now_ns,
-        low_state: (r.flags & tick_flags::LOW_STATE != 0).then_some(r.low_state),
-        ball_state: (r.flags & tick_flags::BALL_STATE != 0).then_some(r.ball_state),
-        operator: (r.flags & tick_flags::OPERATOR != 0)
-            .then(|| OperatorAction::from_code(r.operator_action))
-            .flatten(),
-        many_sources: r.flags & tick_flags::MANY_SOURCES,
-    }
-}
 
 /// Why a sequence of records cannot be replayed.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -440,7 +394,8 @@ pub fn replay(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use bk_shared::ipc::{BallState, LowState};
+    use crate::tick_record::record_of;
+    use bk_shared::ipc::{BallState, LowState, OperatorAction};
 
     fn inputs(k: u64) -> TickInputs {
         let mut low = LowState::new();

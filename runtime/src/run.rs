@@ -7,7 +7,7 @@ use crate::controller::{Controller, ControllerConfig};
 use crate::ipc::{Inputs, IpcError, LiveInputs, LockstepClock, Outputs, spawn_publisher};
 use crate::policy::{FrozenPolicy, PolicyLoadError};
 use crate::realtime;
-use crate::replay;
+use crate::tick_record;
 use bk_firmware_config::{ConfigError, DeploymentConfig};
 use bk_shared::ipc::RuntimeMode;
 use std::path::{Path, PathBuf};
@@ -273,7 +273,7 @@ pub fn run_loop(
             shutdown_left = Some(limits.shutdown_ticks);
         }
         let (command, status) = controller.tick(&polled);
-        let record = replay::record_of(
+        let record = tick_record::record_of(
             status.sequence,
             deadline,
             &polled,

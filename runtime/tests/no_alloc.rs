@@ -178,7 +178,7 @@ fn one_hundred_thousand_live_ticks_over_iceoryx2_without_allocation() {
             let polled = inputs.poll(k * 5_000_000);
             received += polled.low_state.is_some() as u64;
             let (command, status) = controller.tick(&polled);
-            let record = bk_runtime::replay::record_of(k, k * 5_000_000, &polled, 0, false, 0);
+            let record = bk_runtime::tick_record::record_of(k, k * 5_000_000, &polled, 0, false, 0);
             outbox.publish(&record, command, status);
         });
     }

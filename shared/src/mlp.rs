@@ -8,6 +8,8 @@
 
 pub mod packed;
 
+pub use packed::elu_in_place;
+
 /// Most linear layers a policy may have.
 pub const MAX_LAYERS: usize = 8;
 /// Widest layer a policy may have.
@@ -140,15 +142,6 @@ fn exp_taylor(r: f64) -> f64 {
 #[inline]
 pub fn elu(x: f32) -> f32 {
     if x > 0.0 { x } else { expm1(x) }
-}
-
-/// [`elu`] of every value in place, bit for bit the same as the scalar
-/// function, written without branches so that it vectorises; on x86-64 the
-/// AVX-512 or AVX2 build of the loop is chosen once per process
-/// ([`packed::Kernel::detect`]). The trainer's batched forward spends most of
-/// its non-GEMM time here.
-pub fn elu_in_place(v: &mut [f32]) {
-    packed::Kernel::detect().elu_in_place(v);
 }
 
 /// One lane of [`elu_in_place`]: the operations of [`elu`] (through

@@ -152,7 +152,7 @@ pub fn targets() -> Vec<Target> {
             shape: Shape::Binary,
             path: "fuzz/checkpoint.bkppo",
             run: |b, p| {
-                bk_trainer::ppo::Ppo::from_bytes(b, p)
+                bk_trainer::learning::ppo::Ppo::from_bytes(b, p)
                     .map(|_| ())
                     .map_err(|e| e.to_string())
             },
@@ -603,13 +603,16 @@ pub fn write_seed_corpus(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
     )
     .map_err(std::io::Error::other)?;
     put("policy", "small.bkp", &policy)?;
-    let cfg = bk_trainer::ppo::PpoConfig {
+    let cfg = bk_trainer::learning::ppo::PpoConfig {
         actor_hidden: vec![8],
         critic_hidden: vec![8],
-        ..bk_trainer::ppo::PpoConfig::cpu()
+        ..bk_trainer::learning::ppo::PpoConfig::cpu()
     };
-    let ppo =
-        bk_trainer::ppo::Ppo::new(cfg, bk_shared::observation::OBS_DIM, bk_shared::ACTION_DIM);
+    let ppo = bk_trainer::learning::ppo::Ppo::new(
+        cfg,
+        bk_shared::observation::OBS_DIM,
+        bk_shared::ACTION_DIM,
+    );
     let tmp = std::env::temp_dir().join(format!("bk-fuzz-ck-{}.bkppo", std::process::id()));
     ppo.save(&tmp)?;
     put("checkpoint", "small.bkppo", &std::fs::read(&tmp)?)?;
@@ -680,7 +683,7 @@ pub fn write_seed_corpus(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
     put(
         "motion",
         "kick.robot.csv",
-        bk_trainer::retarget::to_robot_csv(&kick).as_bytes(),
+        bk_trainer::motion::retarget::to_robot_csv(&kick).as_bytes(),
     )?;
     let mut low = bk_shared::unitree::LowState {
         tick: 5,

@@ -51,14 +51,16 @@ fn shipped_kicks() -> (
     let eval = |file: &str| {
         let bytes = std::fs::read(root.join("policies").join(file)).unwrap();
         // the task each was trained on (the reference it carries)
-        let task = bk_trainer::imitation::task_for_policy(
+        let task = bk_trainer::learning::imitation::task_for_policy(
             &bytes,
-            bk_trainer::calibration::ContactPreset::Legacy,
+            bk_trainer::ball::calibration::ContactPreset::Legacy,
         );
-        let (r, f) = bk_trainer::comparison::terminal_evaluation(&bytes, &task, &contexts).unwrap();
+        let (r, f) =
+            bk_trainer::experiment::compare::cache::terminal_evaluation(&bytes, &task, &contexts)
+                .unwrap();
         let m = bk_trainer::rise::MeanResponse::of(&r);
-        let median = |g: &dyn Fn(&bk_trainer::comparison::FlightFigures) -> f64| {
-            bk_trainer::comparison::median(&f.iter().map(g).collect::<Vec<_>>())
+        let median = |g: &dyn Fn(&bk_trainer::experiment::compare::cache::FlightFigures) -> f64| {
+            bk_trainer::evaluation::statistics::median(&f.iter().map(g).collect::<Vec<_>>())
         };
         (m, median(&|x| x.bow_m), median(&|x| x.heading_change_deg))
     };
@@ -110,9 +112,9 @@ fn the_simulated_deployment_loads_the_shipped_banana_kick() {
     // the kick window of the embedded reference as the trainer's task plays it
     // (retargeted or with its feet planted, whichever the policy was trained on)
     let bytes = std::fs::read(&cfg.policy.path).unwrap();
-    let task = bk_trainer::imitation::task_for_policy(
+    let task = bk_trainer::learning::imitation::task_for_policy(
         &bytes,
-        bk_trainer::calibration::ContactPreset::Legacy,
+        bk_trainer::ball::calibration::ContactPreset::Legacy,
     );
     assert_eq!(policy.reference(), &task.window_reference()[..]);
 }

@@ -277,7 +277,7 @@ fn a_trainer_on_a_full_disk_stops_clearly_and_keeps_its_good_checkpoint() {
         !files.iter().any(|f| f.ends_with(".part")),
         "no partial file left: {files:?}"
     );
-    let ck = bk_trainer::ppo::Ppo::load(&run.join("checkpoint.bkppo")).unwrap();
+    let ck = bk_trainer::learning::ppo::Ppo::load(&run.join("checkpoint.bkppo")).unwrap();
     assert!(ck.iteration >= 1, "the good checkpoint: {}", ck.iteration);
     println!("kept checkpoint at iteration {}", ck.iteration);
     // With room again it resumes to the end.

@@ -87,7 +87,7 @@ fn the_embedded_reference_is_the_shared_kick_level2() {
 
 #[test]
 fn retargeting_the_human_kick_lands_near_the_shipped_robot_reference() {
-    use bk_trainer::retarget::{HumanMotion, joint_rms, retarget};
+    use bk_trainer::motion::retarget::{HumanMotion, joint_rms, retarget};
     let (h, r) = (
         bk_tests::carried_file("motions/g1_kick/kick_level2.human.csv"),
         bk_tests::carried_file("motions/g1_kick/kick_level2.robot.csv"),

@@ -1,11 +1,11 @@
 //! The simulated actuators against MuJoCo (an independent engine) on ASAP's G1
 //! MJCF: every joint's step response with the pelvis pinned, and the robot on
-//! one foot and squatting under load (`bk_trainer::mujoco`). Needs `python3`
+//! one foot and squatting under load (`bk_trainer::sim::mujoco`). Needs `python3`
 //! with the `mujoco` package (CI installs it); skipped, with the reason, where
 //! the project data or MuJoCo is missing outside CI.
 
 use bk_shared::joints::{JOINTS, NUM_JOINTS};
-use bk_trainer::mujoco::{cross_check, tilt};
+use bk_trainer::sim::mujoco::{cross_check, tilt};
 
 #[test]
 fn the_actuators_match_mujoco_within_the_stated_tolerances() {
@@ -75,7 +75,7 @@ fn the_mujoco_plant_reports_the_balls_spin_in_the_world_frame() {
     let dir = std::env::temp_dir().join(format!("bk-spin-frame-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let script = dir.join("g1_mujoco.py");
-    std::fs::write(&script, bk_trainer::mujoco::SCRIPT).unwrap();
+    std::fs::write(&script, bk_trainer::sim::mujoco::SCRIPT).unwrap();
     let probe = r#"
 import importlib.util, json, sys
 import mujoco, numpy as np

@@ -137,8 +137,8 @@ fn corrupted_files_are_refused_with_the_path() {
 
 #[test]
 fn a_trained_checkpoint_exported_acts_in_the_runtime_as_in_the_trainer() {
-    use bk_trainer::ppo::{Ppo, PpoConfig};
-    use bk_trainer::prior::export;
+    use bk_trainer::experiment::prior::export;
+    use bk_trainer::learning::ppo::{Ppo, PpoConfig};
     // A learner with the paper's networks and a normaliser that has seen data.
     let cfg = PpoConfig {
         num_envs: 4,
@@ -153,7 +153,7 @@ fn a_trained_checkpoint_exported_acts_in_the_runtime_as_in_the_trainer() {
     for (i, p) in ppo.params.iter_mut().enumerate().take(200_000) {
         *p += ((i % 13) as f32 - 6.0) * 1e-3;
     }
-    let task = bk_trainer::imitation::default_task();
+    let task = bk_trainer::learning::imitation::default_task();
     let bytes = export(&ppo, &task).unwrap();
     let mut runtime = FrozenPolicy::from_bytes(&bytes).unwrap();
     assert_eq!(runtime.reference().len(), task.window.1 - task.window.0 + 1);

@@ -5,7 +5,7 @@
 
 use bk_shared::joints::NUM_JOINTS;
 use bk_tools::sim2sim::{Mujoco, Rapier, Sim2SimReport, run, run_traced, trace_header};
-use bk_trainer::calibration::ContactPreset;
+use bk_trainer::ball::calibration::ContactPreset;
 
 fn policy() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/banana_kick.bkp")

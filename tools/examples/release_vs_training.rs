@@ -17,7 +17,7 @@ use bk_trainer::sim::{Context, KickEnv};
 
 /// The angle between the pelvis's z axis and the vertical, rad.
 fn tilt(q: [f64; 4]) -> f64 {
-    bk_trainer::mujoco::tilt(&q)
+    bk_trainer::sim::mujoco::tilt(&q)
 }
 
 fn main() -> anyhow::Result<()> {
@@ -67,7 +67,7 @@ fn main() -> anyhow::Result<()> {
     }
     println!("deployed: first fault {first_fault:?} (ticks after release, flags)");
     // Training path.
-    let task = bk_trainer::imitation::default_task();
+    let task = bk_trainer::learning::imitation::default_task();
     let view = bk_shared::policy::PolicyView::parse(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
     let widths = view.widths().to_vec();
     let mut params = vec![0.0; view.params.len()];

@@ -230,9 +230,9 @@ pub fn run(
         remote.map_or(Button::Start.mask(), |r| RemoteMapping::mask(&r.reset)),
     );
     // The ball where the runtime's policy was trained to find it.
-    let task = bk_trainer::imitation::task_for_policy(
+    let task = bk_trainer::learning::imitation::task_for_policy(
         &std::fs::read(&cfg.policy.path).unwrap_or_default(),
-        bk_trainer::calibration::ContactPreset::Legacy,
+        bk_trainer::ball::calibration::ContactPreset::Legacy,
     );
     let mut obs = KickObserver::new(format!("{} over DDS", plant.name()), ticks, task);
     let mut counters = DdsCounters::default();

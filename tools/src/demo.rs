@@ -19,7 +19,7 @@ use bk_shared::ipc::fault::Trip;
 use bk_shared::ipc::{SimTruth, truth_flags};
 use bk_shared::joints::NUM_JOINTS;
 use bk_shared::observation::OBS_DIM;
-use bk_trainer::flight::bow_and_heading;
+use bk_trainer::ball::flight::bow_and_heading;
 use bk_trainer::motion::Motion;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -71,12 +71,12 @@ pub struct DemoOptions {
     /// Where the workspace binaries are.
     pub bin_dir: PathBuf,
     /// The top view's format.
-    pub format: bk_trainer::plot::Format,
+    pub format: bk_trainer::report::plot::Format,
     /// A folder of the robot's `<link>.STL` meshes to embed in the recording
     /// (`bk-record --meshes`), for Foxglove's 3D panel.
     pub meshes: Option<PathBuf>,
     /// The foot–ball contact set of the simulated ball (`bk-sim --contact`).
-    pub contact: bk_trainer::calibration::ContactPreset,
+    pub contact: bk_trainer::ball::calibration::ContactPreset,
 }
 
 /// The kick's figures.
@@ -328,7 +328,7 @@ pub fn run(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     sim_args.push(format!("--contact={}", o.contact));
     if !o.pin_pelvis {
         // Where training put the ball for this policy's reference.
-        let task = bk_trainer::imitation::task_for_policy(
+        let task = bk_trainer::learning::imitation::task_for_policy(
             &std::fs::read(&policy).unwrap_or_default(),
             o.contact,
         );
@@ -451,7 +451,7 @@ pub fn figures(rec: &Recording, mcap: PathBuf, png: PathBuf) -> DemoReport {
     }
     let tilt = |t: &SimTruth| {
         let q = t.base_quat.map(f64::from);
-        bk_trainer::mujoco::tilt(&q)
+        bk_trainer::sim::mujoco::tilt(&q)
     };
     let final_pelvis = rec
         .truth
@@ -487,7 +487,7 @@ pub fn figures(rec: &Recording, mcap: PathBuf, png: PathBuf) -> DemoReport {
 /// A top-view plot of a ball path (`[t, x, y, z]`, world frame) under
 /// `caption` (the policy and what the run was).
 pub fn plot_top_view(path: &[[f64; 4]], caption: &str, png: &Path) -> Result<(), DemoError> {
-    bk_trainer::plot::top_view(
+    bk_trainer::report::plot::top_view(
         "bk-demo: the ball's path from above",
         caption,
         &[("ball after the kick", 0, &[path.to_vec()][..])],

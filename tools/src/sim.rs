@@ -65,7 +65,7 @@ pub struct SimSetup {
     /// rapier's solver iterations per step (`None`: the world's default).
     pub solver_iterations: Option<usize>,
     /// The foot–ball contact set.
-    pub contact: bk_trainer::calibration::ContactPreset,
+    pub contact: bk_trainer::ball::calibration::ContactPreset,
 }
 
 impl Default for SimSetup {
@@ -78,7 +78,7 @@ impl Default for SimSetup {
             ball_from_pelvis: None,
             ground_contact_hz: None,
             solver_iterations: None,
-            contact: bk_trainer::calibration::ContactPreset::Legacy,
+            contact: bk_trainer::ball::calibration::ContactPreset::Legacy,
         }
     }
 }

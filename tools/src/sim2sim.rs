@@ -17,7 +17,7 @@ use bk_runtime::{Controller, ControllerConfig, FrozenPolicy, TickInputs};
 use bk_shared::ipc::{BallState, CommandMode, JointCommand, LowState, RuntimeMode};
 use bk_shared::joints::{JOINTS, NUM_JOINTS};
 use bk_shared::rotation::{Quat, point_in_base, velocity_in_base};
-use bk_trainer::calibration::ContactPreset;
+use bk_trainer::ball::calibration::ContactPreset;
 use bk_trainer::model::Model;
 use bk_trainer::sim::{BallSetup, Foot, WorldConfig, env::flight_of};
 use nalgebra::Vector3;
@@ -44,7 +44,7 @@ pub enum Sim2SimError {
     #[error("MuJoCo (python3 with the `mujoco` package, `pip install mujoco==4.0.1`): {0}")]
     Mujoco(String),
     /// The MuJoCo model of the G1 is not at the path given.
-    #[error("--mjcf {path}: {source} ({})", bk_trainer::mujoco::MJCF_SOURCES)]
+    #[error("--mjcf {path}: {source} ({})", bk_trainer::sim::mujoco::MJCF_SOURCES)]
     Mjcf {
         /// The path given.
         path: PathBuf,
@@ -139,7 +139,7 @@ impl Rapier {
     ) -> Rapier {
         // The ball where training puts it relative to the pelvis (as bk-demo
         // starts bk-sim), from the start: not under the robot.
-        let n = bk_trainer::imitation::default_task().ball_nominal;
+        let n = bk_trainer::learning::imitation::default_task().ball_nominal;
         Rapier {
             sim: SimG1::new(&SimSetup {
                 gantry: true,
@@ -236,7 +236,7 @@ pub struct Mujoco {
 #[derive(Serialize)]
 struct Init<'a> {
     mjcf: &'a Path,
-    drives: Vec<bk_trainer::mujoco::DriveSpec>,
+    drives: Vec<bk_trainer::sim::mujoco::DriveSpec>,
     sole_half_extents: [f32; 3],
     sole_center: [f32; 3],
     ground_friction: f32,
@@ -278,15 +278,17 @@ impl Mujoco {
         options: Option<&str>,
     ) -> Result<Mujoco, Sim2SimError> {
         let mjcf = find_mjcf(mjcf)?;
-        let dir = bk_trainer::mujoco::private_dir("bk-sim2sim");
+        let dir = bk_trainer::sim::mujoco::private_dir("bk-sim2sim");
         std::fs::create_dir_all(&dir).map_err(|source| Sim2SimError::Io {
             path: dir.clone(),
             source,
         })?;
         let script = dir.join("g1_mujoco.py");
-        std::fs::write(&script, bk_trainer::mujoco::SCRIPT).map_err(|source| Sim2SimError::Io {
-            path: script.clone(),
-            source,
+        std::fs::write(&script, bk_trainer::sim::mujoco::SCRIPT).map_err(|source| {
+            Sim2SimError::Io {
+                path: script.clone(),
+                source,
+            }
         })?;
         let mut command = Command::new("python3");
         if let Some(o) = options {
@@ -306,7 +308,7 @@ impl Mujoco {
         let ball = contact.ball_setup();
         let init = Init {
             mjcf: &mjcf,
-            drives: bk_trainer::mujoco::drive_specs(&cfg),
+            drives: bk_trainer::sim::mujoco::drive_specs(&cfg),
             sole_half_extents: cfg.sole_half_extents,
             sole_center: cfg.sole_center,
             ground_friction: cfg.ground_friction,
@@ -512,7 +514,7 @@ pub struct Sim2SimReport {
     /// The flight before the first landing alone (our flight model; `None`:
     /// launched along the ground, or no kick).
     #[serde(default)]
-    pub carry: Option<bk_trainer::flight::Carry>,
+    pub carry: Option<bk_trainer::ball::flight::Carry>,
     /// Per joint (joint-table order): peak |q̇| after release, rad/s.
     pub peak_joint_speed: Vec<f64>,
     /// RMS of command − measured angle while running, rad.
@@ -591,7 +593,7 @@ pub struct KickObserver {
 impl KickObserver {
     /// Nothing observed yet, for a run of `ticks` ticks on `engine` of a
     /// policy trained on `task` (where the ball goes, which way the kick aims:
-    /// [`bk_trainer::imitation::task_for_policy`]).
+    /// [`bk_trainer::learning::imitation::task_for_policy`]).
     pub fn new(
         engine: String,
         ticks: u64,
@@ -690,7 +692,7 @@ impl KickObserver {
             r.pelvis.push([
                 (tick - at) as f64 * crate::sim::DT,
                 s.base_position[2],
-                bk_trainer::mujoco::tilt(&s.base_quat),
+                bk_trainer::sim::mujoco::tilt(&s.base_quat),
             ]);
             r.min_pelvis_height = r.min_pelvis_height.min(s.base_position[2]);
             for t in 0..NUM_JOINTS {
@@ -725,7 +727,7 @@ impl KickObserver {
 
     /// The figures, with the plant's last state.
     pub fn finish(mut self, s: &PlantState, ticks: u64) -> Sim2SimReport {
-        let tilt = bk_trainer::mujoco::tilt(&s.base_quat);
+        let tilt = bk_trainer::sim::mujoco::tilt(&s.base_quat);
         self.report.ticks = ticks;
         self.report.final_pelvis = (s.base_position[2], tilt);
         self.report.standing = s.base_position[2] > 0.6 && tilt < 0.5;
@@ -817,8 +819,8 @@ pub fn plot_pelvis(
     reports: &[Sim2SimReport],
     policy: &Path,
     png: &Path,
-) -> Result<(), bk_trainer::plot::PlotError> {
-    use bk_trainer::plot::{Figure, Series, Style, write_panels};
+) -> Result<(), bk_trainer::report::plot::PlotError> {
+    use bk_trainer::report::plot::{Figure, Series, Style, write_panels};
     let mut pelvis = Figure::new(
         "Pelvis height and tilt",
         "time after release (s)",
@@ -944,7 +946,7 @@ pub fn run_traced(
     mut trace: Option<(&Path, &mut dyn std::io::Write)>,
 ) -> Result<Sim2SimReport, Sim2SimError> {
     let policy = FrozenPolicy::load(policy_path)?;
-    let task = bk_trainer::imitation::task_for_policy(
+    let task = bk_trainer::learning::imitation::task_for_policy(
         &std::fs::read(policy_path).unwrap_or_default(),
         ContactPreset::Legacy,
     );
@@ -991,7 +993,7 @@ pub fn run_traced(
                 "{tick},{:.4},{mode},{flags},{:.4},{:.4},{:.4},{:.4},{:.4}",
                 after.t,
                 after.base_position[2],
-                bk_trainer::mujoco::tilt(&after.base_quat),
+                bk_trainer::sim::mujoco::tilt(&after.base_quat),
                 after.base_velocity[0],
                 after.base_velocity[1],
                 after.base_velocity[2]
@@ -1035,7 +1037,7 @@ fn feet(model: &Model, s: &PlantState) -> [[f64; 5]; 2] {
         return [[f64::NAN; 5]; 2];
     };
     let poses = model.body_poses(&base, &qm);
-    bk_trainer::imitation::FEET.map(|name| {
+    bk_trainer::model::FEET.map(|name| {
         let Some(frame) = model.frame(name) else {
             return [f64::NAN; 5];
         };

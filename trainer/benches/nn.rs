@@ -8,7 +8,7 @@
 use bk_shared::action::ACTION_DIM;
 use bk_shared::mlp::{Activation, forward, scratch_len};
 use bk_shared::observation::OBS_DIM;
-use bk_trainer::nn::{Adam, Mlp, Tape};
+use bk_trainer::learning::nn::{Adam, Mlp, Tape};
 use bk_trainer::rng::SplitMix64;
 use std::time::Instant;
 

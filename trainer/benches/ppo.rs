@@ -6,8 +6,8 @@
 
 use bk_shared::action::ACTION_DIM;
 use bk_shared::observation::OBS_DIM;
-use bk_trainer::imitation::{ImitationEnv, default_task};
-use bk_trainer::ppo::{Ppo, PpoConfig};
+use bk_trainer::learning::imitation::{ImitationEnv, default_task};
+use bk_trainer::learning::ppo::{Ppo, PpoConfig};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();

@@ -94,12 +94,12 @@ fn main() {
     );
 
     // The bank: the shipped prior on 512 matched contexts, both horizons.
-    use bk_trainer::calibration::ContactPreset;
-    use bk_trainer::planting::ReferenceFeet;
-    use bk_trainer::prior::{evaluate_policy, first_impacts};
+    use bk_trainer::ball::calibration::ContactPreset;
+    use bk_trainer::experiment::prior::{evaluate_policy, first_impacts};
+    use bk_trainer::motion::planting::ReferenceFeet;
     let policy = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/prior.bkp");
     let bytes = std::fs::read(&policy).expect("the shipped prior");
-    let task = bk_trainer::imitation::task(ContactPreset::Paper, ReferenceFeet::Planted);
+    let task = bk_trainer::learning::imitation::task(ContactPreset::Paper, ReferenceFeet::Planted);
     let contexts = bk_trainer::sim::Context::bank(512, 7, 0.05);
     let (mut full, mut short) = (Vec::new(), Vec::new());
     let (mut steps_full, mut steps_short) = (0, 0);

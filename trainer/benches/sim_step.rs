@@ -14,7 +14,7 @@ use std::time::Instant;
 /// `--vs-mujoco MJCF`: the standing scenario in rapier and in MuJoCo (the same
 /// robot, drivers' PD, 5 ms step), µs per physics step side by side.
 fn vs_mujoco(mjcf: &str) {
-    use bk_trainer::mujoco::{Trajectory, run_mujoco, run_rapier, standing, tilt};
+    use bk_trainer::sim::mujoco::{Trajectory, run_mujoco, run_rapier, standing, tilt};
     if !std::path::Path::new(mjcf).is_file() {
         eprintln!(
             "--vs-mujoco: no MJCF file at {mjcf} (a relative path is taken from the trainer's folder, where cargo runs benches)"

@@ -4,7 +4,7 @@
 //! them; the runtime runs the mean).
 //! `cargo run --release -p bk-trainer --example rest_starts -- POLICY.bkp [CONTEXTS] [ACTION_STD]`
 //! (ACTION_STD: the training log's `action_std`, 0.6 if not given).
-use bk_trainer::prior::{evaluate_policy_varied, summary};
+use bk_trainer::experiment::prior::{evaluate_policy_varied, summary};
 use bk_trainer::sim::{Context, Randomisation, Termination};
 
 fn main() -> anyhow::Result<()> {
@@ -19,7 +19,7 @@ fn main() -> anyhow::Result<()> {
         None => 0.6,
     };
     let bytes = std::fs::read(&path)?;
-    let task = bk_trainer::imitation::default_task();
+    let task = bk_trainer::learning::imitation::default_task();
     let bank = Context::bank(n, 1, 0.05);
     let all = Randomisation::default();
     let off = Randomisation::off;

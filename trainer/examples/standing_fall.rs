@@ -7,8 +7,8 @@
 //! `cargo run --release --example standing_fall -- MJCF [SECONDS] [PNG]`
 //! (PNG: the sole's pitch and the centre of mass over time, both engines).
 use bk_trainer::model::Model;
-use bk_trainer::mujoco::{Trajectory, run_mujoco, run_rapier_with, standing, tilt};
 use bk_trainer::sim::WorldConfig;
+use bk_trainer::sim::mujoco::{Trajectory, run_mujoco, run_rapier_with, standing, tilt};
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 /// (sole pitch rad, COM ahead of the ankle m, toe edge ahead of the ankle m) at tick k.
@@ -114,7 +114,7 @@ fn main() {
         println!("  {:5.2} | {}", (k + 1) as f64 * 0.005, cells.join(" | "));
     }
     if let Some(png) = args.get(3) {
-        use bk_trainer::plot::{Figure, Series, Style, write_panels};
+        use bk_trainer::report::plot::{Figure, Series, Style, write_panels};
         let curve = |t: &Trajectory, which: usize| -> Vec<(f64, f64)> {
             (0..ticks)
                 .map(|k| {

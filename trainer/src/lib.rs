@@ -8,31 +8,15 @@
 //! simulation, PPO and the imitation prior are built on them.
 #![warn(missing_docs)]
 
-pub mod adaptation;
-pub mod aero;
 pub mod ball;
-pub mod calibrate;
-pub mod calibration;
-pub mod comparison;
-pub mod contact;
-pub mod csv;
-pub mod curriculum;
-pub mod durable;
 pub mod evaluation;
-pub mod flight;
-pub mod imitation;
+pub mod experiment;
+pub mod export;
+pub mod files;
+pub mod learning;
 pub mod model;
 pub mod motion;
-pub mod mujoco;
-pub mod nn;
-pub mod onnx;
-pub mod planting;
-pub mod plot;
-pub mod ppo;
-pub mod prior;
 pub mod report;
-pub mod retarget;
 pub mod rise;
 pub mod rng;
-pub mod run_report;
 pub mod sim;

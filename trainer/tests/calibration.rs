@@ -2,7 +2,7 @@
 //! carried in the repository (`data/kick-calibration/`): the fits give the shipped constants,
 //! and every figure the model can reach lies within its published spread.
 
-use bk_trainer::calibration::{
+use bk_trainer::ball::calibration::{
     ContactPreset, LITERATURE, PAPER, fit_literature, fit_paper, read_impacts, read_paper, table,
 };
 use std::path::PathBuf;

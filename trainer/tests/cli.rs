@@ -628,8 +628,11 @@ fn prior_export_and_play_end_to_end() {
     assert_eq!(saved["feet"], serde_json::json!("retargeted"));
     assert_eq!(base["feet"], serde_json::json!("planted"));
     for (run, feet) in [
-        (&tuned, bk_trainer::planting::ReferenceFeet::Retargeted),
-        (&run, bk_trainer::planting::ReferenceFeet::Planted),
+        (
+            &tuned,
+            bk_trainer::motion::planting::ReferenceFeet::Retargeted,
+        ),
+        (&run, bk_trainer::motion::planting::ReferenceFeet::Planted),
     ] {
         let file = run.join("exported.bkp");
         succeeds(&[
@@ -642,20 +645,20 @@ fn prior_export_and_play_end_to_end() {
         let bytes = std::fs::read(&file).unwrap();
         let view = bk_shared::policy::PolicyView::parse(&bytes).unwrap();
         let (_, frames) = view.reference.expect("a reference");
-        let contact = if feet == bk_trainer::planting::ReferenceFeet::Planted {
-            bk_trainer::calibration::ContactPreset::Legacy
+        let contact = if feet == bk_trainer::motion::planting::ReferenceFeet::Planted {
+            bk_trainer::ball::calibration::ContactPreset::Legacy
         } else {
-            bk_trainer::calibration::ContactPreset::Paper
+            bk_trainer::ball::calibration::ContactPreset::Paper
         };
-        let want: Vec<f32> = bk_trainer::imitation::task(contact, feet)
+        let want: Vec<f32> = bk_trainer::learning::imitation::task(contact, feet)
             .window_reference()
             .concat();
         assert_eq!(frames.iter().collect::<Vec<f32>>(), want, "{feet:?}");
         // and a plant finds the ball's place from the file's reference
-        let found = bk_trainer::imitation::task_for_policy(&bytes, contact);
+        let found = bk_trainer::learning::imitation::task_for_policy(&bytes, contact);
         assert_eq!(
             found.planting.is_some(),
-            feet == bk_trainer::planting::ReferenceFeet::Planted
+            feet == bk_trainer::motion::planting::ReferenceFeet::Planted
         );
     }
     // a misspelt field is refused with its file, line and column

@@ -5,7 +5,7 @@
 //! byte for byte, but for the seconds it measured (issues 18 and 38).
 //!
 //! The kills are placed by progress, not by the clock: the runs are started
-//! with [`bk_trainer::durable::STOP_AT_WRITES_ENV`], so each durable write
+//! with [`bk_trainer::files::durable::STOP_AT_WRITES_ENV`], so each durable write
 //! stops the process twice (its `.part` written, and renamed into place) and
 //! this test, waiting for the stops, decides at each one whether to let the
 //! run go on or to kill it. How many kills land, and where, is fixed by the
@@ -36,7 +36,7 @@ fn bk_train(args: &[&str]) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_bk-train"));
     c.args(args)
         .env("RUST_BACKTRACE", "0")
-        .env_remove(bk_trainer::durable::STOP_AT_WRITES_ENV)
+        .env_remove(bk_trainer::files::durable::STOP_AT_WRITES_ENV)
         .stdout(Stdio::null())
         .stderr(Stdio::piped());
     c
@@ -80,7 +80,7 @@ impl Stopping {
         let out = out_dir(args);
         let err = out.with_extension("stderr");
         let child = bk_train(args)
-            .env(bk_trainer::durable::STOP_AT_WRITES_ENV, "1")
+            .env(bk_trainer::files::durable::STOP_AT_WRITES_ENV, "1")
             .stderr(std::fs::File::create(&err).unwrap())
             .spawn()
             .unwrap();
@@ -342,7 +342,7 @@ fn after_kill(dir: &Path) -> Vec<String> {
             } else if name.ends_with(".part") {
                 parts.push(p.strip_prefix(dir).unwrap().display().to_string());
             } else if name.ends_with(".bkppo") {
-                bk_trainer::ppo::Ppo::load(&p)
+                bk_trainer::learning::ppo::Ppo::load(&p)
                     .unwrap_or_else(|e| panic!("after a kill, {}: {e}", p.display()));
             } else if name.ends_with(".json") {
                 let text = std::fs::read(&p).unwrap();

@@ -58,7 +58,7 @@ fn bk_train(cwd: &Path, args: &[&str]) {
         .args(args)
         .current_dir(cwd)
         .env("RUST_BACKTRACE", "0")
-        .env_remove(bk_trainer::durable::STOP_AT_WRITES_ENV)
+        .env_remove(bk_trainer::files::durable::STOP_AT_WRITES_ENV)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .output()

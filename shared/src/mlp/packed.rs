@@ -41,6 +41,15 @@ pub const fn packed_len(widths: &[usize]) -> usize {
     n
 }
 
+/// [`super::elu`] of every value in place, bit for bit the same as the scalar
+/// function, written without branches so that it vectorises; on x86-64 the
+/// AVX-512 or AVX2 build of the loop is chosen once per process
+/// ([`Kernel::detect`]). The trainer's batched forward spends most of
+/// its non-GEMM time here.
+pub fn elu_in_place(v: &mut [f32]) {
+    Kernel::detect().elu_in_place(v);
+}
+
 /// Scratch values [`forward_packed`] needs: two buffers of the widest padded layer.
 pub fn packed_scratch_len(widths: &[usize]) -> usize {
     2 * widths.iter().skip(1).map(|&w| padded(w)).max().unwrap_or(0)

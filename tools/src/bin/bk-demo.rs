@@ -33,7 +33,7 @@ struct Cli {
     #[arg(long, value_name = "DIR")]
     meshes: Option<PathBuf>,
     #[command(flatten)]
-    contact: bk_trainer::calibration::ContactArg,
+    contact: bk_trainer::ball::calibration::ContactArg,
 }
 
 fn main() -> Result<()> {
@@ -64,7 +64,8 @@ fn main() -> Result<()> {
         policy,
         ticks: cli.ticks,
         bin_dir,
-        format: bk_trainer::plot::Format::parse(&cli.format).context("--format: png or svg")?,
+        format: bk_trainer::report::plot::Format::parse(&cli.format)
+            .context("--format: png or svg")?,
         meshes: cli.meshes,
         contact: cli.contact.set,
     })?;

@@ -51,7 +51,7 @@ struct Cli {
     #[arg(long, default_value = "info,rustdds=off")]
     log: String,
     #[command(flatten)]
-    contact: bk_trainer::calibration::ContactArg,
+    contact: bk_trainer::ball::calibration::ContactArg,
 }
 
 fn main() -> Result<()> {

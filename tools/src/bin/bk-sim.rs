@@ -42,7 +42,7 @@ struct Cli {
     #[arg(long, requires = "lockstep")]
     lockstep_hz: Option<f64>,
     #[command(flatten)]
-    contact: bk_trainer::calibration::ContactArg,
+    contact: bk_trainer::ball::calibration::ContactArg,
 }
 
 /// `N` comma-separated numbers.

@@ -53,7 +53,7 @@ struct Args {
     #[arg(long, value_name = "N")]
     rapier_solver_iterations: Option<usize>,
     #[command(flatten)]
-    contact: bk_trainer::calibration::ContactArg,
+    contact: bk_trainer::ball::calibration::ContactArg,
     /// Run MuJoCo alone under each setting of `MUJOCO_SWEEP` (the default,
     /// no-slip, elliptic cone, contact time constants 0.005 / 0.01 / 0.03 s,
     /// implicitfast) and print whether the robot stays up in each: a stand

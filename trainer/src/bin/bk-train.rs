@@ -5,7 +5,7 @@ use bk_trainer::evaluation::responses::ResponseTable;
 use bk_trainer::evaluation::summary::{Summary, table_header, table_row};
 use bk_trainer::evaluation::{EvalConstants, Thresholds, summarize};
 use bk_trainer::model::{Model, RobotDescription};
-use bk_trainer::report;
+use bk_trainer::report::model;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -41,9 +41,9 @@ struct RunArgs {
     #[arg(long, default_value = "on")]
     randomisation: String,
     #[command(flatten)]
-    contact: bk_trainer::calibration::ContactArg,
+    contact: bk_trainer::ball::calibration::ContactArg,
     #[command(flatten)]
-    feet: bk_trainer::planting::FeetArg,
+    feet: bk_trainer::motion::planting::FeetArg,
     /// The fixed reward's weights: a JSON file of the fields to change (the
     /// `weights` object of the prior run's config.json); give the prior's.
     #[arg(long)]
@@ -106,11 +106,11 @@ fn parse_eta(s: &str) -> std::result::Result<bk_trainer::rise::objective::Eta, S
 impl RunArgs {
     fn config(
         &self,
-        method: bk_trainer::adaptation::Method,
+        method: bk_trainer::experiment::adapt::Method,
         seed: u64,
-    ) -> Result<bk_trainer::adaptation::AdaptConfig> {
-        let base = bk_trainer::adaptation::AdaptConfig::cpu(method, seed);
-        Ok(bk_trainer::adaptation::AdaptConfig {
+    ) -> Result<bk_trainer::experiment::adapt::AdaptConfig> {
+        let base = bk_trainer::experiment::adapt::AdaptConfig::cpu(method, seed);
+        Ok(bk_trainer::experiment::adapt::AdaptConfig {
             inner_iterations: self.inner,
             budget_iterations: self.budget,
             bank_size: self.bank,
@@ -123,7 +123,7 @@ impl RunArgs {
             },
             eta0: self
                 .eta0
-                .unwrap_or_else(bk_trainer::adaptation::final_objective),
+                .unwrap_or_else(bk_trainer::experiment::adapt::final_objective),
             rise: bk_trainer::rise::continuation::RiseConfig {
                 kappa: self.kappa.unwrap_or(base.rise.kappa),
                 ..base.rise
@@ -153,7 +153,9 @@ fn json_file<T: serde::de::DeserializeOwned>(
 
 /// The reward weights a `--weights FILE` names: the fields given, the
 /// defaults for the others; an unknown field is an error (file:line:column).
-fn imitation_weights(path: &std::path::Path) -> Result<bk_trainer::imitation::ImitationWeights> {
+fn imitation_weights(
+    path: &std::path::Path,
+) -> Result<bk_trainer::learning::imitation::ImitationWeights> {
     let path = path.display().to_string();
     json_file(
         &path,
@@ -326,9 +328,9 @@ enum Command {
         #[arg(long)]
         weights: Option<PathBuf>,
         #[command(flatten)]
-        contact: bk_trainer::calibration::ContactArg,
+        contact: bk_trainer::ball::calibration::ContactArg,
         #[command(flatten)]
-        feet: bk_trainer::planting::FeetArg,
+        feet: bk_trainer::motion::planting::FeetArg,
     },
     /// Write RUN/report.html: a prior, adaptation or comparison run's settings,
     /// tables, every figure inline and the commands that reproduce it (one
@@ -476,9 +478,9 @@ enum Command {
         #[arg(long, default_value = "off")]
         randomisation: String,
         #[command(flatten)]
-        contact: bk_trainer::calibration::ContactArg,
+        contact: bk_trainer::ball::calibration::ContactArg,
         #[command(flatten)]
-        feet: bk_trainer::planting::FeetArg,
+        feet: bk_trainer::motion::planting::FeetArg,
     },
     /// Play a kick reference through PD in the simulated world (pelvis pinned: no
     /// policy balances the robot yet) and report the kick's response and the
@@ -497,7 +499,7 @@ enum Command {
         #[arg(long)]
         json: bool,
         #[command(flatten)]
-        contact: bk_trainer::calibration::ContactArg,
+        contact: bk_trainer::ball::calibration::ContactArg,
     },
     /// Score kick responses with the paper's fixed evaluation protocol (Table II columns).
     ///
@@ -533,9 +535,9 @@ fn flight(
     over_the_pitch: bool,
     json: bool,
 ) -> Result<()> {
-    use bk_trainer::aero::{AeroParams, DragModel, LiftModel};
     use bk_trainer::ball::BallParams;
-    use bk_trainer::flight::{FlightSettings, PATH_MAX_TIME_S, fly, launch, path};
+    use bk_trainer::ball::aero::{AeroParams, DragModel, LiftModel};
+    use bk_trainer::ball::flight::{FlightSettings, PATH_MAX_TIME_S, fly, launch, path};
     use bk_trainer::sim::BallSetup;
     let w: [f64; 3] = numbers(spin, "three numbers wx,wy,wz")
         .map_err(|e| anyhow::anyhow!("--spin {spin:?}: {e}"))?;
@@ -645,7 +647,7 @@ fn calibrate_preset(
     out: Option<&std::path::Path>,
     json: bool,
 ) -> Result<()> {
-    use bk_trainer::calibration::{
+    use bk_trainer::ball::calibration::{
         EMBEDDED_IMPACTS_CSV, EMBEDDED_PAPER_CSV, fit_literature, fit_paper, parse_impacts,
         parse_paper, read_impacts, read_paper, table,
     };
@@ -685,8 +687,8 @@ fn calibrate_preset(
 }
 
 fn calibrate(data: &std::path::Path, foot_radius: f64, json: bool) -> Result<()> {
-    use bk_trainer::calibrate::{Setup, fit, predict, read};
-    use bk_trainer::contact::ContactParams;
+    use bk_trainer::ball::contact::ContactParams;
+    use bk_trainer::ball::fit::{Setup, fit, predict, read};
     anyhow::ensure!(
         foot_radius.is_finite() && foot_radius > 0.0 && foot_radius < 1.0,
         "--foot-radius {foot_radius}: allowed 0 < r < 1 m"
@@ -743,7 +745,7 @@ fn kick(
     offset: &str,
     distance: f64,
     json: bool,
-    contact: bk_trainer::calibration::ContactPreset,
+    contact: bk_trainer::ball::calibration::ContactPreset,
 ) -> Result<()> {
     use bk_trainer::motion::Motion;
     use bk_trainer::sim::{Context, G1World, KickEnv, KickTask, WorldConfig};
@@ -908,12 +910,12 @@ fn prior_cmd(
     steps_per_env: Option<usize>,
     minibatches: Option<usize>,
     weights: Option<&std::path::Path>,
-    contact: bk_trainer::calibration::ContactPreset,
-    feet: bk_trainer::planting::ReferenceFeet,
-    fmt: bk_trainer::plot::Format,
+    contact: bk_trainer::ball::calibration::ContactPreset,
+    feet: bk_trainer::motion::planting::ReferenceFeet,
+    fmt: bk_trainer::report::plot::Format,
 ) -> Result<()> {
-    use bk_trainer::ppo::PpoConfig;
-    use bk_trainer::prior::{PriorConfig, train};
+    use bk_trainer::experiment::prior::{PriorConfig, train};
+    use bk_trainer::learning::ppo::PpoConfig;
     let ppo = match preset {
         "cpu" => PpoConfig::cpu(),
         "paper" => PpoConfig::paper(),
@@ -990,9 +992,9 @@ fn prior_cmd(
     )?;
     bar.finish();
     let png = out.join(format!("curve.{}", fmt.extension()));
-    bk_trainer::prior::plot_curve(out, &png)?;
-    let report = bk_trainer::run_report::write(out)?;
-    use bk_trainer::prior::CURVE_WINDOW;
+    bk_trainer::experiment::prior::plot_curve(out, &png)?;
+    let report = bk_trainer::report::run_page::write(out)?;
+    use bk_trainer::experiment::prior::CURVE_WINDOW;
     println!(
         "{} iterations; checkpoint {}; curve {} (per {CURVE_WINDOW} iterations: mean reward, right-foot-first %, fall % of the episodes that ended); report {}",
         ppo.iteration,
@@ -1006,14 +1008,14 @@ fn prior_cmd(
 fn crosscheck(
     mjcf: &std::path::Path,
     out: &std::path::Path,
-    fmt: bk_trainer::plot::Format,
+    fmt: bk_trainer::report::plot::Format,
 ) -> Result<()> {
-    use bk_trainer::mujoco::{cross_check, table, tilt};
+    use bk_trainer::sim::mujoco::{cross_check, table, tilt};
     anyhow::ensure!(
         mjcf.is_file(),
         "--mjcf {}: no such file ({})",
         mjcf.display(),
-        bk_trainer::mujoco::MJCF_SOURCES
+        bk_trainer::sim::mujoco::MJCF_SOURCES
     );
     std::fs::create_dir_all(out).with_context(|| out.display().to_string())?;
     let checks = cross_check(mjcf)?;
@@ -1030,7 +1032,7 @@ fn crosscheck(
             (0..n).map(|k| ((k + 1) as f64 * dt, f(k))).collect()
         };
         let n = c.rapier.q.len().min(c.mujoco.q.len());
-        use bk_trainer::plot::{Figure, Series, Style};
+        use bk_trainer::report::plot::{Figure, Series, Style};
         let gains = if i < bk_shared::joints::NUM_JOINTS {
             "the joint table's gains"
         } else {
@@ -1139,12 +1141,12 @@ fn bar(len: u64) -> indicatif::ProgressBar {
 /// Runs one adaptation with a progress bar; prints each round.
 fn adapt_run(
     out: &std::path::Path,
-    cfg: &bk_trainer::adaptation::AdaptConfig,
+    cfg: &bk_trainer::experiment::adapt::AdaptConfig,
     prior: &std::path::Path,
     resume: bool,
     stop: &std::sync::atomic::AtomicBool,
-) -> Result<bk_trainer::adaptation::AdaptState> {
-    use bk_trainer::adaptation::{Progress, run};
+) -> Result<bk_trainer::experiment::adapt::AdaptState> {
+    use bk_trainer::experiment::adapt::{Progress, run};
     let bar = bar(cfg.budget_iterations);
     bar.suspend(|| {
         println!(
@@ -1193,7 +1195,7 @@ struct Grid {
     emit_slurm: Option<PathBuf>,
     task: Option<usize>,
     collect: bool,
-    resources: bk_trainer::comparison::SlurmResources,
+    resources: bk_trainer::experiment::compare::slurm::SlurmResources,
 }
 
 fn compare_cmd(
@@ -1203,13 +1205,14 @@ fn compare_cmd(
     run: &RunArgs,
     contexts: usize,
     grid: &Grid,
-    fmt: bk_trainer::plot::Format,
+    fmt: bk_trainer::report::plot::Format,
 ) -> Result<()> {
-    use bk_trainer::adaptation::{Method, Progress};
-    use bk_trainer::comparison::{
-        CompareConfig, CompareProgress, GridFile, Scope, compare, figures, run_task, slurm_script,
-        tables, tasks,
+    use bk_trainer::experiment::adapt::{Method, Progress};
+    use bk_trainer::experiment::compare::slurm::{GridFile, slurm_script};
+    use bk_trainer::experiment::compare::{
+        CompareConfig, CompareProgress, Scope, compare, run_task, tasks,
     };
+    use bk_trainer::report::comparison::{figures, tables};
     let methods = methods
         .split(',')
         .map(|m| {
@@ -1331,7 +1334,7 @@ fn compare_cmd(
                 r.finished,
                 r.rounds,
                 r.accepted,
-                bk_trainer::comparison::run_dir(out, method, seed).display()
+                bk_trainer::experiment::compare::run_dir(out, method, seed).display()
             ),
             None => println!("task {k} interrupted; run it again to continue"),
         }
@@ -1403,7 +1406,10 @@ fn compare_cmd(
         "{}: both tables as JSON; responses-<method>.csv: every (seed, context) row for `bk-train score`",
         out.join("comparison.json").display()
     );
-    println!("report: {}", bk_trainer::run_report::write(out)?.display());
+    println!(
+        "report: {}",
+        bk_trainer::report::run_page::write(out)?.display()
+    );
     Ok(())
 }
 
@@ -1412,7 +1418,7 @@ fn retarget_cmd(
     output: &std::path::Path,
     compare: Option<&std::path::Path>,
 ) -> Result<()> {
-    use bk_trainer::retarget::{HumanMotion, joint_rms, retarget, to_robot_csv};
+    use bk_trainer::motion::retarget::{HumanMotion, joint_rms, retarget, to_robot_csv};
     let h = HumanMotion::read(human)?;
     let model = Model::builtin_g1();
     let (m, report) = retarget(&model, &h);
@@ -1454,10 +1460,10 @@ fn export_cmd(
 ) -> Result<()> {
     let bytes = match (checkpoint, policy) {
         (Some(checkpoint), _) => {
-            let ppo = bk_trainer::ppo::Ppo::load(checkpoint)?;
+            let ppo = bk_trainer::learning::ppo::Ppo::load(checkpoint)?;
             // The task the checkpoint was trained on (contact set, reference
             // feet): its run's settings beside it, else the default, said so.
-            let task = match bk_trainer::prior::task_of_checkpoint(checkpoint)? {
+            let task = match bk_trainer::experiment::prior::task_of_checkpoint(checkpoint)? {
                 Some((task, from)) => {
                     println!("task from {}", from.display());
                     task
@@ -1468,10 +1474,10 @@ fn export_cmd(
                          the default task (retargeted feet, legacy contact)",
                         checkpoint.display()
                     );
-                    bk_trainer::imitation::default_task()
+                    bk_trainer::learning::imitation::default_task()
                 }
             };
-            let bytes = bk_trainer::prior::export(&ppo, &task)?;
+            let bytes = bk_trainer::experiment::prior::export(&ppo, &task)?;
             let Some(output) = output else {
                 anyhow::bail!("--checkpoint needs --output (the policy file to write)");
             };
@@ -1496,14 +1502,14 @@ fn export_cmd(
         let from = policy
             .or(output)
             .unwrap_or(std::path::Path::new("checkpoint"));
-        let model = bk_trainer::onnx::policy_to_onnx(&bytes)
+        let model = bk_trainer::export::onnx::policy_to_onnx(&bytes)
             .with_context(|| format!("exporting {} as ONNX", from.display()))?;
         std::fs::write(onnx, &model).with_context(|| format!("writing {}", onnx.display()))?;
         println!(
             "wrote {} ({} bytes): ONNX opset {}, input obs [batch, {}], output action [batch, {}]",
             onnx.display(),
             model.len(),
-            bk_trainer::onnx::OPSET,
+            bk_trainer::export::onnx::OPSET,
             bk_shared::observation::OBS_DIM,
             bk_shared::action::ACTION_DIM
         );
@@ -1515,8 +1521,8 @@ fn export_cmd(
 struct PlayConditions {
     at_rest: bool,
     randomisation: bk_trainer::sim::Randomisation,
-    contact: bk_trainer::calibration::ContactPreset,
-    feet: bk_trainer::planting::ReferenceFeet,
+    contact: bk_trainer::ball::calibration::ContactPreset,
+    feet: bk_trainer::motion::planting::ReferenceFeet,
 }
 
 fn play_cmd(
@@ -1527,7 +1533,7 @@ fn play_cmd(
     png: Option<&std::path::Path>,
     conditions: &PlayConditions,
 ) -> Result<()> {
-    use bk_trainer::adaptation::{responses_csv, scored_response};
+    use bk_trainer::experiment::adapt::{responses_csv, scored_response};
     use bk_trainer::rise::Response;
     let PlayConditions {
         at_rest,
@@ -1537,10 +1543,10 @@ fn play_cmd(
     } = conditions;
     let at_rest = *at_rest;
     let bytes = std::fs::read(policy).with_context(|| format!("reading {}", policy.display()))?;
-    let task = bk_trainer::imitation::task(*contact, *feet);
+    let task = bk_trainer::learning::imitation::task(*contact, *feet);
     let bank = bk_trainer::sim::Context::bank(contexts, seed, 0.05);
     let scale = if at_rest { 0.0 } else { 1.0 };
-    let episodes = bk_trainer::prior::evaluate_policy_varied(
+    let episodes = bk_trainer::experiment::prior::evaluate_policy_varied(
         &bytes,
         &task,
         &bank,
@@ -1550,7 +1556,7 @@ fn play_cmd(
         0.0,
     )
     .with_context(|| format!("{}", policy.display()))?;
-    println!("{}", bk_trainer::prior::summary(&episodes));
+    println!("{}", bk_trainer::experiment::prior::summary(&episodes));
     if let Some(path) = responses {
         let r = task.ball.ball.radius;
         let rows: Vec<Response> = episodes.iter().map(|e| scored_response(e, r)).collect();
@@ -1564,7 +1570,7 @@ fn play_cmd(
             .filter_map(|e| e.flight.as_ref().map(|f| f.samples.clone()))
             .take(20)
             .collect();
-        bk_trainer::plot::top_view(
+        bk_trainer::report::plot::top_view(
             &format!("Ball paths from above: {}", policy.display()),
             &format!(
                 "{} of {} kicks, contexts seed {seed}{}, randomisation {}, contact {contact}",
@@ -1584,8 +1590,8 @@ fn play_cmd(
 fn main() -> Result<()> {
     bk_cli::quiet_user_errors();
     let cli = Cli::parse();
-    let fmt =
-        bk_trainer::plot::Format::parse(&cli.format).context("--format: expected png or svg")?;
+    let fmt = bk_trainer::report::plot::Format::parse(&cli.format)
+        .context("--format: expected png or svg")?;
     match cli.command {
         Command::Prior {
             out,
@@ -1651,7 +1657,7 @@ fn main() -> Result<()> {
                 emit_slurm,
                 task,
                 collect,
-                resources: bk_trainer::comparison::SlurmResources {
+                resources: bk_trainer::experiment::compare::slurm::SlurmResources {
                     cpus,
                     mem_gib,
                     hours,
@@ -1666,7 +1672,7 @@ fn main() -> Result<()> {
             run,
             resume,
         } => {
-            use bk_trainer::adaptation::Method;
+            use bk_trainer::experiment::adapt::Method;
             let m = Method::from_name(&method).with_context(|| {
                 format!("--method {method:?}: expected rise, lp, no-ranking, no-feedback, direct or direct-eval")
             })?;
@@ -1685,7 +1691,10 @@ fn main() -> Result<()> {
                     s.rounds.len()
                 ),
             }
-            println!("report: {}", bk_trainer::run_report::write(&out)?.display());
+            println!(
+                "report: {}",
+                bk_trainer::report::run_page::write(&out)?.display()
+            );
         }
         Command::Retarget {
             human,
@@ -1738,11 +1747,14 @@ fn main() -> Result<()> {
         },
         Command::Crosscheck { mjcf, out } => crosscheck(&mjcf, &out, fmt)?,
         Command::Report { run } => {
-            println!("report: {}", bk_trainer::run_report::write(&run)?.display());
+            println!(
+                "report: {}",
+                bk_trainer::report::run_page::write(&run)?.display()
+            );
         }
         Command::Curve { run, out } => {
             let path = out.unwrap_or_else(|| run.join(format!("curve.{}", fmt.extension())));
-            bk_trainer::prior::plot_curve(&run, &path)?;
+            bk_trainer::experiment::prior::plot_curve(&run, &path)?;
             println!("curve: {}", path.display());
         }
         Command::Flight {
@@ -1796,9 +1808,9 @@ fn main() -> Result<()> {
                 }
             };
             if json {
-                println!("{:#}", report::model_json(&model));
+                println!("{:#}", model::model_json(&model));
             } else {
-                print!("{}", report::model_report(&model));
+                print!("{}", model::model_report(&model));
             }
         }
     }

@@ -11,6 +11,7 @@
 pub mod bootstrap;
 pub mod responses;
 pub mod score;
+pub mod statistics;
 pub mod summary;
 
 pub use score::{EvalConstants, Thresholds};

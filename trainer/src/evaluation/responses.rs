@@ -32,7 +32,7 @@ pub const COLUMNS: [&str; 9] = [
     "spin_total_radps",
 ];
 
-pub use crate::csv::CsvError;
+pub use crate::files::csv::CsvError;
 
 /// One row.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -63,7 +63,7 @@ impl ResponseTable {
     /// Reads and parses a file.
     pub fn read(path: impl AsRef<Path>) -> Result<ResponseTable, CsvError> {
         let path = path.as_ref();
-        Self::parse(&crate::csv::read(path)?, &path.display().to_string())
+        Self::parse(&crate::files::csv::read(path)?, &path.display().to_string())
     }
 
     /// Parses CSV text; `path` names it in errors.
@@ -78,7 +78,7 @@ impl ResponseTable {
         } else {
             &COLUMNS[..COLUMNS.len() - 1]
         };
-        let records = crate::csv::records(text, path, columns).map_err(|mut e| {
+        let records = crate::files::csv::records(text, path, columns).map_err(|mut e| {
             if e.reason.starts_with("header must be exactly") {
                 e.reason
                     .push_str(" (the last column, spin_total_radps, may be left out)");

@@ -200,49 +200,6 @@ impl RobotDescription {
         }
     }
 
-    /// The project's built-in G1 (ASAP's `g1_29dof_anneal_23dof`, see
-    /// [`super::g1_data`]).
-    pub fn builtin_g1() -> Self {
-        use super::g1_data::{JOINTS, LINKS, NAME};
-        let pose = |p: [[f64; 3]; 2]| UrdfPose {
-            xyz: p[0],
-            rpy: p[1],
-        };
-        let links = LINKS
-            .iter()
-            .map(|(name, inertial)| LinkDesc {
-                name: name.to_string(),
-                inertial: inertial.map(|(origin, mass, inertia)| InertialDesc {
-                    origin: pose(origin),
-                    mass,
-                    inertia,
-                }),
-            })
-            .collect();
-        let joints = JOINTS
-            .iter()
-            .map(|&(name, kind, parent, child, origin, axis, l)| JointDesc {
-                name: name.to_string(),
-                kind,
-                parent: parent.to_string(),
-                child: child.to_string(),
-                origin: pose(origin),
-                axis,
-                limit: LimitDesc {
-                    lower: l[0],
-                    upper: l[1],
-                    effort: l[2],
-                    velocity: l[3],
-                },
-            })
-            .collect();
-        RobotDescription {
-            name: NAME.to_string(),
-            links,
-            joints,
-        }
-    }
-
     /// Rust source of this description in the layout of [`super::g1_data`];
     /// `source` is recorded in the header comment.
     pub fn to_rust(&self, source: &str) -> String {

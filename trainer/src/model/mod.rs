@@ -9,9 +9,11 @@
 pub mod description;
 #[rustfmt::skip] // generated (see `description::RobotDescription::to_rust`)
 pub mod g1_data;
+pub mod joint;
 pub mod table;
 
 pub use description::{DescriptionError, JointKind, RobotDescription};
+pub use joint::Joint;
 pub use table::JointDifference;
 
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
@@ -81,17 +83,54 @@ impl MassProperties {
     }
 }
 
-/// A movable joint connecting a body to its parent.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Joint {
-    /// URDF joint name.
-    pub name: String,
-    /// Joint frame in the parent body's frame (fixed links in between folded in).
-    pub origin: Isometry3<f64>,
-    /// Rotation axis, joint frame.
-    pub axis: Unit<Vector3<f64>>,
-    /// Limits (position limits ±∞ for a continuous joint).
-    pub limit: description::LimitDesc,
+/// The feet's links (left, right).
+pub const FEET: [&str; 2] = ["left_ankle_roll_link", "right_ankle_roll_link"];
+
+impl RobotDescription {
+    /// The project's built-in G1 (ASAP's `g1_29dof_anneal_23dof`, see
+    /// [`g1_data`]).
+    pub fn builtin_g1() -> Self {
+        use g1_data::{JOINTS, LINKS, NAME};
+        let pose = |p: [[f64; 3]; 2]| description::UrdfPose {
+            xyz: p[0],
+            rpy: p[1],
+        };
+        let links = LINKS
+            .iter()
+            .map(|(name, inertial)| description::LinkDesc {
+                name: name.to_string(),
+                inertial: inertial.map(|(origin, mass, inertia)| description::InertialDesc {
+                    origin: pose(origin),
+                    mass,
+                    inertia,
+                }),
+            })
+            .collect();
+        let joints = JOINTS
+            .iter()
+            .map(
+                |&(name, kind, parent, child, origin, axis, l)| description::JointDesc {
+                    name: name.to_string(),
+                    kind,
+                    parent: parent.to_string(),
+                    child: child.to_string(),
+                    origin: pose(origin),
+                    axis,
+                    limit: description::LimitDesc {
+                        lower: l[0],
+                        upper: l[1],
+                        effort: l[2],
+                        velocity: l[3],
+                    },
+                },
+            )
+            .collect();
+        RobotDescription {
+            name: NAME.to_string(),
+            links,
+            joints,
+        }
+    }
 }
 
 /// A rigid body of the tree.
@@ -175,7 +214,7 @@ impl Model {
     /// Builds from a description and requires it to match the joint table.
     pub fn g1_from_description(desc: &RobotDescription) -> Result<Model, ModelError> {
         let model = Model::from_description(desc)?;
-        let differences = table::compare(&model);
+        let differences = table::compare(model.joints());
         if differences.is_empty() {
             Ok(model)
         } else {

@@ -6,7 +6,7 @@
 //! own 23-DoF G1, with one waist joint and a wrist roll per arm) is never
 //! mis-mapped silently.
 
-use super::Model;
+use super::joint::Joint;
 use bk_shared::joints::{Axis, JOINTS, joint_index};
 use std::fmt;
 
@@ -101,9 +101,9 @@ fn axis_matches(v: &[f64; 3], a: Axis) -> bool {
 
 /// Every difference between the model's movable joints and the table; empty if
 /// the model is the table's G1.
-pub fn compare(model: &Model) -> Vec<JointDifference> {
+pub fn compare<'a>(joints: impl IntoIterator<Item = &'a Joint>) -> Vec<JointDifference> {
     let mut out = Vec::new();
-    let joints: Vec<_> = model.joints().collect();
+    let joints: Vec<_> = joints.into_iter().collect();
     for (t, spec) in JOINTS.iter().enumerate() {
         if !joints.iter().any(|j| j.name == spec.name) {
             out.push(JointDifference::Missing {
@@ -160,12 +160,12 @@ pub fn compare(model: &Model) -> Vec<JointDifference> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::RobotDescription;
+    use crate::model::{Model, RobotDescription};
 
     #[test]
     fn builtin_has_no_differences() {
         let m = Model::from_description(&RobotDescription::builtin_g1()).unwrap();
-        assert_eq!(compare(&m), vec![]);
+        assert_eq!(compare(m.joints()), vec![]);
     }
 
     #[test]
@@ -179,7 +179,7 @@ mod tests {
         knee.limit.effort = 120.0;
         knee.axis = [1.0, 0.0, 0.0];
         let m = Model::from_description(&d).unwrap();
-        let diffs = compare(&m);
+        let diffs = compare(m.joints());
         assert_eq!(
             diffs,
             vec![

@@ -4,6 +4,7 @@
 //! [`step_all`] steps a batch in parallel with rayon; every environment is
 //! independent and deterministic, so results do not depend on the thread count.
 
+use super::DECIMATION;
 use super::kick::{BallSetup, Foot, Impact};
 use super::randomisation::Variation;
 use super::world::{G1World, WorldConfig, base_height_and_tilt};
@@ -18,9 +19,6 @@ use bk_shared::rotation::{Quat, point_in_base, velocity_in_base};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use std::sync::Arc;
-
-/// Physics steps per policy step (200 Hz / 50 Hz).
-pub const DECIMATION: usize = 4;
 
 /// Everything shared by the environments of one task.
 #[derive(Clone, Debug)]
@@ -52,7 +50,7 @@ pub struct KickTask {
     /// as the runtime keeps the policy running once the reference is over.
     pub stand_steps: usize,
     /// What [`KickTask::plant_feet`] did, if the reference's feet are planted.
-    pub planting: Option<crate::planting::PlantReport>,
+    pub planting: Option<crate::motion::planting::PlantReport>,
 }
 
 /// The instep point on the right foot, in the ankle-roll frame: where a
@@ -243,13 +241,13 @@ impl KickTask {
         self
     }
 
-    /// Plants the reference's feet over the window ([`crate::planting::plant`]):
+    /// Plants the reference's feet over the window ([`crate::motion::planting::plant`]):
     /// the support foot where the window starts it, the kicking foot where it
     /// lands, the last `return_steps` frames (those of [`KickTask::return_to`])
     /// moving the pelvis over the planted feet as `stance` stands.
     pub fn plant_feet(mut self, return_steps: usize, stance: &[f64; NUM_JOINTS]) -> KickTask {
         let return_from = self.window.1.saturating_sub(return_steps);
-        let report = crate::planting::plant(
+        let report = crate::motion::planting::plant(
             &self.model,
             &mut self.motion,
             self.window,
@@ -621,9 +619,9 @@ impl KickEnv {
 
 impl KickEnv {
     /// The ball's flight after the first impact, integrated alone
-    /// ([`crate::flight`]) in a frame whose +x is the intended kick direction,
+    /// ([`crate::ball::flight`]) in a frame whose +x is the intended kick direction,
     /// to the target plane `distance` m ahead or to the ground.
-    pub fn flight(&self, distance: f64) -> Option<crate::flight::Flight> {
+    pub fn flight(&self, distance: f64) -> Option<crate::ball::flight::Flight> {
         let imp = self.first_impact()?;
         Some(flight_of(
             &self.variation.ball,
@@ -637,9 +635,9 @@ impl KickEnv {
 }
 
 /// The flight of a ball launched at height `z` with `velocity` and `spin`
-/// (world frame), integrated alone ([`crate::flight`]) in a frame whose +x is
+/// (world frame), integrated alone ([`crate::ball::flight`]) in a frame whose +x is
 /// `kick_direction`, over the pitch to the target plane `distance` m ahead
-/// ([`crate::flight::path`]): kicked upwards it flies, bounces on the world's
+/// ([`crate::ball::flight::path`]): kicked upwards it flies, bounces on the world's
 /// ball–ground contact (`BallSetup::ground_restitution`, `ground_friction`) and
 /// rolls; kicked along the ground (the reference kicks are ground passes) it
 /// rolls from the start.
@@ -650,8 +648,8 @@ pub fn flight_of(
     velocity: &Vector3<f64>,
     spin: &Vector3<f64>,
     distance: f64,
-) -> crate::flight::Flight {
-    use crate::flight::{BallState, FlightSettings, path};
+) -> crate::ball::flight::Flight {
+    use crate::ball::flight::{BallState, FlightSettings, path};
     let d = kick_direction;
     let yaw = UnitQuaternion::from_euler_angles(0.0, 0.0, -d.y.atan2(d.x));
     let start = BallState {
@@ -662,7 +660,7 @@ pub fn flight_of(
     let settings = FlightSettings {
         target_x: distance,
         ground_z: ball.ball.radius,
-        max_time: crate::flight::PATH_MAX_TIME_S,
+        max_time: crate::ball::flight::PATH_MAX_TIME_S,
         ..FlightSettings::default()
     };
     path(&ball.ball, &ball.aero, &settings, &ball.ground(), start)
@@ -897,7 +895,7 @@ mod actuator_task_tests {
     use bk_shared::joints::DEFAULT_POSE;
 
     fn task() -> Arc<KickTask> {
-        crate::imitation::default_task()
+        crate::learning::imitation::default_task()
     }
 
     #[test]

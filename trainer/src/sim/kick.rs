@@ -1,12 +1,12 @@
 //! The ball in the G1 world: a hollow shell under drag, Magnus lift, spin decay
 //! and rolling resistance; rapier resolves ball–ground contact, while the
 //! foot–ball impact is taken out of rapier's solver (collision groups) and
-//! resolved with the calibrated model of [`crate::contact`] at the contact the
+//! resolved with the calibrated model of [`crate::ball::contact`] at the contact the
 //! world detects.
 
-use crate::aero::AeroParams;
 use crate::ball::BallParams;
-use crate::contact::{ContactParams, ImpactBody, resolve};
+use crate::ball::aero::AeroParams;
+use crate::ball::contact::{ContactParams, ImpactBody, resolve};
 use nalgebra::{Matrix3, Vector3};
 use rapier3d::glamx::{Pose3, Vec3};
 use rapier3d::prelude::*;
@@ -53,9 +53,9 @@ impl Default for BallSetup {
 
 impl BallSetup {
     /// Its ball–ground contact as the flight model's ground
-    /// ([`crate::flight::path`] bounces the ball on it).
-    pub fn ground(&self) -> crate::flight::Ground {
-        crate::flight::Ground::on(
+    /// ([`crate::ball::flight::path`] bounces the ball on it).
+    pub fn ground(&self) -> crate::ball::flight::Ground {
+        crate::ball::flight::Ground::on(
             f64::from(self.ground_restitution),
             f64::from(self.ground_friction),
         )
@@ -278,7 +278,7 @@ mod tests {
         // Aerodynamics off: the bounce alone.
         let setup = BallSetup {
             aero: AeroParams {
-                drag: crate::aero::DragModel::Constant(0.0),
+                drag: crate::ball::aero::DragModel::Constant(0.0),
                 ..AeroParams::default()
             },
             ..BallSetup::default()
@@ -325,17 +325,17 @@ mod tests {
         }
         let t = steps as f64 * w.world.integration_parameters.dt as f64;
         let p = w.world.bodies[h].translation();
-        let settings = crate::flight::FlightSettings {
+        let settings = crate::ball::flight::FlightSettings {
             target_x: 1e3,
             max_time: t,
             ground_z: r,
             ..Default::default()
         };
-        let f = crate::flight::roll(
+        let f = crate::ball::flight::roll(
             &setup.ball,
             &setup.aero,
             &settings,
-            crate::flight::launch(v0, 0.0, r, [0.0, v0 / r, wz]),
+            crate::ball::flight::launch(v0, 0.0, r, [0.0, v0 / r, wz]),
         );
         let (dx, dy) = (p.x as f64 - 3.0, p.y as f64);
         // Measured: the world 11.98 m on and 0.120 m to the left at 5.19 m/s,

@@ -5,8 +5,12 @@
 pub mod actuator;
 pub mod env;
 pub mod kick;
+pub mod mujoco;
 pub mod randomisation;
 pub mod world;
+
+/// Physics steps per policy step (200 Hz / 50 Hz).
+pub const DECIMATION: usize = 4;
 
 pub use actuator::{JointDrive, MotorCommand};
 pub use env::{Context, KickEnv, KickTask, Termination, step_all};

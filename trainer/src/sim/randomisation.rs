@@ -54,7 +54,7 @@ pub struct Randomisation {
     pub motor_strength: Option<Range>,
     /// Action latency: the physics steps (`WorldConfig::dt`, 5 ms) by
     /// which each new action is late, drawn per episode uniformly from
-    /// this inclusive range ([`super::env::DECIMATION`] steps: one policy step).
+    /// this inclusive range ([`super::DECIMATION`] steps: one policy step).
     pub action_delay_steps: Option<(usize, usize)>,
     /// Push: fraction of episodes pushed once, largest horizontal base-velocity change, m/s.
     pub push: Option<(f64, f64)>,
@@ -98,7 +98,7 @@ impl Default for Randomisation {
             kp_scale: Some((0.75, 1.25)),
             kd_scale: Some((0.75, 1.25)),
             motor_strength: Some((0.9, 1.1)),
-            action_delay_steps: Some((0, super::env::DECIMATION)),
+            action_delay_steps: Some((0, super::DECIMATION)),
             push: Some((0.5, 0.3)),
             push_steps: None,
             ball_mass: Some((0.41, 0.45)),
@@ -254,7 +254,7 @@ pub struct Variation {
     /// Per-joint motor strength.
     pub strength: [f32; NUM_JOINTS],
     /// Physics steps by which each new action is late (at most
-    /// [`super::env::DECIMATION`]: one policy step).
+    /// [`super::DECIMATION`]: one policy step).
     pub action_delay: usize,
     /// The push: at which policy step, the horizontal base-velocity change (m/s).
     pub push: Option<(usize, [f32; 2])>,
@@ -302,7 +302,7 @@ impl Variation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::env::DECIMATION;
+    use crate::sim::DECIMATION;
 
     #[test]
     fn same_seed_same_draw_and_every_draw_inside_its_range() {

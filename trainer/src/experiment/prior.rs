@@ -1,4 +1,4 @@
-//! Training the ordinary-kick prior ([`crate::imitation`] under [`crate::ppo`]),
+//! Training the ordinary-kick prior ([`crate::learning::imitation`] under [`crate::learning::ppo`]),
 //! with checkpoints, a training log, resume, and export to the frozen policy
 //! format the runtime loads.
 //!
@@ -9,9 +9,9 @@
 //! seed and the iteration count, so the result has the same bytes as an
 //! uninterrupted run.
 
-use crate::durable::write_atomic;
-use crate::imitation::{ImitationEnv, Tally};
-use crate::ppo::{IterationStats, Ppo, PpoConfig};
+use crate::files::durable::write_atomic;
+use crate::learning::imitation::{ImitationEnv, Tally};
+use crate::learning::ppo::{IterationStats, Ppo, PpoConfig};
 use crate::sim::KickTask;
 use bk_shared::action::{ACTION_DIM, ActionOrigin, DEFAULT_ACTION_SCALE};
 use bk_shared::mlp::Activation;
@@ -47,13 +47,13 @@ pub struct PriorConfig {
     /// The reward's weights and scales (and the episodes' start mix); runs
     /// before this field existed used the defaults.
     #[serde(default)]
-    pub weights: crate::imitation::ImitationWeights,
+    pub weights: crate::learning::imitation::ImitationWeights,
     /// The foot–ball contact set (`legacy` for runs before the calibration).
     #[serde(default)]
-    pub contact: crate::calibration::ContactPreset,
+    pub contact: crate::ball::calibration::ContactPreset,
     /// The reference's feet (`retargeted` for runs before planting).
     #[serde(default)]
-    pub feet: crate::planting::ReferenceFeet,
+    pub feet: crate::motion::planting::ReferenceFeet,
 }
 
 /// Why training failed.
@@ -69,7 +69,7 @@ pub enum PriorError {
     },
     /// The checkpoint.
     #[error(transparent)]
-    Checkpoint(#[from] crate::ppo::CheckpointError),
+    Checkpoint(#[from] crate::learning::ppo::CheckpointError),
     /// A resumed run with other settings.
     #[error(
         "{path}: the run was started with other settings ({what}); use a new folder or the same settings"
@@ -158,7 +158,7 @@ pub fn train(
     let config_path = dir.join("config.json");
     let checkpoint = dir.join("checkpoint.bkppo");
     let log_path = dir.join("log.csv");
-    let task = crate::imitation::task(cfg.contact, cfg.feet);
+    let task = crate::learning::imitation::task(cfg.contact, cfg.feet);
     let mut ppo = if resume && checkpoint.exists() {
         let saved = read_config(dir)?;
         if saved.ppo != cfg.ppo
@@ -299,9 +299,9 @@ pub fn task_of_checkpoint(
     #[derive(Deserialize)]
     struct TaskSettings {
         #[serde(default)]
-        contact: crate::calibration::ContactPreset,
+        contact: crate::ball::calibration::ContactPreset,
         #[serde(default)]
-        feet: crate::planting::ReferenceFeet,
+        feet: crate::motion::planting::ReferenceFeet,
     }
     let dir = checkpoint.parent().unwrap_or(Path::new("."));
     let stem = checkpoint
@@ -319,7 +319,10 @@ pub fn task_of_checkpoint(
             path: path.clone(),
             what: format!("{e}: expected a run's config.json (its `contact` and `feet`)"),
         })?;
-        return Ok(Some((crate::imitation::task(t.contact, t.feet), path)));
+        return Ok(Some((
+            crate::learning::imitation::task(t.contact, t.feet),
+            path,
+        )));
     }
     Ok(None)
 }
@@ -370,7 +373,7 @@ pub fn windows(log: &[Vec<f64>]) -> Vec<Window> {
 /// window of [`CURVE_WINDOW`] iterations, the rates weighted by the episodes
 /// that ended in it; written to `path` (PNG, or SVG for `.svg`).
 pub fn plot_curve(dir: &Path, path: &Path) -> Result<(), PriorError> {
-    use crate::plot::{Figure, Series, Style, write_panels};
+    use crate::report::plot::{Figure, Series, Style, write_panels};
     let windows = windows(&read_log(&dir.join("log.csv"))?);
     let cfg = read_config(dir)?;
     let series = |f: &dyn Fn(&Window) -> Option<f64>| -> Vec<(f64, f64)> {
@@ -413,12 +416,12 @@ pub fn plot_curve(dir: &Path, path: &Path) -> Result<(), PriorError> {
 #[cfg(test)]
 pub(crate) fn tiny_config() -> PriorConfig {
     PriorConfig {
-        ppo: crate::ppo::PpoConfig {
+        ppo: crate::learning::ppo::PpoConfig {
             num_envs: 4,
             steps_per_env: 8,
             actor_hidden: vec![16],
             critic_hidden: vec![16],
-            ..crate::ppo::PpoConfig::cpu()
+            ..crate::learning::ppo::PpoConfig::cpu()
         },
         iterations: 1,
         checkpoint_every: 1,
@@ -426,9 +429,9 @@ pub(crate) fn tiny_config() -> PriorConfig {
         randomisation: crate::sim::Randomisation::default(),
         init: None,
         init_action_std: None,
-        weights: crate::imitation::ImitationWeights::default(),
-        contact: crate::calibration::ContactPreset::Legacy,
-        feet: crate::planting::ReferenceFeet::Retargeted,
+        weights: crate::learning::imitation::ImitationWeights::default(),
+        contact: crate::ball::calibration::ContactPreset::Legacy,
+        feet: crate::motion::planting::ReferenceFeet::Retargeted,
     }
 }
 
@@ -445,10 +448,10 @@ mod tests {
 
     #[test]
     fn stopping_at_the_first_impact_keeps_every_response_and_flight() {
-        use crate::calibration::ContactPreset;
-        use crate::planting::ReferenceFeet;
+        use crate::ball::calibration::ContactPreset;
+        use crate::motion::planting::ReferenceFeet;
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies");
-        let task = crate::imitation::task(ContactPreset::Paper, ReferenceFeet::Planted);
+        let task = crate::learning::imitation::task(ContactPreset::Paper, ReferenceFeet::Planted);
         let contexts = crate::sim::Context::bank(6, 11, 0.05);
         for name in ["prior.bkp", "banana_kick.bkp"] {
             let bytes = std::fs::read(root.join(name)).unwrap();
@@ -469,11 +472,11 @@ mod tests {
 
     #[test]
     fn a_checkpoint_is_exported_on_the_task_its_run_settings_name() {
-        use crate::calibration::ContactPreset;
-        use crate::planting::ReferenceFeet;
+        use crate::ball::calibration::ContactPreset;
+        use crate::motion::planting::ReferenceFeet;
         let dir = std::env::temp_dir().join(format!("bk-task-of-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let reference = |c, f| crate::imitation::task(c, f).window_reference();
+        let reference = |c, f| crate::learning::imitation::task(c, f).window_reference();
         let planted = reference(ContactPreset::Legacy, ReferenceFeet::Planted);
         assert_ne!(
             planted,
@@ -546,7 +549,7 @@ mod tests {
             train(&b, &other, true, |_, _| {}, || false),
             Err(PriorError::Mismatch { .. })
         ));
-        let mut weights = crate::imitation::ImitationWeights::default();
+        let mut weights = crate::learning::imitation::ImitationWeights::default();
         weights.root.2 = 20.0;
         let other = PriorConfig {
             weights,
@@ -557,7 +560,7 @@ mod tests {
             Err(PriorError::Mismatch { .. })
         ));
         // export: the shared reader accepts it, with the window as reference
-        let task = crate::imitation::default_task();
+        let task = crate::learning::imitation::default_task();
         let bytes = export(&straight, &task).unwrap();
         let view = bk_shared::policy::PolicyView::parse(&bytes).unwrap();
         assert_eq!(view.widths(), &[OBS_DIM, 16, ACTION_DIM]);
@@ -577,7 +580,7 @@ pub struct Episode {
     /// How the episode ended.
     pub end: crate::sim::Termination,
     /// The ball's flight after the first contact, to 20 m or the ground.
-    pub flight: Option<crate::flight::Flight>,
+    pub flight: Option<crate::ball::flight::Flight>,
     /// Policy steps taken until `end` (50 Hz).
     pub steps: usize,
     /// Where on the striking sole the first contact was, in its ankle-roll
@@ -822,9 +825,11 @@ pub fn summary(episodes: &[Episode]) -> String {
         .filter_map(|e| e.flight.as_ref().map(|f| f.heading_change_deg))
         .collect();
     // The flight before the first landing, and what the ground adds after it.
-    let med = |f: &dyn Fn(&crate::flight::Flight) -> Option<f64>| {
-        crate::comparison::median_of_some(episodes.iter().map(|e| e.flight.as_ref().and_then(f)))
-            .unwrap_or(f64::NAN)
+    let med = |f: &dyn Fn(&crate::ball::flight::Flight) -> Option<f64>| {
+        crate::evaluation::statistics::median_of_some(
+            episodes.iter().map(|e| e.flight.as_ref().and_then(f)),
+        )
+        .unwrap_or(f64::NAN)
     };
     let elevations: Vec<f64> = episodes
         .iter()
@@ -836,7 +841,7 @@ pub fn summary(episodes: &[Episode]) -> String {
         .count();
     let air = format!(
         "\nin the air (launch to first landing): median launch elevation {:+.1}°, {} of {} kicks fly; median carry {:.2} m in {:.2} s (apex {:.2} m), bow {:.3} m, heading change {:+.1}° (the rest of the path, on the ground: {:+.1}°)",
-        crate::comparison::median(&elevations),
+        crate::evaluation::statistics::median(&elevations),
         carried,
         bows.len(),
         med(&|f| f.carry.map(|c| c.distance_m)),
@@ -890,8 +895,8 @@ pub fn summary(episodes: &[Episode]) -> String {
         mean(&|r| r.alignment),
         TARGET_DISTANCE_M,
         mean_bow,
-        crate::comparison::median(&bows),
-        crate::comparison::median(&headings),
+        crate::evaluation::statistics::median(&bows),
+        crate::evaluation::statistics::median(&headings),
         bows.len()
     ) + &air
         + &foot

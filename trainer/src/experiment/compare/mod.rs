@@ -1,5 +1,5 @@
 //! The paper's comparison (Sec. `sec:comparison`): the five methods of
-//! [`crate::adaptation`] over seeds under one budget, each terminal policy
+//! [`crate::experiment::adapt`] over seeds under one budget, each terminal policy
 //! evaluated with the actor mean on the same matched contexts, tabulated as
 //! Table `tab:matched` and Table `tab:physical-outcomes`, with the figures
 //! `fig:response-evolution`, `fig:geom` and `fig:flight`.
@@ -10,23 +10,24 @@
 //! `responses-<method>.csv` (all seeds, the format `bk-train score` reads),
 //! `comparison.json`, and the PNGs.
 
-use crate::adaptation::{
-    AdaptConfig, AdaptError, AdaptState, Method, Progress, responses_csv, run, scored_response,
-};
+pub mod cache;
+pub mod slurm;
+
 use crate::evaluation::bootstrap::BootstrapConfig;
 use crate::evaluation::responses::ResponseTable;
 use crate::evaluation::score::win_rate;
-use crate::evaluation::summary::{
-    OverRuns, Summary, nan_if_null, over_runs, table_header, table_row,
-};
+use crate::evaluation::summary::{OverRuns, Summary, nan_if_null, over_runs};
 use crate::evaluation::{EvalConstants, Thresholds, summarize};
-use crate::prior::first_impacts;
-use crate::rise::{MeanResponse, Response, RiseConfig};
+use crate::experiment::adapt::{AdaptConfig, AdaptError, AdaptState, Method, Progress, run};
+use crate::rise::{MeanResponse, Response};
 use crate::sim::{Context, KickTask};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use crate::evaluation::statistics::{median, median_of_some};
+use crate::experiment::adapt::io;
+use cache::{FlightFigures, cached_evaluation};
 /// A comparison's settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CompareConfig {
@@ -168,7 +169,11 @@ impl OrderStep {
 }
 
 /// Each seed's mean of `f` over its `n` matched contexts, seed after seed.
-fn per_seed_means(responses: &[Response], n: usize, f: &dyn Fn(&Response) -> f64) -> Vec<f64> {
+pub(crate) fn per_seed_means(
+    responses: &[Response],
+    n: usize,
+    f: &dyn Fn(&Response) -> f64,
+) -> Vec<f64> {
     responses
         .chunks(n.max(1))
         .map(|b| b.iter().map(f).sum::<f64>() / b.len().max(1) as f64)
@@ -348,7 +353,7 @@ pub fn run_task(
             cfg.seeds.len()
         ))
     })?;
-    let task = crate::imitation::task(cfg.template.contact, cfg.template.feet);
+    let task = crate::learning::imitation::task(cfg.template.contact, cfg.template.feet);
     let contexts = Context::bank(cfg.eval_contexts, cfg.eval_seed, cfg.template.context_range);
     let state = train(dir, cfg, prior, (method, seed), &mut progress, &stop)?;
     let evaluated = evaluate_run(dir, &state, &task, &contexts, &mut progress)?;
@@ -356,11 +361,11 @@ pub fn run_task(
 }
 
 /// A run's result with its terminal responses and flights.
-type EvaluatedRun = (RunResult, Vec<Response>, Vec<FlightFigures>);
+pub(crate) type EvaluatedRun = (RunResult, Vec<Response>, Vec<FlightFigures>);
 
 /// A finished run's terminal policy on the matched contexts (cached in its
 /// folder): its result, responses and flights; `None` if it has not finished.
-fn evaluate_run(
+pub(crate) fn evaluate_run(
     dir: &Path,
     state: &AdaptState,
     task: &Arc<KickTask>,
@@ -379,7 +384,7 @@ fn evaluate_run(
 }
 
 /// Runs (or resumes) one method × seed of the grid in its run folder.
-fn train(
+pub(crate) fn train(
     dir: &Path,
     cfg: &CompareConfig,
     prior: &Path,
@@ -401,293 +406,6 @@ fn train(
         |p| progress(CompareProgress::Run(p)),
         stop,
     )
-}
-
-/// The configuration a comparison folder was started with
-/// (`compare-config.json`: the settings and the prior), so that a job-array
-/// task and `--collect` use exactly those.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct GridFile {
-    /// The comparison's settings.
-    pub config: CompareConfig,
-    /// The prior's checkpoint every run starts from.
-    pub prior: PathBuf,
-}
-
-impl GridFile {
-    /// The file's name in a comparison folder.
-    pub const NAME: &'static str = "compare-config.json";
-
-    /// Writes it into `dir`.
-    pub fn write(&self, dir: &Path) -> Result<(), AdaptError> {
-        std::fs::create_dir_all(dir).map_err(io(dir))?;
-        let p = dir.join(Self::NAME);
-        crate::durable::write_atomic(&p, &serde_json::to_vec_pretty(self).expect("plain data"))
-            .map_err(io(&p))
-    }
-
-    /// Reads it from `dir`, if it is there.
-    pub fn read(dir: &Path) -> Result<Option<GridFile>, AdaptError> {
-        let p = dir.join(Self::NAME);
-        if !p.exists() {
-            return Ok(None);
-        }
-        let text = std::fs::read_to_string(&p).map_err(io(&p))?;
-        serde_json::from_str(&text)
-            .map(Some)
-            .map_err(|e| AdaptError::State {
-                path: p,
-                what: e.to_string(),
-            })
-    }
-}
-
-/// What each array task of [`slurm_script`] asks the scheduler for.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SlurmResources {
-    /// CPU cores per task (the trainer's collection and update use them all).
-    pub cpus: u32,
-    /// Memory per task, GiB.
-    pub mem_gib: u32,
-    /// Wall-clock limit per task, hours (a task that hits it resumes when
-    /// resubmitted: runs are resumable).
-    pub hours: u32,
-}
-
-/// A Slurm job-array script for the grid in `dir`: one array task per
-/// method × seed ([`tasks`]), each running `bk-train compare --out DIR
-/// --task $SLURM_ARRAY_TASK_ID` with the binary at `bk_train` (`$BK_TRAIN`
-/// overrides it), on a filesystem every node shares. `script` is where the
-/// script is written (its comments say how to submit it). `sbatch` it, then
-/// `bk-train compare --out DIR --collect`.
-pub fn slurm_script(
-    dir: &Path,
-    cfg: &CompareConfig,
-    bk_train: &Path,
-    res: &SlurmResources,
-    script: &Path,
-) -> String {
-    let n = tasks(cfg).len();
-    let list: Vec<String> = tasks(cfg)
-        .iter()
-        .enumerate()
-        .map(|(k, (m, s))| format!("#   {k:>3}  {} seed {s}", m.name()))
-        .collect();
-    let q = |p: &Path| format!("'{}'", p.display().to_string().replace('\'', "'\\''"));
-    format!(
-        r#"#!/bin/bash
-# The paper's comparison grid as a Slurm job array, written by `bk-train compare --emit-slurm`.
-# Submit:   sbatch {script}
-# Then:     bk-train compare --out {dir} --collect
-# Each task resumes its run folder under {dir} (which every node must see) and
-# caches its terminal evaluation there; a task that hits the time limit
-# continues where it stopped when resubmitted (sbatch --array=K {script}).
-# Tasks (SLURM_ARRAY_TASK_ID: method, seed):
-{list}
-#SBATCH --job-name=bk-compare
-#SBATCH --array=0-{last}
-#SBATCH --cpus-per-task={cpus}
-#SBATCH --mem={mem}G
-#SBATCH --time={hours}:00:00
-#SBATCH --output={log}
-set -euo pipefail
-: "${{SLURM_ARRAY_TASK_ID:?set by Slurm (or by hand, to run one task here)}}"
-BK_TRAIN="${{BK_TRAIN:-{bin}}}"
-exec "$BK_TRAIN" compare --out {qdir} --task "$SLURM_ARRAY_TASK_ID"
-"#,
-        script = script.display(),
-        dir = dir.display(),
-        list = list.join("\n"),
-        last = n.saturating_sub(1),
-        cpus = res.cpus,
-        mem = res.mem_gib,
-        hours = res.hours,
-        log = dir.join("slurm-%A_%a.log").display(),
-        bin = bk_train.display(),
-        qdir = q(dir),
-    )
-}
-
-/// One flight's figures.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct FlightFigures {
-    /// Top-view bow, m.
-    pub bow_m: f64,
-    /// Heading change, degrees.
-    pub heading_change_deg: f64,
-    /// Lateral error at the target plane, m.
-    pub lateral_m: f64,
-    /// Bow of the flight before the first landing ([`crate::flight::Carry`]),
-    /// m (`None`: launched along the ground, or evaluated before carries were
-    /// recorded).
-    #[serde(default)]
-    pub carry_bow_m: Option<f64>,
-    /// Heading change of that flight, degrees.
-    #[serde(default)]
-    pub carry_heading_deg: Option<f64>,
-}
-
-/// The header of `eval.flights.csv`.
-const FLIGHTS_HEADER: &str =
-    "bow_m,heading_change_deg,lateral_m,carry_bow_m,carry_heading_change_deg";
-
-fn io(path: &Path) -> impl Fn(std::io::Error) -> AdaptError + '_ {
-    move |source| AdaptError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
-}
-
-/// Evaluates the policy file `bytes` on `contexts`: the scored responses and
-/// every kicked ball's flight figures.
-pub fn terminal_evaluation(
-    bytes: &[u8],
-    task: &Arc<KickTask>,
-    contexts: &[Context],
-) -> Result<(Vec<Response>, Vec<FlightFigures>), AdaptError> {
-    let episodes = first_impacts(bytes, task, contexts)?;
-    let r = task.ball.ball.radius;
-    Ok((
-        episodes.iter().map(|e| scored_response(e, r)).collect(),
-        episodes
-            .iter()
-            .filter_map(|e| e.flight.as_ref())
-            .map(|f| FlightFigures {
-                bow_m: f.bow_m,
-                heading_change_deg: f.heading_change_deg,
-                lateral_m: f.lateral_m,
-                carry_bow_m: f.carry.map(|c| c.bow_m),
-                carry_heading_deg: f.carry.map(|c| c.heading_change_deg),
-            })
-            .collect(),
-    ))
-}
-
-fn flights_csv(f: &[FlightFigures]) -> String {
-    let cell = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
-    let mut s = format!("{FLIGHTS_HEADER}\n");
-    for x in f {
-        s.push_str(&format!(
-            "{},{},{},{},{}\n",
-            x.bow_m,
-            x.heading_change_deg,
-            x.lateral_m,
-            cell(x.carry_bow_m),
-            cell(x.carry_heading_deg)
-        ));
-    }
-    s
-}
-
-/// `eval.flights.csv`: the flights, and whether the file records carries (a
-/// file written before them has only the first three columns).
-fn read_flights_table(path: &Path) -> Result<(Vec<FlightFigures>, bool), AdaptError> {
-    let text = std::fs::read_to_string(path).map_err(io(path))?;
-    let has_carry = text.lines().next() == Some(FLIGHTS_HEADER);
-    let bad = |i: usize| AdaptError::State {
-        path: path.to_path_buf(),
-        what: format!("line {}: expected {FLIGHTS_HEADER}", i + 1),
-    };
-    let rows = text
-        .lines()
-        .enumerate()
-        .skip(1)
-        .map(|(i, l)| {
-            let cells: Vec<&str> = l.split(',').collect();
-            let num = |c: &str| c.parse::<f64>().map_err(|_| bad(i));
-            let opt = |c: &str| -> Result<Option<f64>, AdaptError> {
-                if c.is_empty() {
-                    Ok(None)
-                } else {
-                    num(c).map(Some)
-                }
-            };
-            let (b, h, l, cb, ch) = match cells[..] {
-                [b, h, l] if !has_carry => (b, h, l, "", ""),
-                [b, h, l, cb, ch] if has_carry => (b, h, l, cb, ch),
-                _ => return Err(bad(i)),
-            };
-            Ok(FlightFigures {
-                bow_m: num(b)?,
-                heading_change_deg: num(h)?,
-                lateral_m: num(l)?,
-                carry_bow_m: opt(cb)?,
-                carry_heading_deg: opt(ch)?,
-            })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    Ok((rows, has_carry))
-}
-
-fn read_flights(path: &Path) -> Result<Vec<FlightFigures>, AdaptError> {
-    read_flights_table(path).map(|(rows, _)| rows)
-}
-
-/// The median of the values that are there (`None` for none).
-pub fn median_of_some(v: impl Iterator<Item = Option<f64>>) -> Option<f64> {
-    let v: Vec<f64> = v.flatten().collect();
-    (!v.is_empty()).then(|| median(&v))
-}
-
-/// The median (NaN for none).
-pub fn median(values: &[f64]) -> f64 {
-    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
-/// Responses, flights and the seconds the evaluation took (`None`: a cache
-/// written before its seconds were kept).
-type CachedEvaluation = (Vec<Response>, Vec<FlightFigures>, Option<f64>);
-
-/// The file beside a run's cached terminal evaluation that keeps the seconds
-/// it took, so a later `--collect` still reports them.
-const EVAL_SECONDS: &str = "eval.seconds";
-
-/// Evaluated once, cached in `dir`: the responses and flights of `bytes`.
-fn cached_evaluation(
-    dir: &Path,
-    seed: u64,
-    bytes: &[u8],
-    task: &Arc<KickTask>,
-    contexts: &[Context],
-) -> Result<CachedEvaluation, AdaptError> {
-    let (rp, fp) = (dir.join("eval.responses.csv"), dir.join("eval.flights.csv"));
-    if rp.exists() && fp.exists() {
-        let t = ResponseTable::read(&rp).map_err(|e| AdaptError::State {
-            path: rp.clone(),
-            what: e.to_string(),
-        })?;
-        // A cache from before |ω| or the carries were recorded is evaluated again.
-        let (flights, has_carry) = read_flights_table(&fp)?;
-        if t.rows.len() == contexts.len() && t.has_spin_total && has_carry {
-            // The seconds the evaluation took, when it was recorded.
-            let secs = std::fs::read_to_string(dir.join(EVAL_SECONDS))
-                .ok()
-                .and_then(|s| s.trim().parse::<f64>().ok());
-            return Ok((t.responses(), flights, secs));
-        }
-    }
-    let t0 = std::time::Instant::now();
-    let (responses, flights) = terminal_evaluation(bytes, task, contexts)?;
-    let secs = t0.elapsed().as_secs_f64();
-    std::fs::create_dir_all(dir).map_err(io(dir))?;
-    // The seconds first: the cache is whole only once both tables are
-    // written, so a run killed in between evaluates again and keeps them.
-    let sp = dir.join(EVAL_SECONDS);
-    crate::durable::write_atomic(&sp, format!("{secs:.1}\n").as_bytes()).map_err(io(&sp))?;
-    crate::durable::write_atomic(&rp, responses_csv(seed, &responses).as_bytes())
-        .map_err(io(&rp))?;
-    crate::durable::write_atomic(&fp, flights_csv(&flights).as_bytes()).map_err(io(&fp))?;
-    Ok((responses, flights, Some(secs)))
 }
 
 /// The pairs of responses on the same (seed, context) rows of two runs'
@@ -716,11 +434,11 @@ pub fn prior_policy(dir: &Path) -> PathBuf {
 }
 
 /// A run folder's state if that run has finished and left its policy.
-fn finished_run(rd: &Path) -> Result<Option<AdaptState>, AdaptError> {
+pub(crate) fn finished_run(rd: &Path) -> Result<Option<AdaptState>, AdaptError> {
     if !rd.join("state.json").exists() || !rd.join("final.bkp").exists() {
         return Ok(None);
     }
-    let state = crate::adaptation::load_state(rd)?;
+    let state = crate::experiment::adapt::load_state(rd)?;
     Ok(state.finished.is_some().then_some(state))
 }
 
@@ -730,7 +448,7 @@ pub fn run_dir(dir: &Path, method: Method, seed: u64) -> PathBuf {
 }
 
 /// One method's terminal responses and flights over its seeds, and its runs.
-type MethodRuns = (Method, Vec<Response>, Vec<FlightFigures>, Vec<RunResult>);
+pub(crate) type MethodRuns = (Method, Vec<Response>, Vec<FlightFigures>, Vec<RunResult>);
 
 /// What the comparison reports while it runs.
 #[derive(Clone, Copy, Debug)]
@@ -760,16 +478,17 @@ pub fn compare(
         ));
     }
     std::fs::create_dir_all(dir).map_err(io(dir))?;
-    let task = crate::imitation::task(cfg.template.contact, cfg.template.feet);
+    let task = crate::learning::imitation::task(cfg.template.contact, cfg.template.feet);
     let contexts = Context::bank(cfg.eval_contexts, cfg.eval_seed, cfg.template.context_range);
-    let prior_bytes = crate::prior::export(&crate::ppo::Ppo::load(prior)?, &task)?;
+    let prior_bytes =
+        crate::experiment::prior::export(&crate::learning::ppo::Ppo::load(prior)?, &task)?;
     let (prior_resp, prior_flights, _) =
         cached_evaluation(&dir.join("prior"), 0, &prior_bytes, &task, &contexts)?;
     // The frozen prior beside its evaluation: the figures read it from here, so
     // a folder without the runs' checkpoints (a clone) still plots.
     let p = prior_policy(dir);
     if std::fs::read(&p).ok().as_deref() != Some(&prior_bytes[..]) {
-        crate::durable::write_atomic(&p, &prior_bytes).map_err(io(&p))?;
+        crate::files::durable::write_atomic(&p, &prior_bytes).map_err(io(&p))?;
     }
     let mut per_method: Vec<MethodRuns> = Vec::new();
     let mut missing = Vec::new();
@@ -805,7 +524,7 @@ pub fn compare(
             .map(|((s, c), r)| (s, c, *r))
             .collect();
         let p = dir.join(format!("responses-{}.csv", method.name()));
-        crate::durable::write_atomic(&p, ResponseTable::to_csv(&rows).as_bytes())
+        crate::files::durable::write_atomic(&p, ResponseTable::to_csv(&rows).as_bytes())
             .map_err(io(&p))?;
         per_method.push((method, responses, flights, runs));
     }
@@ -876,615 +595,12 @@ pub fn compare(
         ordering: order,
     };
     let p = dir.join("comparison.json");
-    crate::durable::write_atomic(&p, &serde_json::to_vec_pretty(&out).expect("plain data"))
+    crate::files::durable::write_atomic(&p, &serde_json::to_vec_pretty(&out).expect("plain data"))
         .map_err(io(&p))?;
     Ok(Some(out))
 }
 
-/// The tables' main columns over seeds ([`SeedSpread`]): mean [95 % interval].
-/// `mean [low,high]`, or `mean [-]` without an interval (one run).
-fn interval_cell(o: &OverRuns, digits: usize) -> String {
-    if o.low.is_nan() {
-        format!("{:.digits$} [-]", o.mean)
-    } else {
-        format!(
-            "{:.digits$} [{:.digits$},{:.digits$}]",
-            o.mean, o.low, o.high
-        )
-    }
-}
-
-fn seed_table(c: &Comparison, w: usize) -> String {
-    let mut s = String::from(
-        "Over seeds (each seed's mean over its matched contexts; mean [95% Student-t interval] over the seeds)\n",
-    );
-    s.push_str(&format!(
-        "{:<w$} {:>5} {:>24} {:>22} {:>22} {:>20} {:>20} {:>20}\n",
-        "Method",
-        "Seeds",
-        "Score",
-        "Coverage (%)",
-        "Regret ↓",
-        "Sidespin",
-        "Patch (cm) ↓",
-        "Tangential"
-    ));
-    for r in &c.rows {
-        let Some(o) = &r.over_seeds else { continue };
-        s.push_str(&format!(
-            "{:<w$} {:>5} {:>24} {:>22} {:>22} {:>20} {:>20} {:>20}\n",
-            label(r),
-            o.score.k,
-            interval_cell(&o.score, 1),
-            interval_cell(&o.coverage_pct, 2),
-            interval_cell(&o.regret, 4),
-            interval_cell(&o.sidespin, 2),
-            interval_cell(&o.patch_cm, 2),
-            interval_cell(&o.v_tan, 2)
-        ));
-    }
-    s
-}
-
-/// The paper's ordering step by step ([`Comparison::ordering`]), then the
-/// order the rows' mean scores give.
-fn ordering_table(c: &Comparison) -> String {
-    let mut s = String::from(
-        "\nThe paper's ordering (tab:matched: RISE > LP > No-Rank > No-FB > Direct): upper − lower mean score, paired by seed; mean [95% Student-t interval] over the common seeds\n",
-    );
-    s.push_str(&format!(
-        "{:<42} {:>5} {:>24} {:>8}  Reading\n",
-        "Step", "Seeds", "Difference", "Paper"
-    ));
-    for o in &c.ordering {
-        s.push_str(&format!(
-            "{:<42} {:>5} {:>24} {:>8.1}  {}\n",
-            format!("{} > {}", o.upper.label(), o.lower.label()),
-            o.diff.k,
-            interval_cell(&o.diff, 1),
-            o.paper_diff,
-            o.reading()
-        ));
-    }
-    let mut by_score: Vec<&MethodRow> = c.rows.iter().collect();
-    by_score.sort_by(|a, b| b.summary.score.total_cmp(&a.summary.score));
-    let order: Vec<String> = by_score
-        .iter()
-        .map(|r| format!("{} {:.1}", label(r), r.summary.score))
-        .collect();
-    s.push_str(&format!(
-        "Observed, by mean score over all rows: {}\n",
-        order.join(" > ")
-    ));
-    s
-}
-
-/// Each run's first accepted objective edit ([`FirstEdit`], `sec:mechanism`):
-/// what it changed, and the bank's patch error and sidespin before it, after
-/// it and at the run's last accepted checkpoint.
-fn mechanism_table(c: &Comparison, w: usize) -> String {
-    let mut s = String::from(
-        "\nsec:mechanism: each run's first accepted objective edit, on its bank (the paper's RISE: σ_patch 0.020 → 0.100, then patch 15.78 → 4.45 cm and spin 0 → 12.671 rad/s)\n",
-    );
-    s.push_str(&format!(
-        "{:<w$} {:>4} {:>5}  {:<26} {:<26}  η changed\n",
-        "Method", "Seed", "Round", "Patch (cm): prior→edit→last", "Sidespin: prior→edit→last"
-    ));
-    for r in &c.rows {
-        for run in &r.runs {
-            let Some(e) = &run.first_edit else {
-                s.push_str(&format!(
-                    "{:<w$} {:>4} {:>5}  no round accepted\n",
-                    label(r),
-                    run.seed,
-                    "-"
-                ));
-                continue;
-            };
-            let three = |f: &dyn Fn(&MeanResponse) -> f64| {
-                format!(
-                    "{:.2} → {:.2} → {:.2}",
-                    f(&e.before),
-                    f(&e.after),
-                    f(&e.last)
-                )
-            };
-            s.push_str(&format!(
-                "{:<w$} {:>4} {:>5}  {:<26} {:<26}  {}\n",
-                label(r),
-                run.seed,
-                e.round,
-                three(&|m| 100.0 * m.y[0]),
-                three(&|m| m.y[2]),
-                e.changes()
-            ));
-        }
-    }
-    s
-}
-
-fn label(r: &MethodRow) -> &'static str {
-    r.method.map_or("(prior, start)", Method::label)
-}
-
-/// `fig:response-evolution`'s series for one adaptation run: the bank's mean
-/// patch error, tangential speed, sidespin and ball speed, each over its
-/// evaluation scale (`eq:common-score`'s s_p, s_t, s_ω, s_v), and the mean score
-/// over J_max, at the prior (x = 0) and each accepted checkpoint.
-pub fn response_evolution(state: &AdaptState) -> Vec<crate::plot::Series> {
-    use crate::plot::{Series, Style};
-    let k = EvalConstants::default();
-    let mut means = vec![(state.prior_mean, state.prior_score)];
-    means.extend(state.accepted().map(|r| (r.mean, r.score)));
-    let names = [
-        "patch error / 0.06 m",
-        "tangential speed / 5 m/s",
-        "sidespin / 18 rad/s",
-        "ball speed / 15 m/s",
-        "score / J_max",
-    ];
-    names
-        .iter()
-        .enumerate()
-        .map(|(ch, name)| {
-            let pts = means
-                .iter()
-                .enumerate()
-                .map(|(j, (m, score))| {
-                    let v = match ch {
-                        0 => m.y[0] / k.s_p,
-                        1 => m.y[1] / k.s_t,
-                        2 => m.y[2] / k.s_w,
-                        3 => m.y[3] / k.s_v,
-                        _ => score / k.j_max(),
-                    };
-                    (j as f64, v)
-                })
-                .collect();
-            Series::new(*name, pts, Style::LineDots, ch)
-        })
-        .collect()
-}
-
-/// Writes the comparison's figures into `dir` (each with its title, axes,
-/// legend and a caption naming the run); returns each file with a line saying
-/// what it shows.
-pub fn figures(
-    dir: &Path,
-    c: &Comparison,
-    format: crate::plot::Format,
-) -> Result<Vec<(PathBuf, String)>, AdaptError> {
-    let file = |name: &str| dir.join(format!("{name}.{}", format.extension()));
-    use crate::plot::{Figure, Series, Style, histogram_series, top_view};
-    let plot = |e: crate::plot::PlotError| AdaptError::Config(e.to_string());
-    let mut out = Vec::new();
-    let seed = c.config.seeds[0];
-    let k = EvalConstants::default();
-    let finished: usize = c.rows.iter().map(|r| r.runs.len()).sum();
-    let grid = c.config.methods.len() * c.config.seeds.len();
-    let kappa = c.config.template.rise.kappa;
-    let conditions = format!(
-        "{} method(s) x {} seed(s){}, bank {}, {} evaluation contexts (seed {}){}",
-        c.config.methods.len(),
-        c.config.seeds.len(),
-        if finished < grid {
-            format!(" ({finished} of {grid} runs finished)")
-        } else {
-            String::new()
-        },
-        c.config.template.bank_size,
-        c.config.eval_contexts,
-        c.config.eval_seed,
-        if kappa == RiseConfig::default().kappa {
-            String::new()
-        } else {
-            format!(", {}", kappa_text(kappa))
-        }
-    );
-    // The finished runs' seeds per method (all of the grid, unless collected
-    // part-way): figures show what is there.
-    let seeds_of = |m: Method| -> Vec<u64> {
-        c.rows
-            .iter()
-            .filter(|r| r.method == Some(m))
-            .flat_map(|r| r.runs.iter().map(|x| x.seed))
-            .collect()
-    };
-    // fig:response-evolution: normalised mean responses over accepted checkpoints.
-    if seeds_of(Method::Rise).contains(&seed) {
-        let state = crate::adaptation::load_state(&run_dir(dir, Method::Rise, seed))?;
-        let fig = Figure::new(
-            "Response evolution across accepted RISE checkpoints (fig:response-evolution)",
-            "accepted checkpoint (0 = prior)",
-            "normalised mean response",
-        )
-        .caption(format!("RISE seed {seed}; {conditions}"))
-        .mark(0.0, "")
-        .mark(1.0, "scale (1)");
-        let fig = response_evolution(&state)
-            .into_iter()
-            .fold(fig, |f, s| f.with(s));
-        let p = file("response-evolution");
-        fig.write(&p).map_err(plot)?;
-        out.push((p, format!("fig:response-evolution, RISE seed {seed}: normalised mean responses and score over accepted checkpoints")));
-        // fig:geom: every candidate's excitation gain over its deformation.
-        if let crate::adaptation::Teacher::Rise(r) = &state.teacher {
-            let (mut acc, mut rej) = (Vec::new(), Vec::new());
-            for h in r.history() {
-                if let Some(d) = h.decision {
-                    let p = (h.proposal.deformation, h.proposal.gain);
-                    if d.accepted { acc.push(p) } else { rej.push(p) }
-                }
-            }
-            let p = file("geom-candidates");
-            Figure::new(
-                "RISE candidates: excitation gain over deformation (fig:geom d)",
-                "deformation D(eta', eta_j)",
-                "excitation gain I(eta') - I(eta_j)",
-            )
-            .caption(format!("RISE seed {seed}; {conditions}"))
-            .with(Series::new("accepted", acc, Style::Dots, 2))
-            .with(Series::new("rejected", rej, Style::Dots, 3))
-            .write(&p)
-            .map_err(plot)?;
-            out.push((p, "fig:geom (d): each RISE candidate's deformation and excitation gain, accepted or rejected".into()));
-            // The incumbent's scale over the response-matched scale σ*
-            // (eq:sigmastar, = 1/Z) of bell channel k at a round.
-            use crate::rise::Channel::{Patch, Tan};
-            let matched = |h: &crate::rise::continuation::Round, k: crate::rise::Channel| {
-                let (_, sigma) = c
-                    .config
-                    .template
-                    .rise
-                    .fixed
-                    .weight_and_scale(&h.incumbent, k);
-                sigma * h.normalizers.z[k.index()]
-            };
-            // Both bell channels' series from `f` (per channel), as `style`.
-            let bells = |fig: Figure,
-                         f: &dyn Fn(crate::rise::Channel) -> Vec<(f64, f64)>,
-                         style,
-                         names: [&str; 2]| {
-                fig.with(Series::new(names[0], f(Patch), style, 0))
-                    .with(Series::new(names[1], f(Tan), style, 1))
-            };
-            // fig:geom (b): that ratio per round.
-            let p = file("geom-matched-scales");
-            let fig = Figure::new(
-                "Incumbent vs response-matched kernel scales (fig:geom b)",
-                "RISE round",
-                "incumbent scale / matched scale sigma*",
-            )
-            .caption(format!("RISE seed {seed}; eq:sigmastar; {conditions}"))
-            .mark(1.0, "matched (1)");
-            let per_round = |k| {
-                r.history()
-                    .iter()
-                    .map(|h| (h.round as f64, matched(h, k)))
-                    .collect()
-            };
-            bells(
-                fig,
-                &per_round,
-                Style::LineDots,
-                ["sigma_patch", "sigma_tan"],
-            )
-            .write(&p)
-            .map_err(plot)?;
-            out.push((
-                p,
-                "fig:geom (b): incumbent scale over the response-matched scale per round".into(),
-            ));
-            // fig:geom (c): each round's mismatch ln(σ/σ*) against that
-            // channel's change over the round (the candidate's mean response
-            // minus the incumbent's, in unit scales b).
-            let b = c.config.template.rise.unit_scales.b;
-            let change = |k: crate::rise::Channel| -> Vec<(f64, f64)> {
-                r.history()
-                    .iter()
-                    .filter_map(|h| {
-                        let cand = h.candidate_mean.as_ref()?;
-                        let i = k.index();
-                        let x = matched(h, k).ln();
-                        let y = (cand.y[i] - h.incumbent_mean.y[i]) / b[i];
-                        (x.is_finite() && y.is_finite()).then_some((x, y))
-                    })
-                    .collect()
-            };
-            let p = file("geom-mismatch-change");
-            let fig = Figure::new(
-                "Scale mismatch vs the channel's change over the round (fig:geom c)",
-                "scale mismatch ln(sigma / sigma*)",
-                "channel change (candidate - incumbent) / b",
-            )
-            .caption(format!(
-                "RISE seed {seed}, every evaluated round; {conditions}"
-            ))
-            .mark(0.0, "");
-            bells(
-                fig,
-                &change,
-                Style::Dots,
-                ["patch error", "tangential speed"],
-            )
-            .write(&p)
-            .map_err(plot)?;
-            out.push((p, "fig:geom (c): each round's scale mismatch of the bell channels against their change over the round".into()));
-            let lines: Vec<Series> = r
-                .history()
-                .iter()
-                .map(|h| {
-                    let pts = h
-                        .scales
-                        .iter()
-                        .filter(|s| s.channel == crate::rise::Channel::Patch)
-                        .map(|s| (s.sigma, s.excitation))
-                        .collect();
-                    Series::new(format!("round {}", h.round), pts, Style::LineDots, h.round)
-                })
-                .collect();
-            // A rejected round keeps the incumbent: the next line is the
-            // same, and the caption says which one hides which.
-            let mut fig = Figure::new(
-                "Patch-channel excitation over the admissible scales (fig:geom a)",
-                "sigma_patch (m)",
-                "excitation (w/Z) mean g",
-            )
-            .caption(format!(
-                "RISE seed {seed}, at each round's incumbent; {conditions}{}",
-                coinciding(&lines, "line")
-            ))
-            .mark(0.0, "");
-            for s in lines {
-                fig = fig.with(s);
-            }
-            let p = file("geom-patch-scales");
-            fig.write(&p).map_err(plot)?;
-            out.push((p, "fig:geom (a): patch-channel excitation over sigma_patch in {0.02, 0.06, 0.10} m, one line per round".into()));
-        }
-    }
-    // fig:flight: 20 kicks, the prior vs the terminal policy of the first
-    // method (in table order, RISE first) and seed that accepted a round: a
-    // run that accepted none ends on the prior itself, and would draw the
-    // same paths twice.
-    let finished = c.rows.iter().flat_map(|r| r.runs.iter());
-    let Some((best, seed)) = flight_run(finished.map(|r| (r.method, r.seed, r.accepted))) else {
-        return Ok(out); // nothing finished yet
-    };
-    let task = crate::imitation::task(c.config.template.contact, c.config.template.feet);
-    let contexts = Context::bank(20, c.config.eval_seed, c.config.template.context_range);
-    let pp = prior_policy(dir);
-    let prior_bytes = std::fs::read(&pp).map_err(io(&pp))?;
-    let flights = |bytes: &[u8]| -> Result<Vec<Vec<[f64; 4]>>, AdaptError> {
-        Ok(first_impacts(bytes, &task, &contexts)?
-            .into_iter()
-            .filter_map(|e| e.flight.map(|f| f.samples))
-            .collect())
-    };
-    let bytes = std::fs::read(run_dir(dir, best, seed).join("final.bkp")).map_err(io(dir))?;
-    let (a, b) = (flights(&prior_bytes)?, flights(&bytes)?);
-    let p = file("flight");
-    let final_name = format!("{} seed {seed}", best.label());
-    top_view(
-        "Straight vs adapted kick: ball paths from above (fig:flight)",
-        &format!(
-            "20 kicks each, matched contexts (seed {}); {conditions}{}",
-            c.config.eval_seed,
-            if a == b {
-                // Only until a run accepts a round (`flight_run`).
-                format!("\n{final_name}'s paths are drawn over the prior's (the same kicks: no run has accepted a round yet)")
-            } else {
-                String::new()
-            }
-        ),
-        &[("prior", 1, &a[..]), (final_name.as_str(), 0, &b[..])],
-        &p,
-    )
-    .map_err(plot)?;
-    out.push((
-        p,
-        format!(
-            "fig:flight: top view of 20 kicks, the prior and {} seed {seed}",
-            best.label()
-        ),
-    ));
-    // Histograms of bow and heading change: the prior, then each method.
-    let groups =
-        |f: &dyn Fn(&FlightFigures) -> f64| -> Result<Vec<(String, Vec<f64>)>, AdaptError> {
-            let mut g = vec![(
-                "prior".to_string(),
-                read_flights(&dir.join("prior").join("eval.flights.csv"))?
-                    .iter()
-                    .map(f)
-                    .collect(),
-            )];
-            for m in c.rows.iter().filter_map(|r| r.method) {
-                let mut all = Vec::new();
-                for s in seeds_of(m) {
-                    all.extend(
-                        read_flights(&run_dir(dir, m, s).join("eval.flights.csv"))?
-                            .iter()
-                            .map(f),
-                    );
-                }
-                g.push((m.label().to_string(), all));
-            }
-            Ok(g)
-        };
-    for (name, title, what, f) in [
-        (
-            "bow-histogram",
-            "Top-view bow of the ball's path",
-            "bow (m)",
-            &(|x: &FlightFigures| x.bow_m) as &dyn Fn(&FlightFigures) -> f64,
-        ),
-        (
-            "heading-histogram",
-            "Heading change of the ball's path",
-            "heading change (degrees)",
-            &|x: &FlightFigures| x.heading_change_deg,
-        ),
-    ] {
-        let p = file(name);
-        histogram_figure(
-            title,
-            what,
-            "fraction of kicks per bin",
-            format!("every evaluated kick; {conditions}"),
-            &groups(f)?,
-        )
-        .write(&p)
-        .map_err(plot)?;
-        out.push((
-            p,
-            format!("histogram of {what} over all evaluated kicks, per method"),
-        ));
-    }
-    // Every method's per-context responses (all seeds, matched rows) and the prior's.
-    let th = Thresholds::default();
-    let table = |p: PathBuf| -> Result<Vec<Response>, AdaptError> {
-        Ok(ResponseTable::read(&p)
-            .map_err(|e| AdaptError::Config(e.to_string()))?
-            .responses())
-    };
-    let mut by_method: Vec<(Method, Vec<Response>)> = Vec::new();
-    for m in c.rows.iter().filter_map(|r| r.method) {
-        by_method.push((m, table(dir.join(format!("responses-{}.csv", m.name())))?));
-    }
-    let n = c.config.eval_contexts;
-    // fig:five-outcomes: the score and regret distributions of each method.
-    for (name, title, what, f) in [
-        (
-            "five-outcomes-score",
-            "Evaluation score per matched context (fig:five-outcomes a)",
-            "evaluation score J_eval (eq:common-score)",
-            &(|r: &Response| k.j_eval(r)) as &dyn Fn(&Response) -> f64,
-        ),
-        (
-            "five-outcomes-regret",
-            "Response regret per matched context (fig:five-outcomes b)",
-            "response regret R (eq:regret)",
-            &|r: &Response| th.regret(r),
-        ),
-    ] {
-        let groups: Vec<(String, Vec<f64>)> = by_method
-            .iter()
-            .map(|(m, rs)| (m.label().to_string(), rs.iter().map(f).collect()))
-            .collect();
-        let p = file(name);
-        histogram_figure(
-            title,
-            what,
-            "fraction of contexts per bin",
-            format!("all seeds' terminal policies; {conditions}"),
-            &groups,
-        )
-        .write(&p)
-        .map_err(plot)?;
-        out.push((
-            p,
-            format!("fig:five-outcomes: {what}, distribution per method"),
-        ));
-    }
-    // fig:five-paired: RISE against each baseline on the same (seed, context) rows.
-    // A RISE-only grid (`docs/grid-kappa`) has nothing to pair: no empty charts.
-    let baselines = by_method.iter().any(|(m, _)| *m != Method::Rise);
-    if let Some((_, rise)) = by_method
-        .iter()
-        .find(|(m, _)| *m == Method::Rise)
-        .filter(|_| baselines)
-    {
-        let others: Vec<&(Method, Vec<Response>)> = by_method
-            .iter()
-            .filter(|(m, _)| *m != Method::Rise)
-            .collect();
-        let groups: Vec<(String, Vec<f64>)> = others
-            .iter()
-            .map(|(m, rs)| {
-                let d = matched_rows(rise, &seeds_of(Method::Rise), rs, &seeds_of(*m), n)
-                    .into_iter()
-                    .map(|(a, b)| k.j_eval(a) - k.j_eval(b))
-                    .collect();
-                (format!("RISE - {}", m.label()), d)
-            })
-            .collect();
-        let mut fig = Figure::new(
-            "Paired score differences, RISE minus each baseline (fig:five-paired a)",
-            "score difference on the same context",
-            "fraction of contexts per bin",
-        )
-        .caption(format!("matched (seed, context) rows; {conditions}"));
-        for s in histogram_series(&groups, 30) {
-            fig = fig.with(s);
-        }
-        let p = file("five-paired-score");
-        fig.write(&p).map_err(plot)?;
-        out.push((
-            p,
-            "fig:five-paired (a): RISE's score minus each baseline's on the same contexts".into(),
-        ));
-        let mut fig = Figure::new(
-            "Patch-precision improvement vs sidespin change, RISE vs each baseline (fig:five-paired b)",
-            "patch error, baseline - RISE (cm)",
-            "sidespin, RISE - baseline (rad/s)",
-        )
-        .caption(format!("matched (seed, context) rows; {conditions}"))
-        .mark(0.0, "");
-        for (i, (m, rs)) in others.iter().enumerate() {
-            let pts = matched_rows(rise, &seeds_of(Method::Rise), rs, &seeds_of(*m), n)
-                .into_iter()
-                .map(|(a, b)| (100.0 * (b.e_patch - a.e_patch), a.spin - b.spin))
-                .collect();
-            fig = fig.with(Series::new(m.label(), pts, Style::Dots, i));
-        }
-        let p = file("five-paired-patch-spin");
-        fig.write(&p).map_err(plot)?;
-        out.push((p, "fig:five-paired (b): per context, the patch error RISE saves against the sidespin it adds".into()));
-    }
-    // fig:concept: starvation and repair — the patch bell at the initial and a
-    // widened scale, and where the prior's kicks fall under it.
-    let prior = table(dir.join("prior").join("eval.responses.csv"))?;
-    let errors: Vec<f64> = prior.iter().map(|r| 100.0 * r.e_patch).collect();
-    let curve = |sigma: f64| -> Vec<(f64, f64)> {
-        (0..=250)
-            .map(|i| {
-                let e = i as f64 * 0.1;
-                (e, crate::rise::kernels::bell(e / 100.0, 0.0, sigma))
-            })
-            .collect()
-    };
-    let mut fig = Figure::new(
-        "Starvation and repair: the patch kernel over the prior's kicks (fig:concept)",
-        "patch error (cm)",
-        "kernel value / fraction of the prior's kicks",
-    )
-    .caption(format!(
-        "eq:bell at sigma_patch 0.02 m (initial) and 0.10 m (widened); the prior on {} contexts",
-        prior.len()
-    ))
-    .with(Series::new(
-        "bell, sigma 0.02 m",
-        curve(0.02),
-        Style::Line,
-        0,
-    ))
-    .with(Series::new(
-        "bell, sigma 0.10 m",
-        curve(0.10),
-        Style::Line,
-        1,
-    ));
-    for mut s in histogram_series(&[("prior's patch errors".to_string(), errors)], 25) {
-        s.colour = 5;
-        fig = fig.with(s);
-    }
-    let p = file("concept");
-    fig.write(&p).map_err(plot)?;
-    out.push((p, "fig:concept: where the prior's patch errors sit under the narrow and the widened patch kernel".into()));
-    Ok(out)
-}
-
-fn run_result(state: &AdaptState, finished: String, eval_s: Option<f64>) -> RunResult {
+pub(crate) fn run_result(state: &AdaptState, finished: String, eval_s: Option<f64>) -> RunResult {
     RunResult {
         method: state.config.method,
         seed: state.config.seed,
@@ -1498,163 +614,13 @@ fn run_result(state: &AdaptState, finished: String, eval_s: Option<f64>) -> RunR
     }
 }
 
-/// `"RISE's κ K"`, RISE's acceptance threshold (`eq:acceptance`), followed by
-/// `" (not the paper's 0.15)"` when it is not Table `tab:exp-config`'s: the
-/// tables always say it, and the figures of such a grid say so too.
-fn kappa_text(kappa: f64) -> String {
-    if kappa == RiseConfig::default().kappa {
-        format!("RISE's κ {kappa}")
-    } else {
-        format!("RISE's κ {kappa} (not the paper's 0.15)")
-    }
-}
-
-/// Table `tab:matched` and Table `tab:physical-outcomes` as text, with the
-/// prior as a reference row and a line on seeds and contexts.
-pub fn tables(c: &Comparison) -> String {
-    let w = c
-        .rows
-        .iter()
-        .map(|r| label(r).chars().count())
-        .chain([18])
-        .max()
-        .unwrap_or(18);
-    let mut s = format!(
-        "{} seed(s) × {} matched contexts per method (the paper: 5 × 4,096); actor mean; 95% bootstrap CI ({} resamples); budget {} PPO iterations per run ({} per round); contact set `{}`; {}\n\n",
-        c.config.seeds.len(),
-        c.config.eval_contexts,
-        BootstrapConfig::default().resamples,
-        c.config.template.budget_iterations,
-        c.config.template.inner_iterations,
-        c.config.template.contact.name(),
-        kappa_text(c.config.template.rise.kappa)
-    );
-    if !c.missing.is_empty() {
-        let runs: Vec<String> = c
-            .missing
-            .iter()
-            .map(|(m, seed)| format!("{} seed {seed}", m.label()))
-            .collect();
-        s.push_str(&format!(
-            "Not finished, left out of the tables: {}\n\n",
-            runs.join(", ")
-        ));
-    }
-    s.push_str(
-        "Table tab:matched (fixed evaluation score eq:common-score; win: RISE over the row)\n",
-    );
-    s.push_str(&table_header(w).replace("1st win (%)", "RISE win (%)"));
-    s.push('\n');
-    for r in &c.rows {
-        s.push_str(&table_row(label(r), &r.summary, w));
-        s.push('\n');
-    }
-    s.push_str(&table_row("(prior, start)", &c.prior.summary, w));
-    s.push_str("\n\nTable tab:physical-outcomes (means over all rows; sidespin |ω·z| (the paper's spin channel) and |ω| in rad/s, patch error cm, speeds m/s)\n");
-    s.push_str(&format!(
-        "{:<w$} {:>8} {:>8} {:>14} {:>17} {:>11} {:>10} {:>10} {:>12} {:>15} {:>16}\n",
-        "Method",
-        "Sidespin",
-        "|ω|",
-        "Patch error ↓",
-        "Tangential speed",
-        "Ball speed",
-        "Alignment",
-        "Bow (m)",
-        "Heading (°)",
-        "Air: bow (m)",
-        "Air: heading (°)"
-    ));
-    let line = |label: &str, r: &MethodRow| {
-        format!(
-            "{:<w$} {:>8.3} {:>8} {:>14.3} {:>17.3} {:>11.3} {:>10.3} {:>10.3} {:>12.1} {:>15} {:>16}\n",
-            label,
-            r.mean.y[2],
-            r.mean
-                .spin_total
-                .map_or("-".to_string(), |v| format!("{v:.3}")),
-            100.0 * r.mean.y[0],
-            r.mean.y[1],
-            r.mean.y[3],
-            r.mean.alignment,
-            r.median_bow_m,
-            r.median_heading_deg,
-            r.median_carry_bow_m
-                .map_or("-".to_string(), |v| format!("{v:.3}")),
-            r.median_carry_heading_deg
-                .map_or("-".to_string(), |v| format!("{v:.1}"))
-        )
-    };
-    for r in &c.rows {
-        s.push_str(&line(label(r), r));
-    }
-    s.push_str(&line("(prior, start)", &c.prior));
-    s.push_str(&format!(
-        "(bow and heading: medians over the kicked balls' paths to 20 m, flights, bounces and roll; air: the flight before the first landing alone, the part the paper's \"simulated flights\" name; the paper, sec:physical: bow {:.3} m, heading change {:.1}°)\n\n",
-        PAPER_FLIGHT.0, PAPER_FLIGHT.1
-    ));
-    s.push_str(&seed_table(c, w));
-    s.push_str(&ordering_table(c));
-    s.push_str(&mechanism_table(c, w));
-    s.push_str("\nWall-clock per run (adaptation incl. bank evaluations + terminal evaluation, `not recorded` for a cache written before its seconds were kept):\n");
-    for r in &c.rows {
-        for run in &r.runs {
-            s.push_str(&format!(
-                "  {:<w$} seed {}: {:.0} s + {}; {} rounds, {} accepted, ended: {}\n",
-                label(r),
-                run.seed,
-                run.adapt_s,
-                run.eval_s
-                    .map_or("not recorded".to_string(), |e| format!("{e:.0} s")),
-                run.rounds,
-                run.accepted,
-                run.finished
-            ));
-        }
-    }
-    s
-}
-
-/// A 30-bin histogram figure of each group, its caption followed by the
-/// series drawn exactly over an earlier one (`coinciding`).
-fn histogram_figure(
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    caption: String,
-    groups: &[(String, Vec<f64>)],
-) -> crate::plot::Figure {
-    let series = crate::plot::histogram_series(groups, 30);
-    let mut fig = crate::plot::Figure::new(title, x_label, y_label)
-        .caption(format!("{caption}{}", coinciding(&series, "histogram")));
-    for s in series {
-        fig = fig.with(s);
-    }
-    fig
-}
-
-/// The series drawn exactly over an earlier one (the same points), as a
-/// second caption line: "\nRISE is drawn over prior (the same histogram)",
-/// `what` naming what a series is; empty when none coincide.
-fn coinciding(series: &[crate::plot::Series], what: &str) -> String {
-    let mut out = String::new();
-    for (j, b) in series.iter().enumerate() {
-        if let Some(a) = series[..j].iter().find(|a| a.points == b.points) {
-            let sep = if out.is_empty() { "\n" } else { "; " };
-            out.push_str(&format!("{sep}{} is drawn over {}", b.name, a.name));
-        }
-    }
-    if !out.is_empty() {
-        out.push_str(&format!(" (the same {what})"));
-    }
-    out
-}
-
 /// The run `fig:flight` draws beside the prior: the first run, in table order,
 /// that accepted a round (its terminal policy differs from the prior), or the
 /// first finished run when none did.
 /// Each run is (method, seed, rounds accepted).
-fn flight_run(runs: impl Iterator<Item = (Method, u64, usize)>) -> Option<(Method, u64)> {
+pub(crate) fn flight_run(
+    runs: impl Iterator<Item = (Method, u64, usize)>,
+) -> Option<(Method, u64)> {
     let mut first = None;
     for (method, seed, accepted) in runs {
         if accepted > 0 {
@@ -1668,6 +634,9 @@ fn flight_run(runs: impl Iterator<Item = (Method, u64, usize)>) -> Option<(Metho
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::experiment::compare::cache::*;
+    use crate::report::comparison::*;
+    use slurm::*;
 
     #[test]
     fn flights_files_keep_their_carries_and_old_ones_still_read() {
@@ -1717,7 +686,7 @@ mod tests {
     #[test]
     fn a_caption_names_the_histograms_drawn_over_each_other() {
         let g = |name: &str, v: &[f64]| (name.to_string(), v.to_vec());
-        let s = crate::plot::histogram_series(
+        let s = crate::report::plot::histogram_series(
             &[
                 g("prior", &[1.0, 2.0, 2.0]),
                 g("RISE", &[2.0, 1.0, 2.0, 2.0, 1.0, 2.0]),
@@ -1733,10 +702,10 @@ mod tests {
         // fig:geom (a): a rejected round keeps its incumbent, so the next
         // round's line is the same.
         let line = |name: &str, y: f64| {
-            crate::plot::Series::new(
+            crate::report::plot::Series::new(
                 name,
                 vec![(0.02, 0.0), (0.06, y)],
-                crate::plot::Style::LineDots,
+                crate::report::plot::Style::LineDots,
                 0,
             )
         };
@@ -1870,14 +839,14 @@ mod tests {
 
     #[test]
     fn a_cached_terminal_evaluation_keeps_the_whole_spin_and_an_old_one_is_redone() {
-        use crate::calibration::ContactPreset;
-        use crate::planting::ReferenceFeet;
+        use crate::ball::calibration::ContactPreset;
+        use crate::motion::planting::ReferenceFeet;
         let dir = std::env::temp_dir().join(format!("bk-eval-cache-{}", std::process::id()));
         let bytes = std::fs::read(
             Path::new(env!("CARGO_MANIFEST_DIR")).join("../policies/banana_kick.bkp"),
         )
         .unwrap();
-        let task = crate::imitation::task(ContactPreset::Paper, ReferenceFeet::Planted);
+        let task = crate::learning::imitation::task(ContactPreset::Paper, ReferenceFeet::Planted);
         let contexts = Context::bank(3, 5, 0.05);
         let (fresh, flights, secs) = cached_evaluation(&dir, 1, &bytes, &task, &contexts).unwrap();
         assert!(secs.is_some(), "evaluated");
@@ -1910,7 +879,7 @@ mod tests {
     #[test]
     fn a_small_comparison_tabulates_resumes_and_plots() {
         let base = std::env::temp_dir().join(format!("bk-compare-{}", std::process::id()));
-        let prior = crate::prior::tiny_prior(&base.join("prior"));
+        let prior = crate::experiment::prior::tiny_prior(&base.join("prior"));
         let cfg = CompareConfig {
             methods: vec![Method::Rise, Method::DirectFinal],
             seeds: vec![1, 2],
@@ -2020,7 +989,7 @@ mod tests {
                 }
             }
         }
-        let figs = figures(&dir, &c, crate::plot::Format::Png).unwrap();
+        let figs = figures(&dir, &c, crate::report::plot::Format::Png).unwrap();
         assert_eq!(figs.len(), 13);
         for (p, _) in &figs {
             // a 900 × 560 PNG with text in the title band, the y label's band
@@ -2038,7 +1007,7 @@ mod tests {
             assert!(ink(0..400, 536..560) > 100, "caption: {}", p.display());
         }
         // and as SVG, titled
-        let svgs = figures(&dir, &c, crate::plot::Format::Svg).unwrap();
+        let svgs = figures(&dir, &c, crate::report::plot::Format::Svg).unwrap();
         assert_eq!(svgs.len(), 13);
         for (p, _) in &svgs {
             let text = std::fs::read_to_string(p).unwrap();
@@ -2056,7 +1025,7 @@ mod tests {
         let mut solo = c.clone();
         solo.rows.retain(|r| r.method == Some(Method::Rise));
         solo.config.methods = vec![Method::Rise];
-        let names: Vec<String> = figures(&dir, &solo, crate::plot::Format::Svg)
+        let names: Vec<String> = figures(&dir, &solo, crate::report::plot::Format::Svg)
             .unwrap()
             .iter()
             .map(|(p, _)| p.file_name().unwrap().to_string_lossy().into_owned())

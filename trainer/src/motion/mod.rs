@@ -1,8 +1,15 @@
+//! Reference motions and what is done to them: the kick references (below),
+//! retargeting a human mocap clip to the G1 ([`retarget`]) and planting the
+//! reference's feet ([`planting`]).
+//!
 //! Reference motions: the G1 kick references (`*.robot.csv`: frame, time, pelvis
 //! position and quaternion, 23 joint angles at 30 fps), resampled to the policy
 //! rate with joint velocities and phase.
 
-use crate::csv::{self, CsvError};
+pub mod planting;
+pub mod retarget;
+
+use crate::files::csv::{self, CsvError};
 use bk_shared::joints::{JOINTS, NUM_JOINTS};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
@@ -50,7 +57,7 @@ pub fn robot_csv_columns() -> Vec<&'static str> {
 /// retargeted to the G1 (MIT licence, see THIRD_PARTY.md), 101 frames at 30 fps
 /// (`data/motions/g1_kick/kick_level2.robot.csv`).
 pub const EMBEDDED_KICK_CSV: &str =
-    include_str!("../../data/motions/g1_kick/kick_level2.robot.csv");
+    include_str!("../../../data/motions/g1_kick/kick_level2.robot.csv");
 
 impl Motion {
     /// The embedded default kick reference ([`EMBEDDED_KICK_CSV`]).

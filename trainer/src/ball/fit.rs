@@ -5,7 +5,7 @@
 //! the angle between the foot's velocity and the contact normal, the offset of
 //! the foot's line of motion from the ball's centre, the foot's effective mass,
 //! and the ball's speed and spin after contact. The model reproduces the kick
-//! with [`crate::contact::resolve`]: a point-mass foot on a hollow-shell ball,
+//! with [`crate::ball::contact::resolve`]: a point-mass foot on a hollow-shell ball,
 //! the contact normal tilted by the angle plus `asin(offset / (R + R_f))` for a
 //! striking surface of curvature radius `R_f`.
 //!
@@ -14,8 +14,8 @@
 //! ```
 
 use crate::ball::BallParams;
-use crate::contact::{ContactParams, ImpactBody, resolve};
-use crate::csv::{self, CsvError};
+use crate::ball::contact::{ContactParams, ImpactBody, resolve};
+use crate::files::csv::{self, CsvError};
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 

@@ -1,4 +1,14 @@
+//! The ball: its parameters (below), the foot–ball impact ([`contact`]), drag and
+//! Magnus in flight ([`aero`], [`flight`]), and the contact parameters fitted to
+//! published kicks ([`calibration`], least squares in [`fit`]).
+//!
 //! The ball's physical parameters (a size-5 football by default).
+
+pub mod aero;
+pub mod calibration;
+pub mod contact;
+pub mod fit;
+pub mod flight;
 
 use serde::{Deserialize, Serialize};
 

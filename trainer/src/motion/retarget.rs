@@ -12,7 +12,7 @@
 //! enforced after every step; (4) foot placement — the root is lowered or raised
 //! so the lowest sole point touches the ground. The result is a `*.robot.csv`.
 
-use crate::csv::{self, CsvError};
+use crate::files::csv::{self, CsvError};
 use crate::model::Model;
 use crate::motion::{Frame, Motion};
 use bk_shared::joints::{JOINTS, NUM_JOINTS};

@@ -37,11 +37,11 @@
 //! over iterations 300–500) while falls at the end of the window rose from 0 to
 //! 90 %; 10, above the kick bonus, keeps them out.)
 
-use crate::calibration::ContactPreset;
-use crate::model::Model;
+use crate::ball::calibration::ContactPreset;
+use crate::learning::ppo::VecEnv;
+use crate::model::{FEET, Model};
 use crate::motion::Motion;
-use crate::planting::ReferenceFeet;
-use crate::ppo::VecEnv;
+use crate::motion::planting::ReferenceFeet;
 use crate::rise::{Eta, FixedTerms, Response};
 use crate::rng::SplitMix64;
 use crate::sim::{Context, Foot, KickEnv, KickTask, Randomisation, Termination, WorldConfig};
@@ -53,9 +53,6 @@ use rapier3d::glamx::Vec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
-
-/// The feet's links (left, right).
-pub const FEET: [&str; 2] = ["left_ankle_roll_link", "right_ankle_roll_link"];
 
 /// Reward weights and scales. Read from JSON, a missing field keeps its
 /// default (`bk-train prior --weights FILE`).

@@ -27,7 +27,7 @@ pub struct PlotError {
 }
 
 /// The embedded font (DejaVu Sans, Bitstream Vera licence: `trainer/fonts/LICENSE`).
-const FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
+const FONT: &[u8] = include_bytes!("../../fonts/DejaVuSans.ttf");
 /// The family name the figures' text asks for.
 const FAMILY: &str = "sans-serif";
 

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// The MuJoCo side (both modes), embedded so the product carries it.
-pub const SCRIPT: &str = include_str!("../mujoco/g1_mujoco.py");
+pub const SCRIPT: &str = include_str!("../../mujoco/g1_mujoco.py");
 
 /// Where a user gets the G1's MuJoCo model, which this repository does not
 /// carry: said by every command that takes `--mjcf` when the path is missing.

@@ -3,9 +3,9 @@
 //! `kick-calibration/` (`bk-train calibrate --preset NAME --data-dir DIR`)
 //! with a residual for every row the model can be compared with.
 //!
-//! The model is [`crate::contact`]'s impact (normal restitution falling with
+//! The model is [`crate::ball::contact`]'s impact (normal restitution falling with
 //! the approach speed, a friction limit, a tangential restitution), played
-//! through [`crate::calibrate::predict`]: a point-mass foot on a hollow-shell
+//! through [`crate::ball::fit::predict`]: a point-mass foot on a hollow-shell
 //! ball. What each set fits:
 //!
 //! - `literature`: the normal restitution `e_n(v) = min(1, e_0 − e_slope v)`
@@ -29,9 +29,9 @@
 //! means it, so older runs resume and replay unchanged.
 
 use crate::ball::BallParams;
-use crate::calibrate::{Measurement, Setup, predict};
-use crate::contact::ContactParams;
-use crate::csv::{self, CsvError};
+use crate::ball::contact::ContactParams;
+use crate::ball::fit::{Measurement, Setup, predict};
+use crate::files::csv::{self, CsvError};
 use crate::sim::BallSetup;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -206,12 +206,12 @@ fn cell(r: &csv::Record, i: usize) -> Result<Option<f64>, CsvError> {
 /// The published kick figures the `literature` set is fitted on, as carried in
 /// the repository (`data/kick-calibration/impacts.csv`, sources in
 /// `data/kick-calibration/sources.md`).
-pub const EMBEDDED_IMPACTS_CSV: &str = include_str!("../../data/kick-calibration/impacts.csv");
+pub const EMBEDDED_IMPACTS_CSV: &str = include_str!("../../../data/kick-calibration/impacts.csv");
 
 /// The paper's simulated G1 responses the `paper` set is fitted on
 /// (`data/kick-calibration/g1-paper-responses.csv`).
 pub const EMBEDDED_PAPER_CSV: &str =
-    include_str!("../../data/kick-calibration/g1-paper-responses.csv");
+    include_str!("../../../data/kick-calibration/g1-paper-responses.csv");
 
 /// Reads `impacts.csv`.
 pub fn read_impacts(path: &Path) -> Result<Vec<ImpactRow>, CsvError> {

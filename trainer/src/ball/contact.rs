@@ -19,7 +19,7 @@
 //! Effective masses include the ball's hollow-shell inertia and the foot's mass
 //! and rotational inertia at the contact point.
 
-use crate::aero::V3;
+use crate::ball::aero::V3;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 

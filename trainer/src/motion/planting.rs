@@ -11,7 +11,7 @@
 //! (damped least squares) with the pelvis as the reference has it; in the
 //! return the pelvis moves over the planted feet as the default pose stands.
 
-use crate::imitation::FEET;
+use crate::model::FEET;
 use crate::model::{Frame as ModelFrame, Model};
 use crate::motion::Motion;
 use bk_shared::joints::{JOINTS, NUM_JOINTS};
@@ -266,7 +266,7 @@ pub fn plant(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::calibration::ContactPreset;
+    use crate::ball::calibration::ContactPreset;
     use crate::sim::env::KickTask;
     use crate::sim::world::WorldConfig;
 

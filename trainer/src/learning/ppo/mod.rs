@@ -13,7 +13,7 @@ pub mod gae;
 pub mod normalizer;
 pub mod point_mass;
 
-use crate::nn::{Adam, Mlp, Tape};
+use crate::learning::nn::{Adam, Mlp, Tape};
 use crate::rng::SplitMix64;
 use normalizer::Normalizer;
 use serde::{Deserialize, Serialize};
@@ -504,7 +504,7 @@ impl Ppo {
         stats
     }
 
-    /// Writes a checkpoint atomically ([`crate::durable::write_atomic`]).
+    /// Writes a checkpoint atomically ([`crate::files::durable::write_atomic`]).
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
         let header = Checkpoint {
             config: self.config.clone(),
@@ -529,7 +529,7 @@ impl Ppo {
                 bytes.extend_from_slice(&x.to_le_bytes());
             }
         }
-        crate::durable::write_atomic(path, &bytes)
+        crate::files::durable::write_atomic(path, &bytes)
     }
 
     /// Reads a checkpoint written by [`Ppo::save`].

@@ -9,8 +9,8 @@
 //! bouncing ball", Am. J. Phys. 70:1093, 2002, with the ball's own inertia
 //! factor), and the roll once a hop is too small to matter.
 
-use crate::aero::{AeroParams, V3};
 use crate::ball::BallParams;
+use crate::ball::aero::{AeroParams, V3};
 use serde::{Deserialize, Serialize};
 
 /// Standard gravity, m/s².
@@ -495,7 +495,7 @@ pub fn launch(speed: f64, elevation: f64, height: f64, w: V3) -> BallState {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::aero::{DragModel, LiftModel};
+    use crate::ball::aero::{DragModel, LiftModel};
 
     #[test]
     fn a_rolling_ball_stops_where_rolling_resistance_says() {

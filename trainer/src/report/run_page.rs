@@ -8,7 +8,7 @@
 //! `data-images` attribute how many images decoded out of how many, and in
 //! `data-errors` any script error: what a headless browser test reads.
 
-use crate::plot::{Figure, Format};
+use crate::report::plot::{Figure, Format};
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
@@ -209,19 +209,20 @@ fn pretty(v: &serde_json::Value) -> String {
 
 /// A prior run: settings, the last windows of the log, the curve, the command.
 fn prior(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
-    let cfg = crate::prior::read_config(dir).map_err(|e| bad(&dir.join("config.json"), e))?;
-    let log =
-        crate::prior::read_log(&dir.join("log.csv")).map_err(|e| bad(&dir.join("log.csv"), e))?;
+    let cfg =
+        crate::experiment::prior::read_config(dir).map_err(|e| bad(&dir.join("config.json"), e))?;
+    let log = crate::experiment::prior::read_log(&dir.join("log.csv"))
+        .map_err(|e| bad(&dir.join("log.csv"), e))?;
     let mut page = Page::new(&format!("Prior training: {}", dir.display()), dir);
     page.heading("Result");
     let last = log.last().map_or(0.0, |r| r[0]);
     page.para(&format!(
         "{} iterations logged (last {last}); each row below is a window of {} iterations, rates weighted by the episodes that ended in it.",
         log.len(),
-        crate::prior::CURVE_WINDOW
+        crate::experiment::prior::CURVE_WINDOW
     ));
     let pct = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.1}"));
-    let rows: Vec<Vec<String>> = crate::prior::windows(&log)
+    let rows: Vec<Vec<String>> = crate::experiment::prior::windows(&log)
         .iter()
         .map(|w| {
             vec![
@@ -246,7 +247,7 @@ fn prior(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
     page.heading("Training curve");
     let fig_path = page.scratch.join("curve.svg");
     std::fs::create_dir_all(&page.scratch).map_err(io(&page.scratch))?;
-    crate::prior::plot_curve(dir, &fig_path).map_err(|e| bad(&fig_path, e))?;
+    crate::experiment::prior::plot_curve(dir, &fig_path).map_err(|e| bad(&fig_path, e))?;
     page.image(
         &fig_path,
         "training curve: mean reward, right foot first, falls per window",
@@ -283,7 +284,8 @@ fn prior(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
 
 /// An adaptation run: the rounds, the responses over accepted checkpoints, the command.
 fn adaptation(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
-    let state = crate::adaptation::load_state(dir).map_err(|e| bad(&dir.join("state.json"), e))?;
+    let state =
+        crate::experiment::adapt::load_state(dir).map_err(|e| bad(&dir.join("state.json"), e))?;
     let c = &state.config;
     let mut page = Page::new(
         &format!("{} seed {}: {}", c.method.label(), c.seed, dir.display()),
@@ -345,7 +347,7 @@ fn adaptation(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
         c.bank_size
     ))
     .mark(1.0, "");
-    let fig = crate::comparison::response_evolution(&state)
+    let fig = crate::report::comparison::response_evolution(&state)
         .into_iter()
         .fold(fig, |f, s| f.with(s));
     page.figure(
@@ -375,13 +377,13 @@ fn adaptation(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
 /// A comparison: its tables, every figure, the command.
 fn comparison(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
     let path = dir.join("comparison.json");
-    let c: crate::comparison::Comparison = read_json(&path)?;
+    let c: crate::experiment::compare::Comparison = read_json(&path)?;
     let mut page = Page::new(&format!("Comparison: {}", dir.display()), dir);
     page.heading("Tables");
-    page.pre(&crate::comparison::tables(&c));
+    page.pre(&crate::report::comparison::tables(&c));
     page.heading("Figures");
     std::fs::create_dir_all(&page.scratch).map_err(io(&page.scratch))?;
-    let figs = crate::comparison::figures(dir, &c, Format::Svg).map_err(|e| bad(dir, e))?;
+    let figs = crate::report::comparison::figures(dir, &c, Format::Svg).map_err(|e| bad(dir, e))?;
     for (p, what) in &figs {
         page.image(p, what)?;
     }

@@ -14,7 +14,7 @@
 //!
 //! Methods ([`Method`]): RISE; RISE without ranking (a random admissible
 //! candidate); RISE without feedback (every candidate accepted); the
-//! learning-progress curriculum ([`crate::curriculum`]); direct-final PPO (the
+//! learning-progress curriculum ([`crate::learning::curriculum`]); direct-final PPO (the
 //! final objective, [`final_objective`], every round). All spend the same budget
 //! of PPO iterations (environment interaction); bank evaluations are not counted.
 //!
@@ -27,12 +27,12 @@
 //! round; the interrupted round is trained again from its start with the same
 //! seeds, so the result has the same bytes as an uninterrupted run.
 
-use crate::curriculum::{LpConfig, LpTeacher};
 use crate::evaluation::EvalConstants;
 use crate::evaluation::responses::ResponseTable;
-use crate::imitation::{ImitationEnv, KickObjective, Tally};
-use crate::ppo::{IterationStats, Ppo};
-use crate::prior::{PriorError, export, first_impacts};
+use crate::experiment::prior::{PriorError, export, first_impacts};
+use crate::learning::curriculum::{LpConfig, LpTeacher};
+use crate::learning::imitation::{ImitationEnv, KickObjective, Tally};
+use crate::learning::ppo::{IterationStats, Ppo};
 use crate::rise::{Eta, MeanResponse, Response, Rise, RiseConfig, Step};
 use crate::rise::{Feedback, Selection};
 use crate::rng::SplitMix64;
@@ -176,15 +176,15 @@ pub struct AdaptConfig {
     pub randomisation: Randomisation,
     /// The foot–ball contact set (`legacy` for runs before the calibration).
     #[serde(default)]
-    pub contact: crate::calibration::ContactPreset,
+    pub contact: crate::ball::calibration::ContactPreset,
     /// The reference's feet, as the prior was trained (`retargeted` for runs
     /// before planting).
     #[serde(default)]
-    pub feet: crate::planting::ReferenceFeet,
+    pub feet: crate::motion::planting::ReferenceFeet,
     /// The fixed per-step reward's weights, as the prior was trained (the
     /// defaults for runs before this field).
     #[serde(default)]
-    pub weights: crate::imitation::ImitationWeights,
+    pub weights: crate::learning::imitation::ImitationWeights,
 }
 
 impl AdaptConfig {
@@ -204,9 +204,9 @@ impl AdaptConfig {
             rise: RiseConfig::default(),
             lp: LpConfig::default(),
             randomisation: Randomisation::default(),
-            contact: crate::calibration::ContactPreset::Legacy,
-            feet: crate::planting::ReferenceFeet::Retargeted,
-            weights: crate::imitation::ImitationWeights::default(),
+            contact: crate::ball::calibration::ContactPreset::Legacy,
+            feet: crate::motion::planting::ReferenceFeet::Retargeted,
+            weights: crate::learning::imitation::ImitationWeights::default(),
         }
     }
 }
@@ -312,7 +312,7 @@ pub enum AdaptError {
     Prior(#[from] PriorError),
     /// A checkpoint.
     #[error(transparent)]
-    Checkpoint(#[from] crate::ppo::CheckpointError),
+    Checkpoint(#[from] crate::learning::ppo::CheckpointError),
     /// RISE refused a call.
     #[error("RISE: {0}")]
     Rise(#[from] crate::rise::continuation::RiseError),
@@ -329,7 +329,7 @@ pub enum AdaptError {
     Config(String),
 }
 
-fn io(path: &Path) -> impl Fn(std::io::Error) -> AdaptError + '_ {
+pub(crate) fn io(path: &Path) -> impl Fn(std::io::Error) -> AdaptError + '_ {
     move |source| AdaptError::Io {
         path: path.to_path_buf(),
         source,
@@ -358,7 +358,7 @@ pub enum Progress<'a> {
 
 /// The response of an episode for scoring: an untouched ball is a miss (patch
 /// error two radii, nothing else, wrong foot).
-pub fn scored_response(episode: &crate::prior::Episode, radius: f64) -> Response {
+pub fn scored_response(episode: &crate::experiment::prior::Episode, radius: f64) -> Response {
     episode
         .response
         .unwrap_or(Response::new(2.0 * radius, 0.0, 0.0, 0.0, 0.0, false))
@@ -450,7 +450,7 @@ impl AdaptState {
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), AdaptError> {
-    crate::durable::write_atomic(path, bytes).map_err(io(path))
+    crate::files::durable::write_atomic(path, bytes).map_err(io(path))
 }
 
 /// `responses` as the responses CSV (`bk-train score`'s input): one row per
@@ -590,7 +590,7 @@ pub fn run(
     }
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let _lock = RunLock::take(dir)?;
-    let task = crate::imitation::task(cfg.contact, cfg.feet);
+    let task = crate::learning::imitation::task(cfg.contact, cfg.feet);
     let bank = Context::bank(cfg.bank_size, cfg.bank_seed, cfg.context_range);
     let state_path = dir.join("state.json");
     let log_path = dir.join("log.csv");
@@ -742,7 +742,7 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::prior::tiny_prior;
+    use crate::experiment::prior::tiny_prior;
     use crate::rise::FixedTerms;
 
     #[test]

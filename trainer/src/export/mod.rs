@@ -1,0 +1,3 @@
+//! A frozen policy in other formats: ONNX ([`onnx`]).
+
+pub mod onnx;
