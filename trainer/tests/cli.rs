@@ -938,8 +938,8 @@ fn prior_export_and_play_end_to_end() {
         cmp.join("responses-rise.csv").to_str().unwrap(),
     ]);
     assert!(out.status.success());
-    // one self-contained report.html per run, which a real browser loads with
-    // every figure decoded and no script error
+    // one report.html per run, its figures linked from inside the run folder,
+    // which a real browser loads with every figure decoded and no script error
     for (folder, figures) in [(&run, 1), (&adapt, 1), (&cmp, 13)] {
         let page = folder.join("report.html");
         let html = std::fs::read_to_string(&page).unwrap();
@@ -948,16 +948,36 @@ fn prior_export_and_play_end_to_end() {
             "{}",
             page.display()
         );
-        assert_eq!(
-            html.matches("src=\"data:image/svg+xml;base64,").count(),
-            figures,
-            "{}",
-            page.display()
-        );
+        let srcs: Vec<&str> = html
+            .split("<img ")
+            .skip(1)
+            .filter_map(|t| t.split("src=\"").nth(1)?.split('"').next())
+            .collect();
+        assert_eq!(srcs.len(), figures, "{}", page.display());
+        for src in &srcs {
+            assert!(
+                !src.starts_with('/') && !src.contains(':') && !src.contains(".."),
+                "{}: {src} is not a path inside the run folder",
+                page.display()
+            );
+            assert!(
+                folder.join(src).is_file(),
+                "{}: {src} is missing",
+                page.display()
+            );
+        }
         assert!(
-            !html.contains("src=\"file:") && !html.contains("src=\"/"),
-            "nothing outside the file"
+            html.len() < 2_000_000,
+            "{}: {} bytes",
+            page.display(),
+            html.len()
         );
+        if figures == 13 {
+            assert!(
+                html.contains("<table><caption>Table tab:matched"),
+                "the comparison's tables are HTML tables"
+            );
+        }
         browser_loads(&page, figures);
     }
     // bad input: unknown method, seeds that are not numbers

@@ -8,9 +8,11 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-fn bk_train(args: &[&str]) -> String {
+/// `bk-train args` run in the folder `cwd`.
+fn bk_train_in(cwd: &Path, args: &[&str]) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_bk-train"))
         .args(args)
+        .current_dir(cwd)
         .output()
         .unwrap();
     assert!(
@@ -184,48 +186,57 @@ fn a_tiny_grid_runs_as_a_real_slurm_job_array_and_is_collected() {
     let dir = std::env::temp_dir().join(format!("bk-slurm-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let cluster = OneNodeCluster::start(&dir.join("cluster"));
-    // A prior of one PPO iteration, then a grid of two one-iteration runs.
-    let prior = dir.join("prior");
-    bk_train(&[
-        "prior",
-        "--out",
-        prior.to_str().unwrap(),
-        "--iterations",
-        "1",
-    ]);
-    let (grid, slurm) = (dir.join("grid"), dir.join("slurm"));
-    let ck = prior.join("checkpoint.bkppo");
-    bk_train(&[
-        "compare",
-        "--out",
-        grid.to_str().unwrap(),
-        "--methods",
-        "rise,direct",
-        "--seeds",
-        "1",
-        "--budget",
-        "1",
-        "--inner",
-        "1",
-        "--bank",
-        "4",
-        "--contexts",
-        "3",
-        "--prior",
-        ck.to_str().unwrap(),
-        "--emit-slurm",
-        slurm.to_str().unwrap(),
-        "--cpus",
-        "1",
-        "--mem-gib",
-        "1",
-        "--hours",
-        "1",
-    ]);
+    // A prior of one PPO iteration, then a grid of two one-iteration runs,
+    // written with paths relative to the folder it ran in, which is then moved:
+    // the grid's files name nothing absolute, so they run from the new place.
+    let made = dir.join("made-here");
+    std::fs::create_dir_all(&made).unwrap();
+    bk_train_in(&made, &["prior", "--out", "prior", "--iterations", "1"]);
+    bk_train_in(
+        &made,
+        &[
+            "compare",
+            "--out",
+            "grid",
+            "--methods",
+            "rise,direct",
+            "--seeds",
+            "1",
+            "--budget",
+            "1",
+            "--inner",
+            "1",
+            "--bank",
+            "4",
+            "--contexts",
+            "3",
+            "--prior",
+            "prior/checkpoint.bkppo",
+            "--emit-slurm",
+            "slurm",
+            "--cpus",
+            "1",
+            "--mem-gib",
+            "1",
+            "--hours",
+            "1",
+        ],
+    );
+    let here = dir.join("moved");
+    std::fs::rename(&made, &here).unwrap();
+    for f in ["grid/compare-config.json", "slurm/compare.sbatch"] {
+        let text = std::fs::read_to_string(here.join(f)).unwrap();
+        assert!(
+            !text.contains(made.to_str().unwrap()),
+            "{f} names the folder it was made in:\n{text}"
+        );
+    }
+    let (grid, slurm) = (here.join("grid"), here.join("slurm"));
     let script = slurm.join("compare.sbatch");
     let submitted = Command::new("sbatch")
         .arg("--wait")
         .arg(&script)
+        .current_dir(&here)
         .env("SLURM_CONF", &cluster.conf)
         .output()
         .unwrap();
@@ -247,7 +258,7 @@ fn a_tiny_grid_runs_as_a_real_slurm_job_array_and_is_collected() {
         "{logs}"
     );
     println!("{logs}");
-    let text = bk_train(&["compare", "--out", grid.to_str().unwrap(), "--collect"]);
+    let text = bk_train_in(&here, &["compare", "--out", "grid", "--collect"]);
     assert!(
         !text.contains("Not finished") && text.contains("RISE") && text.contains("Direct PPO"),
         "{text}"

@@ -1,10 +1,11 @@
 #!/bin/bash
 # The paper's comparison grid as a Slurm job array, written by `bk-train compare --emit-slurm`.
-# Submit:   sbatch /work/main/docs/grid-literature/slurm/compare.sbatch
-# Then:     bk-train compare --out /work/main/docs/grid-literature --collect
-# Each task resumes its run folder under /work/main/docs/grid-literature (which every node must see) and
+# Submit:   sbatch docs/grid-literature/slurm/compare.sbatch
+# Then:     bk-train compare --out docs/grid-literature --collect
+# Relative paths here are relative to the folder `--emit-slurm` ran in: submit from there.
+# Each task resumes its run folder under docs/grid-literature (which every node must see) and
 # caches its terminal evaluation there; a task that hits the time limit
-# continues where it stopped when resubmitted (sbatch --array=K /work/main/docs/grid-literature/slurm/compare.sbatch).
+# continues where it stopped when resubmitted (sbatch --array=K docs/grid-literature/slurm/compare.sbatch).
 # Tasks (SLURM_ARRAY_TASK_ID: method, seed):
 #     0  rise seed 1
 #     1  rise seed 2
@@ -21,8 +22,8 @@
 #SBATCH --cpus-per-task=2
 #SBATCH --mem=8G
 #SBATCH --time=24:00:00
-#SBATCH --output=/work/main/docs/grid-literature/slurm-%A_%a.log
+#SBATCH --output=docs/grid-literature/slurm-%A_%a.log
 set -euo pipefail
 : "${SLURM_ARRAY_TASK_ID:?set by Slurm (or by hand, to run one task here)}"
-BK_TRAIN="${BK_TRAIN:-/work/main/target/release/bk-train}"
-exec "$BK_TRAIN" compare --out '/work/main/docs/grid-literature' --task "$SLURM_ARRAY_TASK_ID"
+BK_TRAIN="${BK_TRAIN:-./target/release/bk-train}"
+exec "$BK_TRAIN" compare --out 'docs/grid-literature' --task "$SLURM_ARRAY_TASK_ID"

@@ -14,9 +14,10 @@ struct Cli {
     #[arg(long, default_value = "demo-out")]
     out: PathBuf,
     /// Policy file (default: the shipped banana kick `policies/banana_kick.bkp`,
-    /// else the straight prior `policies/prior.bkp`, if present, run with the
-    /// robot on a gantry until the runtime runs; otherwise the embedded kick
-    /// reference without residuals, pelvis held).
+    /// else the straight prior `policies/prior.bkp`, looked for in this folder
+    /// and then in the repository bk-demo was built in; the robot is on a
+    /// gantry until the runtime runs. Where neither is found it says so and
+    /// runs the embedded kick reference without residuals, pelvis held).
     #[arg(long)]
     policy: Option<PathBuf>,
     /// Control ticks to run (200 Hz).
@@ -36,6 +37,18 @@ struct Cli {
     contact: bk_trainer::ball::calibration::ContactArg,
 }
 
+/// The shipped policy: in `./policies/`, else in the repository whose
+/// `target/<profile>/` holds this binary.
+fn shipped_policy(bin_dir: &std::path::Path) -> Option<PathBuf> {
+    let repo = bin_dir.parent().and_then(|target| target.parent());
+    [Some(std::path::Path::new(".")), repo]
+        .into_iter()
+        .flatten()
+        .flat_map(|root| ["banana_kick.bkp", "prior.bkp"].map(|f| root.join("policies").join(f)))
+        .find(|p| p.is_file())
+        .map(|p| p.strip_prefix(".").map(PathBuf::from).unwrap_or(p))
+}
+
 fn main() -> Result<()> {
     bk_cli::quiet_user_errors();
     let cli = Cli::parse();
@@ -45,11 +58,20 @@ fn main() -> Result<()> {
         "bk-demo: running sim, runtime and recorder for {} ticks …",
         cli.ticks
     );
-    let shipped = ["policies/banana_kick.bkp", "policies/prior.bkp"]
-        .map(PathBuf::from)
-        .into_iter()
-        .find(|p| p.exists());
-    let policy = cli.policy.or(shipped);
+    let policy = match cli.policy {
+        Some(p) => Some(p),
+        None => {
+            let found = shipped_policy(&bin_dir);
+            if found.is_none() {
+                eprintln!(
+                    "bk-demo: no shipped policy (policies/banana_kick.bkp or policies/prior.bkp) in this \
+                     folder or in the repository bk-demo was built in; running the embedded kick \
+                     reference instead (pass --policy FILE to run a policy)"
+                );
+            }
+            found
+        }
+    };
     match &policy {
         Some(p) => println!(
             "policy {} (robot on a gantry until the runtime runs)",

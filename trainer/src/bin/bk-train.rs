@@ -7,7 +7,7 @@ use bk_trainer::evaluation::{EvalConstants, Thresholds, summarize};
 use bk_trainer::model::{Model, RobotDescription};
 use bk_trainer::report::model;
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Banana Kick trainer: the G1 model and layouts, the simulated kick, ball flight, contact calibration and the paper's evaluation protocol.
 #[derive(Parser)]
@@ -881,7 +881,7 @@ fn score(
         bootstrap.resamples,
         bootstrap.seed
     );
-    println!("{}", table_header(width));
+    println!("{}", table_header(width, "1st win (%)"));
     for (n, r) in &rows {
         println!("{}", table_row(n, r, width));
     }
@@ -1262,20 +1262,28 @@ fn compare_cmd(
     );
     let contexts = cfg.eval_contexts;
     if let Some(dir) = &grid.emit_slurm {
-        let out = std::path::absolute(out).with_context(|| out.display().to_string())?;
-        let prior = std::path::absolute(&prior).with_context(|| prior.display().to_string())?;
+        // Paths as given: relative ones stay relative to the folder this ran
+        // in (the script says to submit from there), so a grid committed from
+        // a repository's root runs from any clone's root.
         GridFile {
             config: cfg.clone(),
-            prior,
+            prior: prior.clone(),
         }
-        .write(&out)?;
+        .write(out)?;
         std::fs::create_dir_all(dir).with_context(|| dir.display().to_string())?;
         let exe = std::env::current_exe().context("locating bk-train")?;
-        let script = std::path::absolute(dir.join("compare.sbatch"))
-            .with_context(|| dir.display().to_string())?;
+        let exe = std::env::current_dir()
+            .ok()
+            .and_then(|cwd| {
+                exe.strip_prefix(&cwd)
+                    .ok()
+                    .map(|rel| Path::new(".").join(rel))
+            })
+            .unwrap_or(exe);
+        let script = dir.join("compare.sbatch");
         std::fs::write(
             &script,
-            slurm_script(&out, &cfg, &exe, &grid.resources, &script),
+            slurm_script(out, &cfg, &exe, &grid.resources, &script),
         )
         .with_context(|| format!("writing {}", script.display()))?;
         println!(

@@ -130,16 +130,16 @@ pub fn over_runs(values: &[f64]) -> OverRuns {
 }
 
 /// The header of [`table_row`], in the paper's column order.
-pub fn table_header(method_width: usize) -> String {
+pub fn table_header(method_width: usize, win: &str) -> String {
     format!(
-        "{:<w$}  {:<26} {:>7} {:>13} {:>8} {:>9} {:>12} {:>8}",
+        "{:<w$}  {:<26}  {:>7}  {:>13}  {:>8}  {:>9}  {:>12}  {:>8}",
         "Method",
         "Score [95% CI]",
         "Gap ↓",
         "Coverage (%)",
         "CVaR10",
         "Regret ↓",
-        "1st win (%)",
+        win,
         "Foot (%)",
         w = method_width
     )
@@ -150,7 +150,7 @@ pub fn table_header(method_width: usize) -> String {
 pub fn table_row(method: &str, s: &Summary, method_width: usize) -> String {
     let win = s.win_pct.map_or("---".to_string(), |w| format!("{w:.2}"));
     format!(
-        "{:<w$}  {:<26} {:>7.1} {:>13.3} {:>8.1} {:>9.4} {:>12} {:>8.2}",
+        "{:<w$}  {:<26}  {:>7.1}  {:>13.3}  {:>8.1}  {:>9.4}  {:>12}  {:>8.2}",
         method,
         format!(
             "{:.1} [{:.1},{:.1}]",

@@ -34,7 +34,7 @@ pub(crate) fn seed_table(c: &Comparison, w: usize) -> String {
         "Over seeds (each seed's mean over its matched contexts; mean [95% Student-t interval] over the seeds)\n",
     );
     s.push_str(&format!(
-        "{:<w$} {:>5} {:>24} {:>22} {:>22} {:>20} {:>20} {:>20}\n",
+        "{:<w$}  {:>5}  {:>24}  {:>22}  {:>22}  {:>20}  {:>20}  {:>20}\n",
         "Method",
         "Seeds",
         "Score",
@@ -47,7 +47,7 @@ pub(crate) fn seed_table(c: &Comparison, w: usize) -> String {
     for r in &c.rows {
         let Some(o) = &r.over_seeds else { continue };
         s.push_str(&format!(
-            "{:<w$} {:>5} {:>24} {:>22} {:>22} {:>20} {:>20} {:>20}\n",
+            "{:<w$}  {:>5}  {:>24}  {:>22}  {:>22}  {:>20}  {:>20}  {:>20}\n",
             label(r),
             o.score.k,
             interval_cell(&o.score, 1),
@@ -664,7 +664,7 @@ pub fn tables(c: &Comparison) -> String {
     s.push_str(
         "Table tab:matched (fixed evaluation score eq:common-score; win: RISE over the row)\n",
     );
-    s.push_str(&table_header(w).replace("1st win (%)", "RISE win (%)"));
+    s.push_str(&table_header(w, "RISE win (%)"));
     s.push('\n');
     for r in &c.rows {
         s.push_str(&table_row(label(r), &r.summary, w));

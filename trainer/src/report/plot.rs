@@ -94,6 +94,10 @@ pub enum Style {
     Marker,
 }
 
+/// The most dots an SVG figure draws ([`Figure::write`]): each is one element,
+/// and a browser takes seconds to open a file of a hundred thousand.
+pub const MAX_SVG_DOTS: usize = 5_000;
+
 /// One series of a chart.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Series {
@@ -200,13 +204,51 @@ impl Figure {
         self
     }
 
-    /// Writes the figure to `path` (SVG for `.svg`, else PNG).
+    /// Writes the figure to `path` (SVG for `.svg`, else PNG). An SVG keeps one
+    /// element per dot, so a scatter of more than [`MAX_SVG_DOTS`] dots is
+    /// drawn thinned in SVG ([`Figure::thinned`], said in its caption); a PNG
+    /// draws every dot.
     pub fn write(&self, path: &Path) -> Result<(), PlotError> {
-        let (w, h) = self.size;
+        let thinned;
+        let fig = if Format::of(path) == Format::Svg {
+            thinned = self.thinned(MAX_SVG_DOTS);
+            &thinned
+        } else {
+            self
+        };
+        let (w, h) = fig.size;
         render(path, (w, h), |root| {
-            let area = titled(&root, &self.title, &self.caption)?;
-            chart(&area, self)
+            let area = titled(&root, &fig.title, &fig.caption)?;
+            chart(&area, fig)
         })
+    }
+
+    /// This figure with at most about `max` dots: when its dot series
+    /// ([`Style::Dots`]) hold more, every k-th point of each is kept (k the
+    /// smallest that fits; a series keeps its first point) and a caption line
+    /// says so. Lines and markers are kept whole.
+    pub fn thinned(&self, max: usize) -> Figure {
+        let dots: usize = self
+            .series
+            .iter()
+            .filter(|s| s.style == Style::Dots)
+            .map(|s| s.points.len())
+            .sum();
+        if dots <= max || max == 0 {
+            return self.clone();
+        }
+        let k = dots.div_ceil(max);
+        let mut out = self.clone();
+        for s in out.series.iter_mut().filter(|s| s.style == Style::Dots) {
+            s.points = s.points.iter().copied().step_by(k).collect();
+        }
+        let note = format!("(SVG: every {k}th of {dots} dots drawn; the PNG draws all)");
+        out.caption = if out.caption.is_empty() {
+            note
+        } else {
+            format!("{}\n{note}", out.caption)
+        };
+        out
     }
 }
 
@@ -683,6 +725,43 @@ use dynamic::DynBackend;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_dense_scatter_is_thinned_in_svg_only_and_says_so() {
+        let dots: Vec<(f64, f64)> = (0..10).map(|i| (i as f64, 0.0)).collect();
+        let fig = Figure::new("t", "x", "y")
+            .caption("c")
+            .with(Series::new("a", dots.clone(), Style::Dots, 0))
+            .with(Series::new("b", dots[..5].to_vec(), Style::Dots, 1))
+            .with(Series::new("l", dots.clone(), Style::Line, 2));
+        // 15 dots, at most 6: every 3rd point of each dot series.
+        let t = fig.thinned(6);
+        assert_eq!(
+            t.series[0].points,
+            vec![(0.0, 0.0), (3.0, 0.0), (6.0, 0.0), (9.0, 0.0)]
+        );
+        assert_eq!(t.series[1].points, vec![(0.0, 0.0), (3.0, 0.0)]);
+        assert_eq!(t.series[2].points, dots, "lines are kept whole");
+        assert_eq!(
+            t.caption,
+            "c\n(SVG: every 3th of 15 dots drawn; the PNG draws all)"
+        );
+        assert_eq!(fig.thinned(15), fig, "within the limit: unchanged");
+        let dir = std::env::temp_dir().join(format!("bk-thin-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let many: Vec<(f64, f64)> = (0..(3 * MAX_SVG_DOTS))
+            .map(|i| (i as f64, (i % 7) as f64))
+            .collect();
+        let big = Figure::new("t", "x", "y").with(Series::new("a", many, Style::Dots, 0));
+        big.write(&dir.join("f.svg")).unwrap();
+        let svg = std::fs::read_to_string(dir.join("f.svg")).unwrap();
+        assert!(
+            svg.matches("<circle").count() <= MAX_SVG_DOTS + 10,
+            "{}",
+            svg.matches("<circle").count()
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     fn dir() -> std::path::PathBuf {
         let d = std::env::temp_dir().join(format!("bk-plot-{}", std::process::id()));

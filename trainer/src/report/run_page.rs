@@ -1,6 +1,7 @@
 //! One page per run: `report.html` in a run folder — the run's settings, its
-//! tables, every figure inline (SVG, base64 data URIs: no files beside it, no
-//! server) and the command that reproduces it. A prior run (`bk-train
+//! tables (as HTML tables), every figure (linked, not inlined: the figures the
+//! run wrote beside it, and those drawn for the page in `report-figures/`;
+//! no server needed) and the command that reproduces it. A prior run (`bk-train
 //! prior`), an adaptation run (`bk-train adapt`) and a comparison (`bk-train
 //! compare`) are told apart by the files in the folder.
 //!
@@ -52,25 +53,6 @@ fn bad(path: &Path, reason: impl std::fmt::Display) -> ReportError {
     }
 }
 
-/// Standard base64 (RFC 4648, with padding), for the figures' data URIs.
-pub fn base64(bytes: &[u8]) -> String {
-    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for c in bytes.chunks(3) {
-        let n = (c[0] as u32) << 16
-            | (*c.get(1).unwrap_or(&0) as u32) << 8
-            | *c.get(2).unwrap_or(&0) as u32;
-        for k in 0..4 {
-            if k <= c.len() {
-                out.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
-}
-
 /// Text with `&`, `<`, `>` and `"` escaped for HTML.
 pub fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
@@ -79,12 +61,146 @@ pub fn escape(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
+/// Fixed-width text tables as HTML. A block of lines (blocks are separated
+/// by blank lines) whose second line has three or more cells — cells are
+/// separated by two or more spaces — is a table: its first line the caption,
+/// its second the header, then one row per line while a line has two or more
+/// cells; lines after that are a paragraph. Cells that read as numbers are
+/// right-aligned. Any other block stays preformatted text.
+pub fn text_tables_html(text: &str) -> String {
+    fn cells(line: &str) -> Vec<&str> {
+        let mut out = Vec::new();
+        let (mut start, mut spaces) = (None::<usize>, 0usize);
+        let mut end = 0;
+        for (i, c) in line.char_indices() {
+            if c == ' ' {
+                spaces += 1;
+                if spaces == 2
+                    && let Some(s) = start.take()
+                {
+                    out.push(line[s..end].trim());
+                }
+            } else {
+                if start.is_none() {
+                    start = Some(i);
+                }
+                spaces = 0;
+                end = i + c.len_utf8();
+            }
+        }
+        if let Some(s) = start {
+            out.push(line[s..].trim());
+        }
+        out
+    }
+    // A header's names may be one space apart ("Win (%) Foot (%)"): where it
+    // has fewer cells than its widest rows, each of its words goes to the
+    // first column (the character span of that cell over those rows) that
+    // ends at or after it: the tables right-align a column under its name.
+    fn header_cells(header: &str, rows: &[&str]) -> Vec<String> {
+        let plain: Vec<String> = cells(header).into_iter().map(String::from).collect();
+        let widest = rows.iter().map(|r| cells(r).len()).max().unwrap_or(0);
+        if plain.len() >= widest {
+            return plain;
+        }
+        // (start, end) in characters of each run of non-spaces, split where
+        // `min_gap` or more spaces separate them.
+        let spans = |line: &str, min_gap: usize| {
+            let chars: Vec<char> = line.chars().collect();
+            let mut out: Vec<(usize, usize)> = Vec::new();
+            let mut p = 0;
+            while p < chars.len() {
+                if chars[p] == ' ' {
+                    p += 1;
+                    continue;
+                }
+                let start = p;
+                let mut end = p;
+                while p < chars.len() {
+                    if chars[p] != ' ' {
+                        p += 1;
+                        end = p;
+                    } else if chars[p..].iter().take(min_gap).all(|c| *c == ' ') {
+                        break;
+                    } else {
+                        p += 1;
+                    }
+                }
+                out.push((start, end));
+            }
+            out
+        };
+        let mut columns = vec![(usize::MAX, 0usize); widest];
+        for r in rows.iter().filter(|r| cells(r).len() == widest) {
+            for (c, (s, e)) in columns.iter_mut().zip(spans(r, 2)) {
+                *c = (c.0.min(s), c.1.max(e));
+            }
+        }
+        let h: Vec<char> = header.chars().collect();
+        let mut out = vec![String::new(); widest];
+        for (s, e) in spans(header, 1) {
+            let k = columns.iter().position(|c| c.1 >= e).unwrap_or(widest - 1);
+            if !out[k].is_empty() {
+                out[k].push(' ');
+            }
+            out[k].extend(&h[s..e]);
+        }
+        out
+    }
+    let numeric = |c: &str| {
+        let c = c.trim_end_matches('%');
+        let head = c.split([' ', '[']).next().unwrap_or("");
+        !head.is_empty() && head.parse::<f64>().is_ok()
+    };
+    let mut html = String::new();
+    for block in text.split("\n\n").filter(|b| !b.trim().is_empty()) {
+        let lines: Vec<&str> = block.lines().collect();
+        if lines.len() < 3 || cells(lines[1]).len() < 3 {
+            let _ = writeln!(html, "<pre>{}</pre>", escape(block));
+            continue;
+        }
+        let _ = write!(html, "<table><caption>{}</caption>\n<tr>", escape(lines[0]));
+        let rows: Vec<&str> = lines[2..]
+            .iter()
+            .take_while(|l| cells(l).len() >= 2)
+            .copied()
+            .collect();
+        for h in header_cells(lines[1], &rows) {
+            let _ = write!(html, "<th>{}</th>", escape(&h));
+        }
+        html.push_str("</tr>\n");
+        let mut rest = lines.len();
+        for (k, line) in lines.iter().enumerate().skip(2) {
+            let row = cells(line);
+            if row.len() < 2 {
+                rest = k;
+                break;
+            }
+            html.push_str("<tr>");
+            for c in row {
+                let class = if numeric(c) { " class=\"n\"" } else { "" };
+                let _ = write!(html, "<td{class}>{}</td>", escape(c));
+            }
+            html.push_str("</tr>\n");
+        }
+        html.push_str("</table>\n");
+        if rest < lines.len() {
+            let _ = writeln!(html, "<p>{}</p>", escape(&lines[rest..].join("\n")));
+        }
+    }
+    html
+}
+
 /// A page being assembled.
 struct Page {
     html: String,
-    scratch: PathBuf,
+    /// The run folder the page is written into.
+    dir: PathBuf,
     figures: usize,
 }
+
+/// The folder, inside a run folder, of the figures drawn for its page.
+pub const FIGURES_DIR: &str = "report-figures";
 
 impl Page {
     fn new(title: &str, dir: &Path) -> Page {
@@ -95,18 +211,14 @@ impl Page {
              <style>body{{font-family:sans-serif;max-width:980px;margin:2em auto;color:#222}}\
              pre{{background:#f4f4f4;padding:.8em;overflow-x:auto;font-size:12px}}\
              img{{max-width:100%;border:1px solid #ddd;margin:.5em 0}}\
-             table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 6px;font-size:13px}}</style>\n\
+             table{{border-collapse:collapse;margin:1em 0}}caption{{text-align:left;font-size:13px;padding:.3em 0}}td,th{{border:1px solid #ccc;padding:2px 6px;font-size:13px}}td.n{{text-align:right;font-variant-numeric:tabular-nums}}</style>\n\
              </head><body>\n<h1>{t}</h1>\n<p>Run folder: <code>{d}</code></p>\n",
             t = escape(title),
             d = escape(&dir.display().to_string())
         );
         Page {
             html,
-            scratch: std::env::temp_dir().join(format!(
-                "bk-report-{}-{}",
-                std::process::id(),
-                SCRATCH.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
-            )),
+            dir: dir.to_path_buf(),
             figures: 0,
         }
     }
@@ -121,6 +233,18 @@ impl Page {
 
     fn pre(&mut self, text: &str) {
         let _ = writeln!(self.html, "<pre>{}</pre>", escape(text));
+    }
+
+    /// Fixed-width text tables ([`text_tables_html`]).
+    fn text_tables(&mut self, text: &str) {
+        self.html.push_str(&text_tables_html(text));
+    }
+
+    /// The folder for the page's own figures, made if need be.
+    fn figures_dir(&self) -> Result<PathBuf, ReportError> {
+        let d = self.dir.join(FIGURES_DIR);
+        std::fs::create_dir_all(&d).map_err(io(&d))?;
+        Ok(d)
     }
 
     /// A table from a header and rows.
@@ -140,28 +264,39 @@ impl Page {
         self.html.push_str("</table>\n");
     }
 
-    /// An image file inlined (SVG or PNG by its name).
+    /// An image file, linked by its path relative to the page (one outside
+    /// the run folder is copied into [`FIGURES_DIR`] first).
     fn image(&mut self, path: &Path, alt: &str) -> Result<(), ReportError> {
-        let bytes = std::fs::read(path).map_err(io(path))?;
-        let mime = match Format::of(path) {
-            Format::Svg => "image/svg+xml",
-            Format::Png => "image/png",
+        let rel = match path.strip_prefix(&self.dir) {
+            Ok(rel) => rel.to_path_buf(),
+            Err(_) => {
+                let name = path
+                    .file_name()
+                    .map(PathBuf::from)
+                    .unwrap_or_else(|| "figure".into());
+                let to = self.figures_dir()?.join(&name);
+                std::fs::copy(path, &to).map_err(io(path))?;
+                Path::new(FIGURES_DIR).join(name)
+            }
         };
+        let src: Vec<String> = rel
+            .iter()
+            .map(|c| c.to_string_lossy().into_owned())
+            .collect();
         let _ = writeln!(
             self.html,
-            "<figure><img alt=\"{}\" src=\"data:{mime};base64,{}\"><figcaption>{}</figcaption></figure>",
+            "<figure><img alt=\"{}\" src=\"{}\"><figcaption>{}</figcaption></figure>",
             escape(alt),
-            base64(&bytes),
+            escape(&src.join("/")),
             escape(alt)
         );
         self.figures += 1;
         Ok(())
     }
 
-    /// A figure drawn for the page (SVG), inlined.
+    /// A figure drawn for the page (SVG, in [`FIGURES_DIR`]), linked.
     fn figure(&mut self, fig: &Figure, alt: &str) -> Result<(), ReportError> {
-        std::fs::create_dir_all(&self.scratch).map_err(io(&self.scratch))?;
-        let path = self.scratch.join(format!("f{}.svg", self.figures));
+        let path = self.figures_dir()?.join(format!("f{}.svg", self.figures));
         fig.write(&path).map_err(|e| bad(&path, e))?;
         self.image(&path, alt)
     }
@@ -171,13 +306,10 @@ impl Page {
             "<script>\nwindow.addEventListener('error', function (e) {\n  var b = document.body; b.dataset.errors = (b.dataset.errors || '') + e.message + ';';\n});\n\
              window.addEventListener('load', function () {\n  var imgs = Array.prototype.slice.call(document.images);\n  var ok = imgs.filter(function (i) { return i.complete && i.naturalWidth > 0; }).length;\n  document.body.dataset.images = ok + '/' + imgs.length;\n});\n</script>\n</body></html>\n",
         );
-        let _ = std::fs::remove_dir_all(&self.scratch);
         std::fs::write(path, &self.html).map_err(io(path))?;
         Ok(path.to_path_buf())
     }
 }
-
-static SCRATCH: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
 /// Writes `report.html` into the run folder `dir` and returns its path.
 pub fn write(dir: &Path) -> Result<PathBuf, ReportError> {
@@ -245,8 +377,7 @@ fn prior(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
         &rows,
     );
     page.heading("Training curve");
-    let fig_path = page.scratch.join("curve.svg");
-    std::fs::create_dir_all(&page.scratch).map_err(io(&page.scratch))?;
+    let fig_path = page.figures_dir()?.join("curve.svg");
     crate::experiment::prior::plot_curve(dir, &fig_path).map_err(|e| bad(&fig_path, e))?;
     page.image(
         &fig_path,
@@ -380,9 +511,8 @@ fn comparison(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
     let c: crate::experiment::compare::Comparison = read_json(&path)?;
     let mut page = Page::new(&format!("Comparison: {}", dir.display()), dir);
     page.heading("Tables");
-    page.pre(&crate::report::comparison::tables(&c));
+    page.text_tables(&crate::report::comparison::tables(&c));
     page.heading("Figures");
-    std::fs::create_dir_all(&page.scratch).map_err(io(&page.scratch))?;
     let figs = crate::report::comparison::figures(dir, &c, Format::Svg).map_err(|e| bad(dir, e))?;
     for (p, what) in &figs {
         page.image(p, what)?;
@@ -411,13 +541,17 @@ mod tests {
     use super::*;
 
     #[test]
-    fn base64_of_hand_checked_strings() {
-        assert_eq!(base64(b""), "");
-        assert_eq!(base64(b"f"), "Zg==");
-        assert_eq!(base64(b"fo"), "Zm8=");
-        assert_eq!(base64(b"foo"), "Zm9v");
-        assert_eq!(base64(b"foobar"), "Zm9vYmFy");
-        assert_eq!(base64(&[0xff, 0xfe, 0x00]), "//4A");
+    fn text_tables_become_html_tables_with_numbers_right_aligned() {
+        let text = "5 seeds\n\nTable A (x)\nMethod       Score [95% CI]   Gap\nRISE         369.3 [368.5,370.0]  1155.7\nLP curriculum  396.3 [1,2]  --- \n(a note)\n";
+        let html = text_tables_html(text);
+        assert_eq!(
+            html,
+            "<pre>5 seeds</pre>\n<table><caption>Table A (x)</caption>\n\
+             <tr><th>Method</th><th>Score [95% CI]</th><th>Gap</th></tr>\n\
+             <tr><td>RISE</td><td class=\"n\">369.3 [368.5,370.0]</td><td class=\"n\">1155.7</td></tr>\n\
+             <tr><td>LP curriculum</td><td class=\"n\">396.3 [1,2]</td><td>---</td></tr>\n\
+             </table>\n<p>(a note)</p>\n"
+        );
     }
 
     #[test]

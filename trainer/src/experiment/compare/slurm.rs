@@ -87,6 +87,7 @@ pub fn slurm_script(
 # The paper's comparison grid as a Slurm job array, written by `bk-train compare --emit-slurm`.
 # Submit:   sbatch {script}
 # Then:     bk-train compare --out {dir} --collect
+# Relative paths here are relative to the folder `--emit-slurm` ran in: submit from there.
 # Each task resumes its run folder under {dir} (which every node must see) and
 # caches its terminal evaluation there; a task that hits the time limit
 # continues where it stopped when resubmitted (sbatch --array=K {script}).
