@@ -30,12 +30,3 @@ pub mod record;
 pub mod sim;
 pub mod sim2sim;
 pub mod static_ball;
-
-/// A flag raised by SIGINT or SIGTERM, for the binaries' clean stops.
-pub fn stop_on_signals() -> std::io::Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
-    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, stop.clone())?;
-    }
-    Ok(stop)
-}

@@ -575,7 +575,7 @@ fn prior_export_and_play_end_to_end() {
         tuned.to_str().unwrap(),
         "--iterations",
         "1",
-        "--init",
+        "--checkpoint",
         run.join("checkpoint.bkppo").to_str().unwrap(),
         "--envs",
         "8",
@@ -687,12 +687,12 @@ fn prior_export_and_play_end_to_end() {
         "0.3",
     ]);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--init"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--checkpoint"));
     let out = bk_train(&[
         "prior",
         "--out",
         dir.join("neg").to_str().unwrap(),
-        "--init",
+        "--checkpoint",
         run.join("checkpoint.bkppo").to_str().unwrap(),
         "--init-action-std=-1",
     ]);
@@ -737,7 +737,7 @@ fn prior_export_and_play_end_to_end() {
         "4",
         "--responses",
         csv.to_str().unwrap(),
-        "--png",
+        "--plot",
         png.to_str().unwrap(),
     ]);
     let text = String::from_utf8_lossy(&out.stdout);
@@ -799,7 +799,7 @@ fn prior_export_and_play_end_to_end() {
     // adapt and compare from this checkpoint, one PPO iteration a round
     let ck = run.join("checkpoint.bkppo");
     let small = [
-        "--prior",
+        "--checkpoint",
         ck.to_str().unwrap(),
         "--inner",
         "1",
@@ -983,10 +983,12 @@ fn prior_export_and_play_end_to_end() {
     // bad input: unknown method, seeds that are not numbers
     let out = bk_train(&["adapt", "--method", "magic", "--out", "/tmp/none"]);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("expected rise, lp"));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("[possible values: rise, lp, no-ranking")
+    );
     let out = bk_train(&["compare", "--seeds", "1,x", "--out", "/tmp/none"]);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("\"x\" is not a whole number"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("invalid value 'x' for '--seeds"));
     // bad input: a file that is not a checkpoint
     let out = bk_train(&[
         "export",
@@ -1182,5 +1184,93 @@ fn kappa_sets_rise_acceptance_threshold_and_a_bad_one_is_refused() {
         assert!(err.contains("--kappa") && err.contains(says), "{err}");
     }
     assert_eq!(kappa_written(), 0.02, "a refused flag writes nothing");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The mocap → prior path on the command line: `retarget --output` writes a
+/// reference that `prior --reference` trains on; the run records it, a resume
+/// with another reference is refused, and a broken reference is reported with
+/// its file and line.
+#[test]
+fn prior_trains_on_the_reference_retarget_writes() {
+    let dir = std::env::temp_dir().join(format!("bk-reference-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/motions/g1_kick");
+    let reference = dir.join("kick.robot.csv");
+    succeeds(&[
+        "retarget",
+        "--human",
+        &format!("{data}/kick_level1.human.csv"),
+        "--output",
+        reference.to_str().unwrap(),
+    ]);
+    let small = [
+        "--iterations",
+        "1",
+        "--envs",
+        "4",
+        "--steps-per-env",
+        "8",
+        "--minibatches",
+        "1",
+    ];
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let mut a = vec!["prior", "--out", out.to_str().unwrap()];
+        a.extend_from_slice(&small);
+        a.extend_from_slice(extra);
+        (bk_train(&a), out)
+    };
+    let (ok, own) = run("own", &["--reference", reference.to_str().unwrap()]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let cfg = std::fs::read_to_string(own.join("config.json")).unwrap();
+    assert!(cfg.contains("\"reference\""), "{cfg}");
+    let (ok, embedded) = run("embedded", &[]);
+    assert!(ok.status.success());
+    assert!(
+        !std::fs::read_to_string(embedded.join("config.json"))
+            .unwrap()
+            .contains("\"reference\"")
+    );
+    // The frozen policies carry their references' frames: they differ.
+    let policy = |d: &std::path::Path| {
+        let p = d.join("policy.bkp");
+        succeeds(&[
+            "export",
+            "--checkpoint",
+            d.join("checkpoint.bkppo").to_str().unwrap(),
+            "--output",
+            p.to_str().unwrap(),
+        ]);
+        let bytes = std::fs::read(&p).unwrap();
+        bk_shared::policy::PolicyView::parse(&bytes)
+            .unwrap()
+            .reference
+            .map(|(_, f)| (0..f.len()).filter_map(|i| f.get(i)).collect::<Vec<f32>>())
+    };
+    let (a, b) = (policy(&own), policy(&embedded));
+    assert!(
+        a.is_some() && b.is_some() && a != b,
+        "the reference frames follow --reference"
+    );
+    // Resuming with another reference is refused.
+    let (resumed, _) = run("own", &["--resume"]);
+    assert!(!resumed.status.success());
+    assert!(String::from_utf8_lossy(&resumed.stderr).contains("other settings"));
+    // A broken reference: its file and line.
+    let bad = dir.join("bad.robot.csv");
+    let text = std::fs::read_to_string(&reference).unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines[3] = "1,2,x";
+    std::fs::write(&bad, lines.join("\n")).unwrap();
+    let (failed, _) = run("bad", &["--reference", bad.to_str().unwrap()]);
+    assert!(!failed.status.success());
+    let e = String::from_utf8_lossy(&failed.stderr);
+    assert!(e.contains("bad.robot.csv:4: 3 fields, expected 32"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }

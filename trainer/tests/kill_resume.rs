@@ -389,7 +389,7 @@ fn prior_adapt_and_compare_killed_at_random_resume_to_the_same_bytes() {
         .to_str()
         .unwrap()
         .to_string();
-    let small = ["--prior", ck.as_str(), "--inner", "1", "--bank", "4"].map(String::from);
+    let small = ["--checkpoint", ck.as_str(), "--inner", "1", "--bank", "4"].map(String::from);
     let adapt = |out: &str| {
         let mut a = ["adapt", "--out", out, "--budget", "4", "--resume"]
             .map(String::from)

@@ -93,7 +93,7 @@ fn a_small_prior_adapt_and_compare_write_the_recorded_bytes() {
             "2",
         ],
     );
-    let init = ["--prior", "prior/checkpoint.bkppo"];
+    let init = ["--checkpoint", "prior/checkpoint.bkppo"];
     bk_train(
         &dir,
         &[

@@ -210,7 +210,7 @@ fn a_tiny_grid_runs_as_a_real_slurm_job_array_and_is_collected() {
             "4",
             "--contexts",
             "3",
-            "--prior",
+            "--checkpoint",
             "prior/checkpoint.bkppo",
             "--emit-slurm",
             "slurm",

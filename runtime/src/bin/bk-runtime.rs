@@ -2,8 +2,6 @@
 use anyhow::{Context, Result};
 use clap::Parser;
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 
 /// Counts the control thread's allocations inside ticks (the stop line's
 /// `tick_allocations`; the tests prove 0, this measures a real run).
@@ -45,10 +43,7 @@ fn main() -> Result<()> {
     if let Some(v) = &cli.explain_faults {
         return explain_faults(v, &cli.config);
     }
-    tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_new(&cli.log).context("--log")?)
-        .with_writer(std::io::stderr)
-        .init();
+    bk_cli::log_to_stderr(&cli.log).context("--log")?;
     let prepared = bk_runtime::run::prepare(&cli.config, cli.policy.as_deref())
         .context("refusing to start")?;
     if cli.dry_run {
@@ -56,10 +51,7 @@ fn main() -> Result<()> {
         println!("dry run: configuration and policy verified; not starting");
         return Ok(());
     }
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, stop.clone()).context("installing the signal handler")?;
-    }
+    let stop = bk_cli::stop_on_signals().context("installing the signal handler")?;
     let clock = if cli.lockstep {
         bk_runtime::run::LiveClock::Lockstep
     } else {

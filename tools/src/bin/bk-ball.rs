@@ -24,9 +24,7 @@ struct Cli {
 fn main() -> Result<()> {
     bk_cli::quiet_user_errors();
     let cli = Cli::parse();
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .init();
+    bk_cli::log_to_stderr("info").context("log filter")?;
     let config = bk_firmware_config::DeploymentConfig::load(&cli.config)?;
     anyhow::ensure!(
         cli.rate.is_finite() && (1.0..=1000.0).contains(&cli.rate),
@@ -37,7 +35,7 @@ fn main() -> Result<()> {
         Some(v) => [v[0], v[1], v[2]],
         None => nominal_position(),
     };
-    let stop = bk_tools::stop_on_signals().context("signal handler")?;
+    let stop = bk_cli::stop_on_signals().context("signal handler")?;
     tracing::info!(
         "ball at {at:?} (base frame) on {}",
         config.services.ball_state

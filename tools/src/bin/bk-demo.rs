@@ -27,8 +27,8 @@ struct Cli {
     #[arg(long)]
     free_pelvis: bool,
     /// The top view as `png` or `svg`.
-    #[arg(long, default_value = "png", value_parser = ["png", "svg"])]
-    format: String,
+    #[arg(long, value_enum, default_value_t = bk_trainer::report::plot::Format::Png)]
+    format: bk_trainer::report::plot::Format,
     /// Embed the robot's meshes in the recording for Foxglove's 3D panel: a
     /// folder of `<link>.STL` files, e.g. `../shared/robots/g1/mjcf/meshes`.
     #[arg(long, value_name = "DIR")]
@@ -86,8 +86,7 @@ fn main() -> Result<()> {
         policy,
         ticks: cli.ticks,
         bin_dir,
-        format: bk_trainer::report::plot::Format::parse(&cli.format)
-            .context("--format: png or svg")?,
+        format: cli.format,
         meshes: cli.meshes,
         contact: cli.contact.set,
     })?;

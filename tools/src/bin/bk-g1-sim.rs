@@ -9,9 +9,19 @@ use std::path::PathBuf;
 /// Unitree's CRC, rt/lowcmd checked) and publishing ball perception on the
 /// runtime's iceoryx2 service, for `bk-g1-bridge` + `bk-runtime` sim-to-sim.
 /// Gantry start: from --start-at on, once the runtime holds, the remote presses
-/// start (A) and the robot is let go when the runtime runs; a runtime that
-/// damped before that gets the remote's reset (up to 3 times).
+/// the configuration's start button (`g1_bridge.remote.start`: A in g1.toml)
+/// and the robot is let go when the runtime runs; a runtime that damped before
+/// that gets the remote's reset button (start in g1.toml; up to 3 times).
 /// Prints the kick's figures (JSON with --json).
+/// `--engine`: the physics behind the DDS topics.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum Engine {
+    /// MuJoCo on ASAP's MJCF (python3 with `mujoco`).
+    Mujoco,
+    /// Our rapier G1.
+    Rapier,
+}
+
 #[derive(Parser)]
 #[command(version)]
 struct Cli {
@@ -19,8 +29,8 @@ struct Cli {
     #[arg(long, default_value = "firmware-config/configs/g1.toml")]
     config: PathBuf,
     /// `mujoco` (ASAP's MJCF; python3 with `mujoco`) or `rapier` (ours).
-    #[arg(long, default_value = "mujoco", value_parser = ["mujoco", "rapier"])]
-    engine: String,
+    #[arg(long, value_enum, default_value_t = Engine::Mujoco)]
+    engine: Engine,
     /// The G1's MuJoCo model, its meshes/ beside it (not in this repository:
     /// ASAP's g1_29dof_anneal_23dof.xml from LeCAR-Lab/ASAP, or the G1 of
     /// unitreerobotics/unitree_mujoco).
@@ -29,9 +39,10 @@ struct Cli {
         default_value = "../shared/robots/g1/mjcf/g1_29dof_anneal_23dof.xml"
     )]
     mjcf: PathBuf,
-    /// DDS domain (Unitree's simulators use 1; the robot 0).
-    #[arg(long, default_value_t = 1)]
-    domain: u32,
+    /// DDS domain (default: the configuration's `g1_bridge.domain`, the one
+    /// the bridge reads: 0 in g1.toml; Unitree's own simulators use 1).
+    #[arg(long)]
+    domain: Option<u32>,
     /// Network interface (default: all).
     #[arg(long)]
     interface: Option<String>,
@@ -57,22 +68,22 @@ struct Cli {
 fn main() -> Result<()> {
     bk_cli::quiet_user_errors();
     let cli = Cli::parse();
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(tracing_subscriber::EnvFilter::new(&cli.log))
-        .init();
+    bk_cli::log_to_stderr(&cli.log).context("--log")?;
     let config = bk_firmware_config::DeploymentConfig::load(&cli.config)?;
     anyhow::ensure!(
         cli.start_at > 0.0 && cli.seconds > cli.start_at && cli.after_release > 0.0,
         "need 0 < --start-at < --seconds and --after-release > 0"
     );
-    let mut plant: Box<dyn Plant> = match cli.engine.as_str() {
-        "rapier" => Box::new(Rapier::with_physics(None, None, cli.contact.set)),
-        _ => Box::new(Mujoco::with_contact(&cli.mjcf, cli.contact.set)?),
+    let mut plant: Box<dyn Plant> = match cli.engine {
+        Engine::Rapier => Box::new(Rapier::with_physics(None, None, cli.contact.set)),
+        Engine::Mujoco => Box::new(Mujoco::with_contact(&cli.mjcf, cli.contact.set)?),
     };
-    let stop = bk_tools::stop_on_signals().context("signal handler")?;
+    let stop = bk_cli::stop_on_signals().context("signal handler")?;
     let o = DdsG1Options {
-        domain: cli.domain,
+        domain: cli
+            .domain
+            .or(config.g1_bridge.as_ref().map(|b| b.domain))
+            .unwrap_or(0),
         interface: cli.interface,
         start_at_s: cli.start_at,
         after_release_s: cli.after_release,

@@ -14,8 +14,10 @@ use std::path::PathBuf;
 #[derive(Parser)]
 #[command(version)]
 struct Cli {
-    /// Deployment configuration whose `[services]` to record.
-    #[arg(long, default_value = "firmware-config/configs/g1-sim.toml")]
+    /// Deployment configuration whose `[services]` to record. Every binary defaults to the robot's
+    /// `g1.toml`, so bare ones pair up; `g1-sim.toml` holds the simulation's
+    /// settings (auto start, looser timeouts, its own services).
+    #[arg(long, default_value = "firmware-config/configs/g1.toml")]
     config: PathBuf,
     /// Output file (rotated files get -001, -002, … before .mcap).
     #[arg(long, short, default_value = "recording.mcap")]
@@ -47,9 +49,7 @@ struct Cli {
 fn main() -> Result<()> {
     bk_cli::quiet_user_errors();
     let cli = Cli::parse();
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .init();
+    bk_cli::log_to_stderr("info").context("log filter")?;
     if let Some([input, output]) = cli.recover.as_deref() {
         let r = bk_tools::log::recover(input, output)?;
         match &r.cut {
@@ -72,7 +72,7 @@ fn main() -> Result<()> {
         flush_every: std::time::Duration::from_millis(cli.flush_ms),
         chunk_bytes: cli.chunk_kib << 10,
     };
-    let stop = bk_tools::stop_on_signals().context("signal handler")?;
+    let stop = bk_cli::stop_on_signals().context("signal handler")?;
     let rotation = Rotation {
         bytes: cli.rotate_mib.map(|m| m << 20),
         seconds: cli.rotate_s,

@@ -14,8 +14,10 @@ struct Cli {
     /// The recording's files, in order.
     #[arg(required = true)]
     files: Vec<PathBuf>,
-    /// The configuration the runtime ran with.
-    #[arg(long, default_value = "firmware-config/configs/g1-sim.toml")]
+    /// The configuration the runtime ran with. Every binary defaults to the robot's
+    /// `g1.toml`, so bare ones pair up; `g1-sim.toml` holds the simulation's
+    /// settings (auto start, looser timeouts, its own services).
+    #[arg(long, default_value = "firmware-config/configs/g1.toml")]
     config: PathBuf,
     /// The policy the runtime ran with (default: the configuration's).
     #[arg(long)]
@@ -51,7 +53,7 @@ fn main() -> Result<()> {
         let prepared = bk_runtime::run::prepare(&cli.config, cli.policy.as_deref())
             .context("loading the run's configuration and policy")?;
         let controller = Controller::new(prepared.controller, prepared.policy);
-        let stop = bk_tools::stop_on_signals().context("signal handler")?;
+        let stop = bk_cli::stop_on_signals().context("signal handler")?;
         let tick_record = prepared.config.services.tick_record.clone();
         let r = bk_tools::hil::run(
             &prepared.config.services,

@@ -9,8 +9,10 @@ use std::path::PathBuf;
 #[derive(Parser)]
 #[command(version)]
 struct Cli {
-    /// Deployment configuration whose `[services]` to serve.
-    #[arg(long, default_value = "firmware-config/configs/g1-sim.toml")]
+    /// Deployment configuration whose `[services]` to serve. Every binary defaults to the robot's
+    /// `g1.toml`, so bare ones pair up; `g1-sim.toml` holds the simulation's
+    /// settings (auto start, looser timeouts, its own services).
+    #[arg(long, default_value = "firmware-config/configs/g1.toml")]
     config: PathBuf,
     /// One step per new joint command instead of every 5 ms.
     #[arg(long)]
@@ -58,11 +60,9 @@ fn parse_floats<const N: usize>(s: &str) -> Result<[f32; N], String> {
 fn main() -> Result<()> {
     bk_cli::quiet_user_errors();
     let cli = Cli::parse();
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .init();
+    bk_cli::log_to_stderr("info").context("log filter")?;
     let config = bk_firmware_config::DeploymentConfig::load(&cli.config)?;
-    let stop = bk_tools::stop_on_signals().context("signal handler")?;
+    let stop = bk_cli::stop_on_signals().context("signal handler")?;
     let setup = SimSetup {
         pin_pelvis: cli.pin_pelvis,
         ball: cli.ball,

@@ -10,6 +10,15 @@ use std::io::Write;
 use std::path::PathBuf;
 
 /// Sim-to-sim: the same policy and runtime against rapier and MuJoCo.
+/// `--only`: one engine of the two.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Engine {
+    /// Our rapier G1.
+    Rapier,
+    /// MuJoCo on the G1's MJCF.
+    Mujoco,
+}
+
 #[derive(Parser)]
 #[command(version)]
 struct Args {
@@ -32,8 +41,8 @@ struct Args {
     #[arg(long)]
     config: Option<PathBuf>,
     /// Only this engine: `rapier` or `mujoco`.
-    #[arg(long, value_parser = ["rapier", "mujoco"])]
-    only: Option<String>,
+    #[arg(long, value_enum)]
+    only: Option<Engine>,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -67,7 +76,7 @@ fn main() -> Result<()> {
     let a = Args::parse();
     // Every input is checked before MuJoCo (another process) is started.
     bk_runtime::FrozenPolicy::load(&a.policy)?;
-    if a.mujoco_sweep || a.only.as_deref() != Some("rapier") {
+    if a.mujoco_sweep || a.only != Some(Engine::Rapier) {
         bk_tools::sim2sim::find_mjcf(&a.mjcf)?;
     }
     let cfg = match &a.config {
@@ -79,7 +88,7 @@ fn main() -> Result<()> {
     }
     let mut reports = Vec::new();
     let mut plants: Vec<(&str, Box<dyn Plant>)> = Vec::new();
-    if a.only.as_deref() != Some("mujoco") {
+    if a.only != Some(Engine::Mujoco) {
         plants.push((
             "rapier",
             Box::new(Rapier::with_physics(
@@ -89,7 +98,7 @@ fn main() -> Result<()> {
             )),
         ));
     }
-    if a.only.as_deref() != Some("rapier") {
+    if a.only != Some(Engine::Rapier) {
         plants.push((
             "mujoco",
             Box::new(Mujoco::with_contact(&a.mjcf, a.contact.set)?),

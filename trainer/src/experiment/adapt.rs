@@ -43,23 +43,29 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// The five methods of Table `tab:matched`, and the score-trained direct PPO.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
 pub enum Method {
     /// RISE.
+    #[value(name = "rise")]
     Rise,
     /// The learning-progress curriculum.
+    #[value(name = "lp")]
     LpCurriculum,
     /// RISE without ranking.
+    #[value(name = "no-ranking")]
     RiseNoRanking,
     /// RISE without feedback.
+    #[value(name = "no-feedback")]
     RiseNoFeedback,
     /// Direct-final PPO, the paper's baseline: PPO from the prior on the final
     /// objective ([`final_objective`]) throughout.
+    #[value(name = "direct")]
     DirectFinal,
     /// Direct PPO on the fixed evaluation score itself ([`score_objective`]):
     /// not a method of the paper. Runs before direct-final existed were this
     /// one (their state says `DirectPpo`).
     #[serde(alias = "DirectPpo")]
+    #[value(name = "direct-eval")]
     DirectEval,
 }
 
@@ -742,6 +748,16 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_command_line_names_the_methods_as_the_files_do() {
+        use clap::ValueEnum;
+        for m in Method::ALL {
+            let v = m.to_possible_value().unwrap();
+            assert_eq!(v.get_name(), m.name());
+            assert_eq!(Method::from_name(v.get_name()), Some(m));
+        }
+    }
     use crate::experiment::prior::tiny_prior;
     use crate::rise::FixedTerms;
 

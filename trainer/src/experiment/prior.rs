@@ -51,6 +51,11 @@ pub struct PriorConfig {
     /// The foot–ball contact set (`legacy` for runs before the calibration).
     #[serde(default)]
     pub contact: crate::ball::calibration::ContactPreset,
+    /// The reference motion trained on: a G1 reference CSV (`*.robot.csv`, as
+    /// `bk-train retarget` writes it), as given on the command line; `None`
+    /// (and absent from the file): the embedded `kick_level2`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<String>,
     /// The reference's feet (`retargeted` for runs before planting).
     #[serde(default)]
     pub feet: crate::motion::planting::ReferenceFeet,
@@ -83,6 +88,26 @@ pub enum PriorError {
     /// The policy file.
     #[error("export: {0}")]
     Export(String),
+    /// The reference motion could not be read (its file and line).
+    #[error(transparent)]
+    Reference(#[from] crate::files::csv::CsvError),
+}
+
+/// The task a run trains on: its reference motion (`reference`, else the
+/// embedded one), contact set and feet.
+pub fn task_of(
+    reference: Option<&str>,
+    contact: crate::ball::calibration::ContactPreset,
+    feet: crate::motion::planting::ReferenceFeet,
+) -> Result<Arc<KickTask>, PriorError> {
+    Ok(match reference {
+        Some(path) => crate::learning::imitation::task_from(
+            &crate::motion::Motion::read_robot_csv(Path::new(path))?,
+            contact,
+            feet,
+        ),
+        None => crate::learning::imitation::task(contact, feet),
+    })
 }
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> PriorError + '_ {
@@ -158,7 +183,7 @@ pub fn train(
     let config_path = dir.join("config.json");
     let checkpoint = dir.join("checkpoint.bkppo");
     let log_path = dir.join("log.csv");
-    let task = crate::learning::imitation::task(cfg.contact, cfg.feet);
+    let task = task_of(cfg.reference.as_deref(), cfg.contact, cfg.feet)?;
     let mut ppo = if resume && checkpoint.exists() {
         let saved = read_config(dir)?;
         if saved.ppo != cfg.ppo
@@ -167,10 +192,11 @@ pub fn train(
             || saved.weights != cfg.weights
             || saved.contact != cfg.contact
             || saved.feet != cfg.feet
+            || saved.reference != cfg.reference
         {
             return Err(PriorError::Mismatch {
                 path: config_path,
-                what: "PPO settings, context range, randomisation, weights, contact set or reference feet".into(),
+                what: "PPO settings, context range, randomisation, weights, contact set, reference or its feet".into(),
             });
         }
         Ppo::load(&checkpoint)?
@@ -302,6 +328,8 @@ pub fn task_of_checkpoint(
         contact: crate::ball::calibration::ContactPreset,
         #[serde(default)]
         feet: crate::motion::planting::ReferenceFeet,
+        #[serde(default)]
+        reference: Option<String>,
     }
     let dir = checkpoint.parent().unwrap_or(Path::new("."));
     let stem = checkpoint
@@ -320,7 +348,7 @@ pub fn task_of_checkpoint(
             what: format!("{e}: expected a run's config.json (its `contact` and `feet`)"),
         })?;
         return Ok(Some((
-            crate::learning::imitation::task(t.contact, t.feet),
+            task_of(t.reference.as_deref(), t.contact, t.feet)?,
             path,
         )));
     }
@@ -431,6 +459,7 @@ pub(crate) fn tiny_config() -> PriorConfig {
         init_action_std: None,
         weights: crate::learning::imitation::ImitationWeights::default(),
         contact: crate::ball::calibration::ContactPreset::Legacy,
+        reference: None,
         feet: crate::motion::planting::ReferenceFeet::Retargeted,
     }
 }

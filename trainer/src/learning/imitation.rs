@@ -243,12 +243,18 @@ pub fn default_task() -> Arc<KickTask> {
 /// [`default_task`] with the foot–ball contact set `contact` (`--contact`)
 /// and the reference's feet `feet` (`--feet`).
 pub fn task(contact: ContactPreset, feet: ReferenceFeet) -> Arc<KickTask> {
+    task_from(&Motion::embedded_kick(), contact, feet)
+}
+
+/// [`task`] on the reference motion `reference` (a G1 kick reference such as
+/// `bk-train retarget` writes) instead of the embedded `kick_level2`.
+pub fn task_from(reference: &Motion, contact: ContactPreset, feet: ReferenceFeet) -> Arc<KickTask> {
     let stance = bk_shared::joints::DEFAULT_POSE.map(f64::from);
     let mut task = KickTask::new(
         Model::builtin_g1(),
         WorldConfig::default(),
         contact.ball_setup(),
-        &Motion::embedded_kick(),
+        reference,
         0.5,
         0.9,
     )

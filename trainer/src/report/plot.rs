@@ -46,7 +46,7 @@ pub const PALETTE: [RGBColor; 8] = [
 ];
 
 /// The image format of a figure file.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Format {
     /// Bitmap (PNG).
     Png,

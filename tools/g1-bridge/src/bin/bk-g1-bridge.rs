@@ -3,8 +3,6 @@ use anyhow::{Context, Result};
 use bk_g1_bridge::process::{Overrides, bridge_config, run};
 use clap::Parser;
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 
 /// Bridge between bk-runtime (iceoryx2) and the Unitree G1 (DDS: rt/lowstate in,
 /// rt/lowcmd out). Checks every LowState_'s CRC, maps the 29 motor slots to the
@@ -44,10 +42,7 @@ struct Cli {
 fn main() -> Result<()> {
     bk_cli::quiet_user_errors();
     let cli = Cli::parse();
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(tracing_subscriber::EnvFilter::new(&cli.log))
-        .init();
+    bk_cli::log_to_stderr(&cli.log).context("--log")?;
     let config = bk_firmware_config::DeploymentConfig::load(&cli.config)?;
     let b = bridge_config(
         &config,
@@ -60,10 +55,7 @@ fn main() -> Result<()> {
     // The handlers first: a SIGINT or SIGTERM at any moment from here on is a
     // clean stop (one that came during the release, before them, was lost
     // where the parent had SIGINT ignored, as a shell's background job does).
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, stop.clone()).context("signal handler")?;
-    }
+    let stop = bk_cli::stop_on_signals().context("signal handler")?;
     if cli.release_motion_control {
         use bk_g1_bridge::motion_switcher::MotionSwitcher;
         let dp = bk_g1_bridge::dds::participant(b.domain, b.interface.as_deref())?;
