@@ -5,14 +5,6 @@ use bk_tools::sim2sim::{Mujoco, Plant, Rapier};
 use clap::Parser;
 use std::path::PathBuf;
 
-/// Headless simulated G1 speaking the robot's DDS interface (rt/lowstate with
-/// Unitree's CRC, rt/lowcmd checked) and publishing ball perception on the
-/// runtime's iceoryx2 service, for `bk-g1-bridge` + `bk-runtime` sim-to-sim.
-/// Gantry start: from --start-at on, once the runtime holds, the remote presses
-/// the configuration's start button (`g1_bridge.remote.start`: A in g1.toml)
-/// and the robot is let go when the runtime runs; a runtime that damped before
-/// that gets the remote's reset button (start in g1.toml; up to 3 times).
-/// Prints the kick's figures (JSON with --json).
 /// `--engine`: the physics behind the DDS topics.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 enum Engine {
@@ -22,6 +14,14 @@ enum Engine {
     Rapier,
 }
 
+/// Headless simulated G1 speaking the robot's DDS interface (rt/lowstate with
+/// Unitree's CRC, rt/lowcmd checked) and publishing ball perception on the
+/// runtime's iceoryx2 service, for `bk-g1-bridge` + `bk-runtime` sim-to-sim.
+/// Gantry start: from --start-at on, once the runtime holds, the remote presses
+/// the configuration's start button (`g1_bridge.remote.start`: A in g1.toml)
+/// and the robot is let go when the runtime runs; a runtime that damped before
+/// that gets the remote's reset button (start in g1.toml; up to 3 times).
+/// Prints the kick's figures (JSON with --json).
 #[derive(Parser)]
 #[command(version)]
 struct Cli {

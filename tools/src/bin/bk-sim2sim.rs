@@ -9,7 +9,6 @@ use clap::Parser;
 use std::io::Write;
 use std::path::PathBuf;
 
-/// Sim-to-sim: the same policy and runtime against rapier and MuJoCo.
 /// `--only`: one engine of the two.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum Engine {
@@ -19,6 +18,7 @@ enum Engine {
     Mujoco,
 }
 
+/// Sim-to-sim: the same policy and runtime against rapier and MuJoCo.
 #[derive(Parser)]
 #[command(version)]
 struct Args {

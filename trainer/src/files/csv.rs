@@ -1,7 +1,8 @@
-//! Reading the project's small CSV tables (responses, calibration data) with
-//! errors that name the file, the line and the reason. Fields are separated
-//! by commas; a field may be enclosed in double quotes (then it may hold
-//! commas; a quote inside a quoted field is not supported).
+//! Reading the project's small CSV tables (responses, calibration data,
+//! reference motions) with errors that name the file, the line and the
+//! reason. The parsing is the `csv` crate's (RFC 4180: a field in double
+//! quotes may hold commas and doubled quotes); what is ours is the check of
+//! the header, of each row's width and of each field's type.
 
 /// A defect in a CSV file.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -20,7 +21,7 @@ pub struct CsvError {
 pub struct Record<'a> {
     /// Line in the file.
     pub line: usize,
-    fields: Vec<&'a str>,
+    fields: csv::StringRecord,
     columns: &'a [&'a str],
     path: &'a str,
 }
@@ -35,8 +36,8 @@ impl<'a> Record<'a> {
     }
 
     /// Field `i` as text.
-    pub fn text(&self, i: usize) -> &'a str {
-        self.fields[i]
+    pub fn text(&self, i: usize) -> &str {
+        &self.fields[i]
     }
 
     /// Field `i` as a finite number.
@@ -44,7 +45,7 @@ impl<'a> Record<'a> {
         let v = self.fields[i].parse::<f64>().map_err(|_| {
             self.err(format!(
                 "{} = {:?} is not a number",
-                self.columns[i], self.fields[i]
+                self.columns[i], &self.fields[i]
             ))
         })?;
         if v.is_finite() {
@@ -52,7 +53,7 @@ impl<'a> Record<'a> {
         } else {
             Err(self.err(format!(
                 "{} = {} is not finite",
-                self.columns[i], self.fields[i]
+                self.columns[i], &self.fields[i]
             )))
         }
     }
@@ -62,7 +63,7 @@ impl<'a> Record<'a> {
         self.fields[i].parse::<u64>().map_err(|_| {
             self.err(format!(
                 "{} = {:?} is not a non-negative integer",
-                self.columns[i], self.fields[i]
+                self.columns[i], &self.fields[i]
             ))
         })
     }
@@ -85,17 +86,50 @@ pub fn records<'a>(
         line,
         reason,
     };
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
-    let Some((header_line, header)) = lines.find(|(_, l)| !l.trim().is_empty()) else {
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    // The line a record starts on, from its byte offset: the reader's own
+    // line count, and its offset, do not count the blank lines it skipped.
+    let line_at = |byte: u64| {
+        let bytes = text.as_bytes();
+        let mut at = (byte as usize).min(bytes.len());
+        while at < bytes.len() && (bytes[at] == b'\n' || bytes[at] == b'\r') {
+            at += 1;
+        }
+        1 + bytes[..at].iter().filter(|&&b| b == b'\n').count()
+    };
+    let mut rows = Vec::new();
+    for row in reader.records() {
+        let row = row.map_err(|e| {
+            let line = e.position().map_or(0, |p| line_at(p.byte()));
+            err(line, e.to_string())
+        })?;
+        let line = row.position().map_or(0, |p| line_at(p.byte()));
+        // A line of spaces only is a blank line.
+        if row.iter().all(str::is_empty) && row.len() <= 1 {
+            continue;
+        }
+        // The tables hold no field that spans lines: one that does is a
+        // quote left open.
+        if row.iter().any(|f| f.contains('\n')) {
+            return Err(err(
+                line,
+                "a quoted field has no closing quote on its line".into(),
+            ));
+        }
+        rows.push((line, row));
+    }
+    let mut rows = rows.into_iter();
+    let Some((header_line, header)) = rows.next() else {
         return Err(err(
             1,
             format!("empty file: expected the header {}", columns.join(",")),
         ));
     };
-    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let names: Vec<&str> = header.iter().collect();
     if names != columns {
         let missing: Vec<_> = columns.iter().filter(|c| !names.contains(c)).collect();
         let extra: Vec<_> = names.iter().filter(|n| !columns.contains(n)).collect();
@@ -115,11 +149,7 @@ pub fn records<'a>(
         ));
     }
     let mut out = Vec::new();
-    for (line, l) in lines {
-        if l.trim().is_empty() {
-            continue;
-        }
-        let fields = split_fields(l).map_err(|reason| err(line, reason))?;
+    for (line, fields) in rows {
         if fields.len() != columns.len() {
             return Err(err(
                 line,
@@ -137,43 +167,6 @@ pub fn records<'a>(
         return Err(err(header_line, "no data rows after the header".into()));
     }
     Ok(out)
-}
-
-/// The fields of one line: comma-separated, each trimmed; a field that starts
-/// with a double quote runs to the next one (its commas kept, the quotes
-/// dropped).
-fn split_fields(line: &str) -> Result<Vec<&str>, String> {
-    let mut out = Vec::new();
-    let mut rest = line;
-    loop {
-        let t = rest.trim_start();
-        if let Some(q) = t.strip_prefix('"') {
-            let Some(end) = q.find('"') else {
-                return Err("a quoted field has no closing quote".into());
-            };
-            out.push(&q[..end]);
-            let after = q[end + 1..].trim_start();
-            match after.strip_prefix(',') {
-                Some(next) => rest = next,
-                None if after.is_empty() => return Ok(out),
-                None => return Err(
-                    "text after a closing quote (a quote inside a quoted field is not supported)"
-                        .into(),
-                ),
-            }
-        } else {
-            match rest.find(',') {
-                Some(i) => {
-                    out.push(rest[..i].trim());
-                    rest = &rest[i + 1..];
-                }
-                None => {
-                    out.push(rest.trim());
-                    return Ok(out);
-                }
-            }
-        }
-    }
 }
 
 /// Reads a file for [`records`]: its text, or an error naming it.
@@ -223,24 +216,26 @@ mod tests {
             records("a,b\n", "t.csv", &COLS).unwrap_err().reason,
             "no data rows after the header"
         );
+        // CRLF line ends and a line of spaces
+        let r = records("a,b\r\n1,2\r\n   \r\n3,4\r\n", "t.csv", &COLS).unwrap();
+        assert_eq!((r.len(), r[1].line), (2, 4));
     }
 
     #[test]
-    fn quoted_fields_keep_their_commas() {
+    fn quoted_fields_keep_their_commas_and_quotes() {
         let r = records("a,b\n1,\"x, y\"\n\"2\" , z\n,\n", "t.csv", &COLS).unwrap();
         assert_eq!(r[0].text(1), "x, y");
         assert_eq!(r[1].number(0).unwrap(), 2.0);
         assert_eq!(r[1].text(1), "z");
         assert_eq!((r[2].text(0), r[2].text(1)), ("", ""));
+        // a quote inside a quoted field, doubled (RFC 4180)
+        let r = records("a,b\n1,\"the \"\"G1\"\", right foot\"\n", "t.csv", &COLS).unwrap();
+        assert_eq!(r[0].text(1), "the \"G1\", right foot");
         assert_eq!(
-            records("a,b\n1,\"x\n", "t.csv", &COLS)
+            records("a,b\n1,\"x\n2,y\n", "t.csv", &COLS)
                 .unwrap_err()
                 .to_string(),
-            "t.csv:2: a quoted field has no closing quote"
-        );
-        assert_eq!(
-            records("a,b\n\"1\"2,x\n", "t.csv", &COLS).unwrap_err().line,
-            2
+            "t.csv:2: a quoted field has no closing quote on its line"
         );
     }
 }

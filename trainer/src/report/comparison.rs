@@ -7,12 +7,9 @@ use crate::evaluation::responses::ResponseTable;
 use crate::evaluation::summary::{OverRuns, table_header, table_row};
 use crate::evaluation::{EvalConstants, Thresholds};
 use crate::experiment::adapt::{AdaptError, AdaptState, Method};
-use crate::experiment::prior::first_impacts;
 use crate::rise::{MeanResponse, Response, RiseConfig};
-use crate::sim::Context;
 use std::path::{Path, PathBuf};
 
-use crate::experiment::adapt::io;
 use crate::experiment::compare::cache::*;
 use crate::experiment::compare::*;
 
@@ -181,24 +178,44 @@ pub fn response_evolution(state: &AdaptState) -> Vec<crate::report::plot::Series
         .collect()
 }
 
-/// Writes the comparison's figures into `dir` (each with its title, axes,
-/// legend and a caption naming the run); returns each file with a line saying
-/// what it shows.
-pub fn figures(
-    dir: &Path,
-    c: &Comparison,
+/// The figures being written into a comparison folder: where, in which
+/// format, under which conditions (the caption's common part), and the list
+/// of files written with what each shows.
+struct Drawing<'a> {
+    dir: &'a Path,
+    c: &'a Comparison,
     format: crate::report::plot::Format,
-) -> Result<Vec<(PathBuf, String)>, AdaptError> {
-    let file = |name: &str| dir.join(format!("{name}.{}", format.extension()));
-    use crate::report::plot::{Figure, Series, Style, histogram_series, top_view};
-    let plot = |e: crate::report::plot::PlotError| AdaptError::Config(e.to_string());
-    let mut out = Vec::new();
-    let seed = c.config.seeds[0];
-    let k = EvalConstants::default();
+    conditions: String,
+    out: Vec<(PathBuf, String)>,
+}
+
+impl Drawing<'_> {
+    fn file(&self, name: &str) -> PathBuf {
+        self.dir.join(format!("{name}.{}", self.format.extension()))
+    }
+}
+
+/// The finished runs' seeds of method `m` (all of the grid, unless collected
+/// part-way): figures show what is there.
+fn seeds_of(c: &Comparison, m: Method) -> Vec<u64> {
+    c.rows
+        .iter()
+        .filter(|r| r.method == Some(m))
+        .flat_map(|r| r.runs.iter().map(|x| x.seed))
+        .collect()
+}
+
+fn plot_error(e: crate::report::plot::PlotError) -> AdaptError {
+    AdaptError::Config(e.to_string())
+}
+
+/// The caption's common part: the grid, what of it has finished, the bank,
+/// the evaluation contexts and a κ that is not the paper's.
+fn conditions(c: &Comparison) -> String {
     let finished: usize = c.rows.iter().map(|r| r.runs.len()).sum();
     let grid = c.config.methods.len() * c.config.seeds.len();
     let kappa = c.config.template.rise.kappa;
-    let conditions = format!(
+    format!(
         "{} method(s) x {} seed(s){}, bank {}, {} evaluation contexts (seed {}){}",
         c.config.methods.len(),
         c.config.seeds.len(),
@@ -215,192 +232,218 @@ pub fn figures(
         } else {
             format!(", {}", kappa_text(kappa))
         }
-    );
-    // The finished runs' seeds per method (all of the grid, unless collected
-    // part-way): figures show what is there.
-    let seeds_of = |m: Method| -> Vec<u64> {
-        c.rows
-            .iter()
-            .filter(|r| r.method == Some(m))
-            .flat_map(|r| r.runs.iter().map(|x| x.seed))
-            .collect()
+    )
+}
+
+/// Writes the comparison's figures into `dir` (each with its title, axes,
+/// legend and a caption naming the run); returns each file with a line saying
+/// what it shows. `flights` are the paths `fig:flight` draws
+/// ([`flight_paths`], simulated by the experiment, not here).
+pub fn figures(
+    dir: &Path,
+    c: &Comparison,
+    flights: Option<&FlightPaths>,
+    format: crate::report::plot::Format,
+) -> Result<Vec<(PathBuf, String)>, AdaptError> {
+    let mut d = Drawing {
+        dir,
+        c,
+        format,
+        conditions: conditions(c),
+        out: Vec::new(),
     };
-    // fig:response-evolution: normalised mean responses over accepted checkpoints.
-    if seeds_of(Method::Rise).contains(&seed) {
+    let seed = c.config.seeds[0];
+    if seeds_of(c, Method::Rise).contains(&seed) {
         let state = crate::experiment::adapt::load_state(&run_dir(dir, Method::Rise, seed))?;
-        let fig = Figure::new(
-            "Response evolution across accepted RISE checkpoints (fig:response-evolution)",
-            "accepted checkpoint (0 = prior)",
-            "normalised mean response",
-        )
-        .caption(format!("RISE seed {seed}; {conditions}"))
-        .mark(0.0, "")
-        .mark(1.0, "scale (1)");
-        let fig = response_evolution(&state)
-            .into_iter()
-            .fold(fig, |f, s| f.with(s));
-        let p = file("response-evolution");
-        fig.write(&p).map_err(plot)?;
-        out.push((p, format!("fig:response-evolution, RISE seed {seed}: normalised mean responses and score over accepted checkpoints")));
-        // fig:geom: every candidate's excitation gain over its deformation.
-        if let crate::experiment::adapt::Teacher::Rise(r) = &state.teacher {
-            let (mut acc, mut rej) = (Vec::new(), Vec::new());
-            for h in r.history() {
-                if let Some(d) = h.decision {
-                    let p = (h.proposal.deformation, h.proposal.gain);
-                    if d.accepted { acc.push(p) } else { rej.push(p) }
-                }
-            }
-            let p = file("geom-candidates");
-            Figure::new(
-                "RISE candidates: excitation gain over deformation (fig:geom d)",
-                "deformation D(eta', eta_j)",
-                "excitation gain I(eta') - I(eta_j)",
-            )
-            .caption(format!("RISE seed {seed}; {conditions}"))
-            .with(Series::new("accepted", acc, Style::Dots, 2))
-            .with(Series::new("rejected", rej, Style::Dots, 3))
-            .write(&p)
-            .map_err(plot)?;
-            out.push((p, "fig:geom (d): each RISE candidate's deformation and excitation gain, accepted or rejected".into()));
-            // The incumbent's scale over the response-matched scale σ*
-            // (eq:sigmastar, = 1/Z) of bell channel k at a round.
-            use crate::rise::Channel::{Patch, Tan};
-            let matched = |h: &crate::rise::continuation::Round, k: crate::rise::Channel| {
-                let (_, sigma) = c
-                    .config
-                    .template
-                    .rise
-                    .fixed
-                    .weight_and_scale(&h.incumbent, k);
-                sigma * h.normalizers.z[k.index()]
-            };
-            // Both bell channels' series from `f` (per channel), as `style`.
-            let bells = |fig: Figure,
-                         f: &dyn Fn(crate::rise::Channel) -> Vec<(f64, f64)>,
-                         style,
-                         names: [&str; 2]| {
-                fig.with(Series::new(names[0], f(Patch), style, 0))
-                    .with(Series::new(names[1], f(Tan), style, 1))
-            };
-            // fig:geom (b): that ratio per round.
-            let p = file("geom-matched-scales");
-            let fig = Figure::new(
-                "Incumbent vs response-matched kernel scales (fig:geom b)",
-                "RISE round",
-                "incumbent scale / matched scale sigma*",
-            )
-            .caption(format!("RISE seed {seed}; eq:sigmastar; {conditions}"))
-            .mark(1.0, "matched (1)");
-            let per_round = |k| {
-                r.history()
-                    .iter()
-                    .map(|h| (h.round as f64, matched(h, k)))
-                    .collect()
-            };
-            bells(
-                fig,
-                &per_round,
-                Style::LineDots,
-                ["sigma_patch", "sigma_tan"],
-            )
-            .write(&p)
-            .map_err(plot)?;
-            out.push((
-                p,
-                "fig:geom (b): incumbent scale over the response-matched scale per round".into(),
-            ));
-            // fig:geom (c): each round's mismatch ln(σ/σ*) against that
-            // channel's change over the round (the candidate's mean response
-            // minus the incumbent's, in unit scales b).
-            let b = c.config.template.rise.unit_scales.b;
-            let change = |k: crate::rise::Channel| -> Vec<(f64, f64)> {
-                r.history()
-                    .iter()
-                    .filter_map(|h| {
-                        let cand = h.candidate_mean.as_ref()?;
-                        let i = k.index();
-                        let x = matched(h, k).ln();
-                        let y = (cand.y[i] - h.incumbent_mean.y[i]) / b[i];
-                        (x.is_finite() && y.is_finite()).then_some((x, y))
-                    })
-                    .collect()
-            };
-            let p = file("geom-mismatch-change");
-            let fig = Figure::new(
-                "Scale mismatch vs the channel's change over the round (fig:geom c)",
-                "scale mismatch ln(sigma / sigma*)",
-                "channel change (candidate - incumbent) / b",
-            )
-            .caption(format!(
-                "RISE seed {seed}, every evaluated round; {conditions}"
-            ))
-            .mark(0.0, "");
-            bells(
-                fig,
-                &change,
-                Style::Dots,
-                ["patch error", "tangential speed"],
-            )
-            .write(&p)
-            .map_err(plot)?;
-            out.push((p, "fig:geom (c): each round's scale mismatch of the bell channels against their change over the round".into()));
-            let lines: Vec<Series> = r
-                .history()
-                .iter()
-                .map(|h| {
-                    let pts = h
-                        .scales
-                        .iter()
-                        .filter(|s| s.channel == crate::rise::Channel::Patch)
-                        .map(|s| (s.sigma, s.excitation))
-                        .collect();
-                    Series::new(format!("round {}", h.round), pts, Style::LineDots, h.round)
-                })
-                .collect();
-            // A rejected round keeps the incumbent: the next line is the
-            // same, and the caption says which one hides which.
-            let mut fig = Figure::new(
-                "Patch-channel excitation over the admissible scales (fig:geom a)",
-                "sigma_patch (m)",
-                "excitation (w/Z) mean g",
-            )
-            .caption(format!(
-                "RISE seed {seed}, at each round's incumbent; {conditions}{}",
-                coinciding(&lines, "line")
-            ))
-            .mark(0.0, "");
-            for s in lines {
-                fig = fig.with(s);
-            }
-            let p = file("geom-patch-scales");
-            fig.write(&p).map_err(plot)?;
-            out.push((p, "fig:geom (a): patch-channel excitation over sigma_patch in {0.02, 0.06, 0.10} m, one line per round".into()));
+        rise_figures(&mut d, &state, seed)?;
+    }
+    if let Some(f) = flights {
+        flight_figure(&mut d, f)?;
+    }
+    if c.rows.iter().any(|r| !r.runs.is_empty()) {
+        flight_histograms(&mut d)?;
+        outcome_figures(&mut d)?;
+    }
+    Ok(d.out)
+}
+
+/// `fig:response-evolution` and `fig:geom` (a)–(d): RISE seed `seed`'s rounds.
+fn rise_figures(d: &mut Drawing, state: &AdaptState, seed: u64) -> Result<(), AdaptError> {
+    use crate::report::plot::Figure;
+    let conditions = d.conditions.clone();
+    // fig:response-evolution: normalised mean responses over accepted checkpoints.
+    let fig = Figure::new(
+        "Response evolution across accepted RISE checkpoints (fig:response-evolution)",
+        "accepted checkpoint (0 = prior)",
+        "normalised mean response",
+    )
+    .caption(format!("RISE seed {seed}; {conditions}"))
+    .mark(0.0, "")
+    .mark(1.0, "scale (1)");
+    let fig = response_evolution(&state)
+        .into_iter()
+        .fold(fig, |f, s| f.with(s));
+    let p = d.file("response-evolution");
+    fig.write(&p).map_err(plot_error)?;
+    d.out.push((p, format!("fig:response-evolution, RISE seed {seed}: normalised mean responses and score over accepted checkpoints")));
+    if let crate::experiment::adapt::Teacher::Rise(r) = &state.teacher {
+        geom_figures(d, r, seed)?;
+    }
+    Ok(())
+}
+
+/// `fig:geom` (a)–(d): every candidate's excitation gain over its
+/// deformation, the incumbent's scales against the response-matched ones,
+/// the mismatch against each round's change, and the patch channel's
+/// excitation over the admissible scales.
+fn geom_figures(d: &mut Drawing, r: &crate::rise::Rise, seed: u64) -> Result<(), AdaptError> {
+    use crate::report::plot::{Figure, Series, Style};
+    let (c, conditions) = (d.c, d.conditions.clone());
+    let (mut acc, mut rej) = (Vec::new(), Vec::new());
+    for h in r.history() {
+        if let Some(d) = h.decision {
+            let p = (h.proposal.deformation, h.proposal.gain);
+            if d.accepted { acc.push(p) } else { rej.push(p) }
         }
     }
-    // fig:flight: 20 kicks, the prior vs the terminal policy of the first
-    // method (in table order, RISE first) and seed that accepted a round: a
-    // run that accepted none ends on the prior itself, and would draw the
-    // same paths twice.
-    let finished = c.rows.iter().flat_map(|r| r.runs.iter());
-    let Some((best, seed)) = flight_run(finished.map(|r| (r.method, r.seed, r.accepted))) else {
-        return Ok(out); // nothing finished yet
+    let p = d.file("geom-candidates");
+    Figure::new(
+        "RISE candidates: excitation gain over deformation (fig:geom d)",
+        "deformation D(eta', eta_j)",
+        "excitation gain I(eta') - I(eta_j)",
+    )
+    .caption(format!("RISE seed {seed}; {conditions}"))
+    .with(Series::new("accepted", acc, Style::Dots, 2))
+    .with(Series::new("rejected", rej, Style::Dots, 3))
+    .write(&p)
+    .map_err(plot_error)?;
+    d.out.push((
+        p,
+        "fig:geom (d): each RISE candidate's deformation and excitation gain, accepted or rejected"
+            .into(),
+    ));
+    // The incumbent's scale over the response-matched scale σ*
+    // (eq:sigmastar, = 1/Z) of bell channel k at a round.
+    use crate::rise::Channel::{Patch, Tan};
+    let matched = |h: &crate::rise::continuation::Round, k: crate::rise::Channel| {
+        let (_, sigma) = c
+            .config
+            .template
+            .rise
+            .fixed
+            .weight_and_scale(&h.incumbent, k);
+        sigma * h.normalizers.z[k.index()]
     };
-    let task = crate::learning::imitation::task(c.config.template.contact, c.config.template.feet);
-    let contexts = Context::bank(20, c.config.eval_seed, c.config.template.context_range);
-    let pp = prior_policy(dir);
-    let prior_bytes = std::fs::read(&pp).map_err(io(&pp))?;
-    let flights = |bytes: &[u8]| -> Result<Vec<Vec<[f64; 4]>>, AdaptError> {
-        Ok(first_impacts(bytes, &task, &contexts)?
-            .into_iter()
-            .filter_map(|e| e.flight.map(|f| f.samples))
-            .collect())
+    // Both bell channels' series from `f` (per channel), as `style`.
+    let bells = |fig: Figure,
+                 f: &dyn Fn(crate::rise::Channel) -> Vec<(f64, f64)>,
+                 style,
+                 names: [&str; 2]| {
+        fig.with(Series::new(names[0], f(Patch), style, 0))
+            .with(Series::new(names[1], f(Tan), style, 1))
     };
-    let bytes = std::fs::read(run_dir(dir, best, seed).join("final.bkp")).map_err(io(dir))?;
-    let (a, b) = (flights(&prior_bytes)?, flights(&bytes)?);
-    let p = file("flight");
-    let final_name = format!("{} seed {seed}", best.label());
-    top_view(
+    // fig:geom (b): that ratio per round.
+    let p = d.file("geom-matched-scales");
+    let fig = Figure::new(
+        "Incumbent vs response-matched kernel scales (fig:geom b)",
+        "RISE round",
+        "incumbent scale / matched scale sigma*",
+    )
+    .caption(format!("RISE seed {seed}; eq:sigmastar; {conditions}"))
+    .mark(1.0, "matched (1)");
+    let per_round = |k| {
+        r.history()
+            .iter()
+            .map(|h| (h.round as f64, matched(h, k)))
+            .collect()
+    };
+    bells(
+        fig,
+        &per_round,
+        Style::LineDots,
+        ["sigma_patch", "sigma_tan"],
+    )
+    .write(&p)
+    .map_err(plot_error)?;
+    d.out.push((
+        p,
+        "fig:geom (b): incumbent scale over the response-matched scale per round".into(),
+    ));
+    // fig:geom (c): each round's mismatch ln(σ/σ*) against that
+    // channel's change over the round (the candidate's mean response
+    // minus the incumbent's, in unit scales b).
+    let b = c.config.template.rise.unit_scales.b;
+    let change = |k: crate::rise::Channel| -> Vec<(f64, f64)> {
+        r.history()
+            .iter()
+            .filter_map(|h| {
+                let cand = h.candidate_mean.as_ref()?;
+                let i = k.index();
+                let x = matched(h, k).ln();
+                let y = (cand.y[i] - h.incumbent_mean.y[i]) / b[i];
+                (x.is_finite() && y.is_finite()).then_some((x, y))
+            })
+            .collect()
+    };
+    let p = d.file("geom-mismatch-change");
+    let fig = Figure::new(
+        "Scale mismatch vs the channel's change over the round (fig:geom c)",
+        "scale mismatch ln(sigma / sigma*)",
+        "channel change (candidate - incumbent) / b",
+    )
+    .caption(format!(
+        "RISE seed {seed}, every evaluated round; {conditions}"
+    ))
+    .mark(0.0, "");
+    bells(
+        fig,
+        &change,
+        Style::Dots,
+        ["patch error", "tangential speed"],
+    )
+    .write(&p)
+    .map_err(plot_error)?;
+    d.out.push((p, "fig:geom (c): each round's scale mismatch of the bell channels against their change over the round".into()));
+    let lines: Vec<Series> = r
+        .history()
+        .iter()
+        .map(|h| {
+            let pts = h
+                .scales
+                .iter()
+                .filter(|s| s.channel == crate::rise::Channel::Patch)
+                .map(|s| (s.sigma, s.excitation))
+                .collect();
+            Series::new(format!("round {}", h.round), pts, Style::LineDots, h.round)
+        })
+        .collect();
+    // A rejected round keeps the incumbent: the next line is the
+    // same, and the caption says which one hides which.
+    let mut fig = Figure::new(
+        "Patch-channel excitation over the admissible scales (fig:geom a)",
+        "sigma_patch (m)",
+        "excitation (w/Z) mean g",
+    )
+    .caption(format!(
+        "RISE seed {seed}, at each round's incumbent; {conditions}{}",
+        coinciding(&lines, "line")
+    ))
+    .mark(0.0, "");
+    for s in lines {
+        fig = fig.with(s);
+    }
+    let p = d.file("geom-patch-scales");
+    fig.write(&p).map_err(plot_error)?;
+    d.out.push((p, "fig:geom (a): patch-channel excitation over sigma_patch in {0.02, 0.06, 0.10} m, one line per round".into()));
+    Ok(())
+}
+
+fn flight_figure(d: &mut Drawing, f: &FlightPaths) -> Result<(), AdaptError> {
+    let (c, conditions) = (d.c, d.conditions.clone());
+    let (a, b, seed) = (&f.prior, &f.adapted, f.seed);
+    let p = d.file("flight");
+    let final_name = format!("{} seed {seed}", f.method.label());
+    crate::report::plot::top_view(
         "Straight vs adapted kick: ball paths from above (fig:flight)",
         &format!(
             "20 kicks each, matched contexts (seed {}); {conditions}{}",
@@ -415,15 +458,20 @@ pub fn figures(
         &[("prior", 1, &a[..]), (final_name.as_str(), 0, &b[..])],
         &p,
     )
-    .map_err(plot)?;
-    out.push((
+    .map_err(plot_error)?;
+    d.out.push((
         p,
         format!(
             "fig:flight: top view of 20 kicks, the prior and {} seed {seed}",
-            best.label()
+            f.method.label()
         ),
     ));
-    // Histograms of bow and heading change: the prior, then each method.
+    Ok(())
+}
+
+/// Histograms of bow and heading change: the prior, then each method.
+fn flight_histograms(d: &mut Drawing) -> Result<(), AdaptError> {
+    let (c, dir, conditions) = (d.c, d.dir, d.conditions.clone());
     let groups =
         |f: &dyn Fn(&FlightFigures) -> f64| -> Result<Vec<(String, Vec<f64>)>, AdaptError> {
             let mut g = vec![(
@@ -435,7 +483,7 @@ pub fn figures(
             )];
             for m in c.rows.iter().filter_map(|r| r.method) {
                 let mut all = Vec::new();
-                for s in seeds_of(m) {
+                for s in seeds_of(c, m) {
                     all.extend(
                         read_flights(&run_dir(dir, m, s).join("eval.flights.csv"))?
                             .iter()
@@ -460,7 +508,7 @@ pub fn figures(
             &|x: &FlightFigures| x.heading_change_deg,
         ),
     ] {
-        let p = file(name);
+        let p = d.file(name);
         histogram_figure(
             title,
             what,
@@ -469,12 +517,21 @@ pub fn figures(
             &groups(f)?,
         )
         .write(&p)
-        .map_err(plot)?;
-        out.push((
+        .map_err(plot_error)?;
+        d.out.push((
             p,
             format!("histogram of {what} over all evaluated kicks, per method"),
         ));
     }
+    Ok(())
+}
+
+/// `fig:five-outcomes`, `fig:five-paired` and `fig:concept`, from the
+/// methods' and the prior's evaluated responses.
+fn outcome_figures(d: &mut Drawing) -> Result<(), AdaptError> {
+    use crate::report::plot::{Figure, Series, Style, histogram_series};
+    let (c, dir, conditions) = (d.c, d.dir, d.conditions.clone());
+    let k = EvalConstants::default();
     // Every method's per-context responses (all seeds, matched rows) and the prior's.
     let th = Thresholds::default();
     let table = |p: PathBuf| -> Result<Vec<Response>, AdaptError> {
@@ -506,7 +563,7 @@ pub fn figures(
             .iter()
             .map(|(m, rs)| (m.label().to_string(), rs.iter().map(f).collect()))
             .collect();
-        let p = file(name);
+        let p = d.file(name);
         histogram_figure(
             title,
             what,
@@ -515,8 +572,8 @@ pub fn figures(
             &groups,
         )
         .write(&p)
-        .map_err(plot)?;
-        out.push((
+        .map_err(plot_error)?;
+        d.out.push((
             p,
             format!("fig:five-outcomes: {what}, distribution per method"),
         ));
@@ -536,7 +593,7 @@ pub fn figures(
         let groups: Vec<(String, Vec<f64>)> = others
             .iter()
             .map(|(m, rs)| {
-                let d = matched_rows(rise, &seeds_of(Method::Rise), rs, &seeds_of(*m), n)
+                let d = matched_rows(rise, &seeds_of(c, Method::Rise), rs, &seeds_of(c, *m), n)
                     .into_iter()
                     .map(|(a, b)| k.j_eval(a) - k.j_eval(b))
                     .collect();
@@ -552,9 +609,9 @@ pub fn figures(
         for s in histogram_series(&groups, 30) {
             fig = fig.with(s);
         }
-        let p = file("five-paired-score");
-        fig.write(&p).map_err(plot)?;
-        out.push((
+        let p = d.file("five-paired-score");
+        fig.write(&p).map_err(plot_error)?;
+        d.out.push((
             p,
             "fig:five-paired (a): RISE's score minus each baseline's on the same contexts".into(),
         ));
@@ -566,15 +623,15 @@ pub fn figures(
         .caption(format!("matched (seed, context) rows; {conditions}"))
         .mark(0.0, "");
         for (i, (m, rs)) in others.iter().enumerate() {
-            let pts = matched_rows(rise, &seeds_of(Method::Rise), rs, &seeds_of(*m), n)
+            let pts = matched_rows(rise, &seeds_of(c, Method::Rise), rs, &seeds_of(c, *m), n)
                 .into_iter()
                 .map(|(a, b)| (100.0 * (b.e_patch - a.e_patch), a.spin - b.spin))
                 .collect();
             fig = fig.with(Series::new(m.label(), pts, Style::Dots, i));
         }
-        let p = file("five-paired-patch-spin");
-        fig.write(&p).map_err(plot)?;
-        out.push((p, "fig:five-paired (b): per context, the patch error RISE saves against the sidespin it adds".into()));
+        let p = d.file("five-paired-patch-spin");
+        fig.write(&p).map_err(plot_error)?;
+        d.out.push((p, "fig:five-paired (b): per context, the patch error RISE saves against the sidespin it adds".into()));
     }
     // fig:concept: starvation and repair — the patch bell at the initial and a
     // widened scale, and where the prior's kicks fall under it.
@@ -613,10 +670,10 @@ pub fn figures(
         s.colour = 5;
         fig = fig.with(s);
     }
-    let p = file("concept");
-    fig.write(&p).map_err(plot)?;
-    out.push((p, "fig:concept: where the prior's patch errors sit under the narrow and the widened patch kernel".into()));
-    Ok(out)
+    let p = d.file("concept");
+    fig.write(&p).map_err(plot_error)?;
+    d.out.push((p, "fig:concept: where the prior's patch errors sit under the narrow and the widened patch kernel".into()));
+    Ok(())
 }
 
 /// `"RISE's κ K"`, RISE's acceptance threshold (`eq:acceptance`), followed by

@@ -513,7 +513,9 @@ fn comparison(dir: &Path, out: &Path) -> Result<PathBuf, ReportError> {
     page.heading("Tables");
     page.text_tables(&crate::report::comparison::tables(&c));
     page.heading("Figures");
-    let figs = crate::report::comparison::figures(dir, &c, Format::Svg).map_err(|e| bad(dir, e))?;
+    let flights = crate::experiment::compare::flight_paths(dir, &c).map_err(|e| bad(dir, e))?;
+    let figs = crate::report::comparison::figures(dir, &c, flights.as_ref(), Format::Svg)
+        .map_err(|e| bad(dir, e))?;
     for (p, what) in &figs {
         page.image(p, what)?;
     }

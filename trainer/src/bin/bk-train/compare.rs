@@ -287,7 +287,8 @@ fn compare_cmd(
     print!("{text}");
     std::fs::write(out.join("tables.txt"), &text)
         .with_context(|| format!("writing {}", out.join("tables.txt").display()))?;
-    for (p, what) in figures(out, &c, fmt)? {
+    let flights = bk_trainer::experiment::compare::flight_paths(out, &c)?;
+    for (p, what) in figures(out, &c, flights.as_ref(), fmt)? {
         println!("{}: {what}", p.display());
     }
     println!(

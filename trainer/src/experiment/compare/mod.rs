@@ -614,6 +614,50 @@ pub(crate) fn run_result(state: &AdaptState, finished: String, eval_s: Option<f6
     }
 }
 
+/// The ball paths `fig:flight` draws: 20 kicks of the prior and of the
+/// terminal policy of the run [`flight_run`] picks, on the same matched
+/// contexts (each path `[t, x, y, z]` samples).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FlightPaths {
+    /// The run's method.
+    pub method: Method,
+    /// The run's seed.
+    pub seed: u64,
+    /// The prior's paths.
+    pub prior: Vec<Vec<[f64; 4]>>,
+    /// The run's terminal policy's paths.
+    pub adapted: Vec<Vec<[f64; 4]>>,
+}
+
+/// Simulates [`FlightPaths`] for the comparison in `dir` (`None` until a run
+/// has finished).
+pub fn flight_paths(dir: &Path, c: &Comparison) -> Result<Option<FlightPaths>, AdaptError> {
+    let finished = c.rows.iter().flat_map(|r| r.runs.iter());
+    let Some((method, seed)) = flight_run(finished.map(|r| (r.method, r.seed, r.accepted))) else {
+        return Ok(None);
+    };
+    let task = crate::learning::imitation::task(c.config.template.contact, c.config.template.feet);
+    let contexts = Context::bank(20, c.config.eval_seed, c.config.template.context_range);
+    let flights = |bytes: &[u8]| -> Result<Vec<Vec<[f64; 4]>>, AdaptError> {
+        Ok(
+            crate::experiment::prior::first_impacts(bytes, &task, &contexts)?
+                .into_iter()
+                .filter_map(|e| e.flight.map(|f| f.samples))
+                .collect(),
+        )
+    };
+    let pp = prior_policy(dir);
+    let prior = flights(&std::fs::read(&pp).map_err(io(&pp))?)?;
+    let fp = run_dir(dir, method, seed).join("final.bkp");
+    let adapted = flights(&std::fs::read(&fp).map_err(io(&fp))?)?;
+    Ok(Some(FlightPaths {
+        method,
+        seed,
+        prior,
+        adapted,
+    }))
+}
+
 /// The run `fig:flight` draws beside the prior: the first run, in table order,
 /// that accepted a round (its terminal policy differs from the prior), or the
 /// first finished run when none did.
@@ -989,7 +1033,13 @@ mod tests {
                 }
             }
         }
-        let figs = figures(&dir, &c, crate::report::plot::Format::Png).unwrap();
+        let figs = figures(
+            &dir,
+            &c,
+            flight_paths(&dir, &c).unwrap().as_ref(),
+            crate::report::plot::Format::Png,
+        )
+        .unwrap();
         assert_eq!(figs.len(), 13);
         for (p, _) in &figs {
             // a 900 × 560 PNG with text in the title band, the y label's band
@@ -1007,7 +1057,13 @@ mod tests {
             assert!(ink(0..400, 536..560) > 100, "caption: {}", p.display());
         }
         // and as SVG, titled
-        let svgs = figures(&dir, &c, crate::report::plot::Format::Svg).unwrap();
+        let svgs = figures(
+            &dir,
+            &c,
+            flight_paths(&dir, &c).unwrap().as_ref(),
+            crate::report::plot::Format::Svg,
+        )
+        .unwrap();
         assert_eq!(svgs.len(), 13);
         for (p, _) in &svgs {
             let text = std::fs::read_to_string(p).unwrap();
@@ -1025,11 +1081,16 @@ mod tests {
         let mut solo = c.clone();
         solo.rows.retain(|r| r.method == Some(Method::Rise));
         solo.config.methods = vec![Method::Rise];
-        let names: Vec<String> = figures(&dir, &solo, crate::report::plot::Format::Svg)
-            .unwrap()
-            .iter()
-            .map(|(p, _)| p.file_name().unwrap().to_string_lossy().into_owned())
-            .collect();
+        let names: Vec<String> = figures(
+            &dir,
+            &solo,
+            flight_paths(&dir, &solo).unwrap().as_ref(),
+            crate::report::plot::Format::Svg,
+        )
+        .unwrap()
+        .iter()
+        .map(|(p, _)| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
         assert_eq!(names.len(), 11, "{names:?}");
         assert!(
             !names.iter().any(|n| n.starts_with("five-paired")),
