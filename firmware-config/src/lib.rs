@@ -456,7 +456,30 @@ impl DeploymentConfig {
     }
 
     fn validate(&self, c: &Check<'_>) -> Result<(), ConfigError> {
-        use Seg::{Index as I, Key as K};
+        use Seg::Key as K;
+        self.validate_rates(c)?;
+        self.validate_limits(c)?;
+        self.validate_services(c)?;
+        let rt = &self.realtime;
+        c.range(
+            &[K("realtime"), K("sched_fifo_priority")],
+            rt.sched_fifo_priority as f64,
+            0.0,
+            99.0,
+            "",
+        )?;
+        if let Some(cpu) = rt.cpu {
+            c.range(&[K("realtime"), K("cpu")], cpu as f64, 0.0, 1023.0, "")?;
+        }
+        if let Some(b) = &self.g1_bridge {
+            self.validate_bridge(b, c)?;
+        }
+        self.validate_joints(c)
+    }
+
+    /// `[robot]`, `[rates]` and `[policy]`.
+    fn validate_rates(&self, c: &Check<'_>) -> Result<(), ConfigError> {
+        use Seg::Key as K;
         if self.robot.model != MODEL_NAME {
             return Err(c.invalid(
                 &[K("robot"), K("model")],
@@ -493,6 +516,12 @@ impl DeploymentConfig {
                 "must name a policy file".into(),
             ));
         }
+        Ok(())
+    }
+
+    /// `[control]`, `[watchdog]` and `[safety]`: each value in its range.
+    fn validate_limits(&self, c: &Check<'_>) -> Result<(), ConfigError> {
+        use Seg::Key as K;
         let k = &self.control;
         c.range(
             &[K("control"), K("soft_start_s")],
@@ -566,6 +595,12 @@ impl DeploymentConfig {
             1.0,
             "",
         )?;
+        Ok(())
+    }
+
+    /// `[services]`: printable names, each different.
+    fn validate_services(&self, c: &Check<'_>) -> Result<(), ConfigError> {
+        use Seg::Key as K;
         let names = [
             ("low_state", &self.services.low_state),
             ("ball_state", &self.services.ball_state),
@@ -594,20 +629,12 @@ impl DeploymentConfig {
                 ));
             }
         }
-        let rt = &self.realtime;
-        c.range(
-            &[K("realtime"), K("sched_fifo_priority")],
-            rt.sched_fifo_priority as f64,
-            0.0,
-            99.0,
-            "",
-        )?;
-        if let Some(cpu) = rt.cpu {
-            c.range(&[K("realtime"), K("cpu")], cpu as f64, 0.0, 1023.0, "")?;
-        }
-        if let Some(b) = &self.g1_bridge {
-            self.validate_bridge(b, c)?;
-        }
+        Ok(())
+    }
+
+    /// `[[joints]]`: G1 joints, each once, gains and limits within the table's.
+    fn validate_joints(&self, c: &Check<'_>) -> Result<(), ConfigError> {
+        use Seg::{Index as I, Key as K};
         let mut seen = [false; NUM_JOINTS];
         for (i, o) in self.joints.iter().enumerate() {
             let at = |f: &'static str| [K("joints"), I(i), K(f)];

@@ -425,3 +425,107 @@ fn debug_graph() {
         }
     }
 }
+
+/// Each function of `text` (outside its test module) over `limit` lines, as
+/// `name (lines)`. A function runs from its `fn` line to the brace that closes
+/// its body (braces counted per character; the sources keep braces in strings
+/// balanced).
+fn long_functions(text: &str, limit: usize) -> Vec<String> {
+    let lines: Vec<&str> = text.lines().collect();
+    let end = lines
+        .iter()
+        .position(|l| l.trim() == "#[cfg(test)]")
+        .unwrap_or(lines.len());
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < end {
+        let t = lines[i].trim_start();
+        let t = t.strip_prefix("pub ").unwrap_or(t);
+        let t = t.strip_prefix("pub(crate) ").unwrap_or(t);
+        let t = t.strip_prefix("const ").unwrap_or(t);
+        let t = t.strip_prefix("unsafe ").unwrap_or(t);
+        let Some(rest) = t.strip_prefix("fn ") else {
+            i += 1;
+            continue;
+        };
+        let name: String = rest
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .collect();
+        let (mut depth, mut opened, mut j) = (0i64, false, i);
+        while j < lines.len() {
+            for c in lines[j].chars() {
+                match c {
+                    '{' => {
+                        depth += 1;
+                        opened = true;
+                    }
+                    '}' => depth -= 1,
+                    _ => {}
+                }
+            }
+            if (opened && depth == 0) || (!opened && lines[j].trim_end().ends_with(';')) {
+                break;
+            }
+            j += 1;
+        }
+        let n = j - i + 1;
+        if opened && n > limit {
+            out.push(format!("{name} ({n} lines)"));
+        }
+        i = if opened { j + 1 } else { i + 1 };
+    }
+    out
+}
+
+#[test]
+fn the_function_measure_counts_from_fn_to_its_closing_brace() {
+    let text = "fn a() {\n    if x {\n    }\n}\nfn b();\npub fn c() { 1 }\n#[cfg(test)]\nfn long() {\n\n\n}\n";
+    assert_eq!(long_functions(text, 3), vec!["a (4 lines)".to_string()]);
+    assert!(long_functions(text, 4).is_empty());
+}
+
+/// No library or binary function is longer than about a screenful and a
+/// half (150 lines, issue 39; checked at 160 so that a line or two of
+/// formatting does not fail it).
+#[test]
+fn no_function_outside_tests_is_over_160_lines() {
+    let mut long = Vec::new();
+    for krate in [
+        "shared",
+        "runtime",
+        "trainer",
+        "tools",
+        "tools/cli",
+        "tools/g1-bridge",
+        "firmware-config",
+        "tests",
+    ] {
+        let src = root().join(krate).join("src");
+        let mut stack = vec![src];
+        while let Some(dir) = stack.pop() {
+            let Ok(entries) = std::fs::read_dir(&dir) else {
+                continue;
+            };
+            for e in entries {
+                let p = e.unwrap().path();
+                if p.is_dir() {
+                    stack.push(p);
+                } else if p.extension().is_some_and(|x| x == "rs") {
+                    for f in long_functions(&std::fs::read_to_string(&p).unwrap(), 160) {
+                        long.push(format!(
+                            "{}: {f}",
+                            p.strip_prefix(root()).unwrap_or(&p).display()
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    long.sort();
+    assert!(
+        long.is_empty(),
+        "functions over 160 lines:\n{}",
+        long.join("\n")
+    );
+}

@@ -529,6 +529,74 @@ pub enum Event {
 /// a simulator publishes its truth from its first step, the robot never.
 pub const IMU_GRACE: u32 = 100;
 
+/// A subscriber on every service the recording holds, each with the
+/// recorder's buffer.
+#[allow(clippy::type_complexity)]
+fn subscribers(
+    node: &Node<ipc::Service>,
+    services: &ServiceNames,
+) -> Result<Vec<(Kind, Box<dyn Drain>)>, RecordError> {
+    let b = RECORDER_BUFFER;
+    Ok(vec![
+        (
+            Kind::TickRecord,
+            Box::new(subscriber_with_buffer::<TickRecord>(
+                node,
+                &services.tick_record,
+                b,
+            )?),
+        ),
+        (
+            Kind::LowState,
+            Box::new(subscriber_with_buffer::<LowState>(
+                node,
+                &services.low_state,
+                b,
+            )?),
+        ),
+        (
+            Kind::BallState,
+            Box::new(subscriber_with_buffer::<BallState>(
+                node,
+                &services.ball_state,
+                b,
+            )?),
+        ),
+        (
+            Kind::Operator,
+            Box::new(subscriber_with_buffer::<OperatorCommand>(
+                node,
+                &services.operator,
+                b,
+            )?),
+        ),
+        (
+            Kind::JointCommand,
+            Box::new(subscriber_with_buffer::<JointCommand>(
+                node,
+                &services.joint_command,
+                b,
+            )?),
+        ),
+        (
+            Kind::RuntimeStatus,
+            Box::new(subscriber_with_buffer::<RuntimeStatus>(
+                node,
+                &services.status,
+                b,
+            )?),
+        ),
+        (
+            Kind::SimTruth,
+            Box::new(subscriber_with_buffer::<SimTruth>(
+                node,
+                &services.sim_truth,
+                b,
+            )?),
+        ),
+    ])
+}
+
 /// Subscribes to every service and records until `stop`; returns each file's
 /// summary. The 3-D views come from the simulator's ground truth, or, where
 /// none arrives (the robot), from the IMU's orientation at a fixed height.
@@ -542,65 +610,7 @@ pub fn record(
     mut on_event: impl FnMut(Event),
 ) -> Result<Vec<FileSummary>, RecordError> {
     let node = create_node(&format!("bk_record_{}", std::process::id()))?;
-    let b = RECORDER_BUFFER;
-    let mut subs: Vec<(Kind, Box<dyn Drain>)> = vec![
-        (
-            Kind::TickRecord,
-            Box::new(subscriber_with_buffer::<TickRecord>(
-                &node,
-                &services.tick_record,
-                b,
-            )?),
-        ),
-        (
-            Kind::LowState,
-            Box::new(subscriber_with_buffer::<LowState>(
-                &node,
-                &services.low_state,
-                b,
-            )?),
-        ),
-        (
-            Kind::BallState,
-            Box::new(subscriber_with_buffer::<BallState>(
-                &node,
-                &services.ball_state,
-                b,
-            )?),
-        ),
-        (
-            Kind::Operator,
-            Box::new(subscriber_with_buffer::<OperatorCommand>(
-                &node,
-                &services.operator,
-                b,
-            )?),
-        ),
-        (
-            Kind::JointCommand,
-            Box::new(subscriber_with_buffer::<JointCommand>(
-                &node,
-                &services.joint_command,
-                b,
-            )?),
-        ),
-        (
-            Kind::RuntimeStatus,
-            Box::new(subscriber_with_buffer::<RuntimeStatus>(
-                &node,
-                &services.status,
-                b,
-            )?),
-        ),
-        (
-            Kind::SimTruth,
-            Box::new(subscriber_with_buffer::<SimTruth>(
-                &node,
-                &services.sim_truth,
-                b,
-            )?),
-        ),
-    ];
+    let mut subs = subscribers(&node, services)?;
     on_event(Event::Subscribed);
     let mut done = Vec::new();
     let mut index = 0;

@@ -470,28 +470,7 @@ pub fn fit_literature(rows: &[ImpactRow]) -> Calibration {
     let (setup, foot_mass) = kick_model();
     let ball = setup.ball;
     let mut res = Vec::new();
-    // The ball: Law 2's limits.
-    if let (Some(law_m), Some(law_r)) = (
-        range(&rows_with(rows, "IFAB_LAW2_2023", |r| r.ball_mass)),
-        range(&rows_with(rows, "IFAB_LAW2_2023", |r| r.ball_radius)),
-    ) {
-        res.push(Residual::new(
-            "IFAB_LAW2_2023",
-            "ball mass, kg",
-            0.5 * (law_m.0 + law_m.1),
-            Some(law_m),
-            ball.mass,
-            "the simulator's ball (not fitted)",
-        ));
-        res.push(Residual::new(
-            "IFAB_LAW2_2023",
-            "ball radius, m",
-            0.5 * (law_r.0 + law_r.1),
-            Some(law_r),
-            ball.radius,
-            "the simulator's ball (not fitted)",
-        ));
-    }
+    res.extend(ball_residuals(rows, &ball));
     // Restitution: the drop test and the boots.
     let drop = rows_with(rows, "DECATHLON_FIFAPRO_FAQ", |r| r.cor);
     let boots = rows_with(rows, "TAHA2013_IOP", |r| r.cor);
@@ -617,22 +596,66 @@ pub fn fit_literature(rows: &[ImpactRow]) -> Calibration {
             .unreachable(),
         );
     }
-    let times: Vec<f64> = rows.iter().filter_map(|r| r.contact_time_ms).collect();
-    if let Some(t) = range(&times) {
-        res.push(
-            Residual::new(
-                "BALL_PUNT_ISBS",
-                "contact time, ms",
-                0.5 * (t.0 + t.1),
-                Some(t),
-                0.0,
-                "an impulse: the impact takes no time (its reaction on the leg is spread over \
-                 one 5 ms physics step)",
-            )
-            .unreachable(),
-        );
+    res.extend(contact_time_residual(rows));
+    let unused = unused_rows(rows);
+    Calibration {
+        preset: ContactPreset::Literature,
+        params: p,
+        ball,
+        foot_mass,
+        residuals: res,
+        unused,
     }
-    let unused = vec![
+}
+
+/// The ball's residuals: the simulator's ball against Law 2's limits (not fitted).
+fn ball_residuals(rows: &[ImpactRow], ball: &crate::ball::BallParams) -> Vec<Residual> {
+    let mut res = Vec::new();
+    // The ball: Law 2's limits.
+    if let (Some(law_m), Some(law_r)) = (
+        range(&rows_with(rows, "IFAB_LAW2_2023", |r| r.ball_mass)),
+        range(&rows_with(rows, "IFAB_LAW2_2023", |r| r.ball_radius)),
+    ) {
+        res.push(Residual::new(
+            "IFAB_LAW2_2023",
+            "ball mass, kg",
+            0.5 * (law_m.0 + law_m.1),
+            Some(law_m),
+            ball.mass,
+            "the simulator's ball (not fitted)",
+        ));
+        res.push(Residual::new(
+            "IFAB_LAW2_2023",
+            "ball radius, m",
+            0.5 * (law_r.0 + law_r.1),
+            Some(law_r),
+            ball.radius,
+            "the simulator's ball (not fitted)",
+        ));
+    }
+    res
+}
+
+/// The contact time the rows give, which an impulse cannot reproduce.
+fn contact_time_residual(rows: &[ImpactRow]) -> Option<Residual> {
+    let times: Vec<f64> = rows.iter().filter_map(|r| r.contact_time_ms).collect();
+    range(&times).map(|t| {
+        Residual::new(
+            "BALL_PUNT_ISBS",
+            "contact time, ms",
+            0.5 * (t.0 + t.1),
+            Some(t),
+            0.0,
+            "an impulse: the impact takes no time (its reaction on the leg is spread over \
+                 one 5 ms physics step)",
+        )
+        .unreachable()
+    })
+}
+
+/// The rows the fit does not use, and why.
+fn unused_rows(rows: &[ImpactRow]) -> Vec<String> {
+    vec![
         format!(
             "{} rows of human ball or foot speeds without the other member of the pair: they fix \
              neither the restitution nor the foot's effective mass",
@@ -649,15 +672,7 @@ pub fn fit_literature(rows: &[ImpactRow]) -> Calibration {
         "qualitative rows (ANDERSEN2008, IGA_ISBS, SF5_FE_FOOT_MODEL): no value the model \
          produces"
             .into(),
-    ];
-    Calibration {
-        preset: ContactPreset::Literature,
-        params: p,
-        ball,
-        foot_mass,
-        residuals: res,
-        unused,
-    }
+    ]
 }
 
 /// The model's spin for a paper row at contact `p`: the foot's normal speed

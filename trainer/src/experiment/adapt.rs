@@ -583,73 +583,14 @@ pub fn run(
     mut progress: impl FnMut(Progress<'_>),
     stop: impl Fn() -> bool,
 ) -> Result<AdaptState, AdaptError> {
-    if cfg.inner_iterations == 0 || cfg.budget_iterations < cfg.inner_iterations {
-        return Err(AdaptError::Config(format!(
-            "the budget ({} iterations) must hold at least one round of {} (> 0) iterations",
-            cfg.budget_iterations, cfg.inner_iterations
-        )));
-    }
-    if cfg.bank_size == 0 {
-        return Err(AdaptError::Config(
-            "the bank needs at least one context".into(),
-        ));
-    }
+    check(cfg)?;
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let _lock = RunLock::take(dir)?;
     let task = crate::learning::imitation::task(cfg.contact, cfg.feet);
     let bank = Context::bank(cfg.bank_size, cfg.bank_seed, cfg.context_range);
-    let state_path = dir.join("state.json");
     let log_path = dir.join("log.csv");
-    let loaded = if resume && state_path.exists() {
-        Some(load_state(dir)?)
-    } else {
-        None
-    };
-    // An unfinished run whose incumbent checkpoint is gone (a clone of a
-    // repository that keeps results but not checkpoints) cannot continue: it
-    // starts again from the prior, as a fresh run would.
-    let loaded = loaded.filter(|s| s.finished.is_some() || dir.join(&s.incumbent).exists());
-    let mut state = if let Some(s) = loaded {
-        if &s.config != cfg {
-            let (a, b) = (
-                serde_json::to_value(&s.config).expect("plain data"),
-                serde_json::to_value(cfg).expect("plain data"),
-            );
-            let differ: Vec<String> = a
-                .as_object()
-                .into_iter()
-                .flatten()
-                .filter(|(k, v)| b.get(k.as_str()) != Some(v))
-                .map(|(k, v)| format!("{k}: run {v}, asked {}", b[k.as_str()]))
-                .collect();
-            return Err(AdaptError::State {
-                path: state_path,
-                what: format!(
-                    "the run was started with other settings ({}); use a new folder or the same settings",
-                    differ.join("; ")
-                ),
-            });
-        }
-        s
-    } else {
-        let cfg_path = dir.join("config.json");
-        write_atomic(
-            &cfg_path,
-            &serde_json::to_vec_pretty(cfg).expect("plain data"),
-        )?;
-        write_atomic(&log_path, format!("{LOG_HEADER}\n").as_bytes())?;
-        let s = initial_state(dir, cfg, &task, &bank, prior)?;
-        save_state(dir, &s)?;
-        s
-    };
-    // Keep only the log rows of completed rounds.
-    {
-        let text = std::fs::read_to_string(&log_path).unwrap_or_default();
-        let keep: Vec<&str> = std::iter::once(LOG_HEADER)
-            .chain(text.lines().skip(1).take(state.log_rows as usize))
-            .collect();
-        write_atomic(&log_path, (keep.join("\n") + "\n").as_bytes())?;
-    }
+    let mut state = start_or_resume(dir, cfg, &task, &bank, prior, resume)?;
+    keep_completed_rows(&log_path, state.log_rows)?;
     let mut log = std::fs::OpenOptions::new()
         .append(true)
         .open(&log_path)
@@ -743,6 +684,87 @@ pub fn run(
     write_atomic(&dir.join("final.bkp"), &export(&ppo, &task)?)?;
     save_state(dir, &state)?;
     Ok(state)
+}
+
+/// A run's settings that cannot make a run: no round in the budget, an empty bank.
+fn check(cfg: &AdaptConfig) -> Result<(), AdaptError> {
+    if cfg.inner_iterations == 0 || cfg.budget_iterations < cfg.inner_iterations {
+        return Err(AdaptError::Config(format!(
+            "the budget ({} iterations) must hold at least one round of {} (> 0) iterations",
+            cfg.budget_iterations, cfg.inner_iterations
+        )));
+    }
+    if cfg.bank_size == 0 {
+        return Err(AdaptError::Config(
+            "the bank needs at least one context".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// The run's state: resumed from `dir` (with the same settings, and its
+/// incumbent there), else a fresh run's, its settings and log written first.
+fn start_or_resume(
+    dir: &Path,
+    cfg: &AdaptConfig,
+    task: &Arc<KickTask>,
+    bank: &[Context],
+    prior: &Path,
+    resume: bool,
+) -> Result<AdaptState, AdaptError> {
+    let state_path = dir.join("state.json");
+    let log_path = dir.join("log.csv");
+    let loaded = if resume && state_path.exists() {
+        Some(load_state(dir)?)
+    } else {
+        None
+    };
+    // An unfinished run whose incumbent checkpoint is gone (a clone of a
+    // repository that keeps results but not checkpoints) cannot continue: it
+    // starts again from the prior, as a fresh run would.
+    let loaded = loaded.filter(|s| s.finished.is_some() || dir.join(&s.incumbent).exists());
+    Ok(if let Some(s) = loaded {
+        if &s.config != cfg {
+            let (a, b) = (
+                serde_json::to_value(&s.config).expect("plain data"),
+                serde_json::to_value(cfg).expect("plain data"),
+            );
+            let differ: Vec<String> = a
+                .as_object()
+                .into_iter()
+                .flatten()
+                .filter(|(k, v)| b.get(k.as_str()) != Some(v))
+                .map(|(k, v)| format!("{k}: run {v}, asked {}", b[k.as_str()]))
+                .collect();
+            return Err(AdaptError::State {
+                path: state_path,
+                what: format!(
+                    "the run was started with other settings ({}); use a new folder or the same settings",
+                    differ.join("; ")
+                ),
+            });
+        }
+        s
+    } else {
+        let cfg_path = dir.join("config.json");
+        write_atomic(
+            &cfg_path,
+            &serde_json::to_vec_pretty(cfg).expect("plain data"),
+        )?;
+        write_atomic(&log_path, format!("{LOG_HEADER}\n").as_bytes())?;
+        let s = initial_state(dir, cfg, task, bank, prior)?;
+        save_state(dir, &s)?;
+        s
+    })
+}
+
+/// The log with only the rows of completed rounds (a killed round's are cut).
+fn keep_completed_rows(log_path: &Path, rows: u64) -> Result<(), AdaptError> {
+    let text = std::fs::read_to_string(log_path).unwrap_or_default();
+    let keep: Vec<&str> = std::iter::once(LOG_HEADER)
+        .chain(text.lines().skip(1).take(rows as usize))
+        .collect();
+    write_atomic(log_path, (keep.join("\n") + "\n").as_bytes())
 }
 
 #[cfg(test)]

@@ -228,55 +228,7 @@ impl Model {
     /// Builds the tree of any description, merging fixed joints into their parents.
     pub fn from_description(desc: &RobotDescription) -> Result<Model, ModelError> {
         let err = |m: String| ModelError::Structure(format!("{}: {m}", desc.name));
-        let link_index: HashMap<&str, usize> = desc
-            .links
-            .iter()
-            .enumerate()
-            .map(|(i, l)| (l.name.as_str(), i))
-            .collect();
-        if link_index.len() != desc.links.len() {
-            return Err(err("duplicate link names".into()));
-        }
-        // child link -> joint
-        let mut parent_joint: Vec<Option<usize>> = vec![None; desc.links.len()];
-        let mut children: Vec<Vec<usize>> = vec![Vec::new(); desc.links.len()];
-        for (ji, j) in desc.joints.iter().enumerate() {
-            let p = *link_index.get(j.parent.as_str()).ok_or_else(|| {
-                err(format!(
-                    "joint {} names unknown parent link {}",
-                    j.name, j.parent
-                ))
-            })?;
-            let c = *link_index.get(j.child.as_str()).ok_or_else(|| {
-                err(format!(
-                    "joint {} names unknown child link {}",
-                    j.name, j.child
-                ))
-            })?;
-            if parent_joint[c].replace(ji).is_some() {
-                return Err(err(format!("link {} has two parent joints", j.child)));
-            }
-            children[p].push(ji);
-        }
-        let roots: Vec<usize> = (0..desc.links.len())
-            .filter(|&i| parent_joint[i].is_none())
-            .collect();
-        let mut root = match roots.as_slice() {
-            [r] => *r,
-            [] => return Err(err("no root link (the joints form a loop)".into())),
-            many => {
-                let names: Vec<_> = many.iter().map(|&i| desc.links[i].name.as_str()).collect();
-                return Err(err(format!("several root links: {}", names.join(", "))));
-            }
-        };
-        // A `world` link joined by a floating joint is the free base: drop it.
-        if desc.links[root].inertial.is_none()
-            && children[root].len() == 1
-            && desc.joints[children[root][0]].kind == JointKind::Floating
-        {
-            root = link_index[desc.joints[children[root][0]].child.as_str()];
-        }
-
+        let (link_index, children, root) = tree(desc)?;
         let link_mass = |li: usize| -> MassProperties {
             match &desc.links[li].inertial {
                 None => MassProperties::zero(),
@@ -366,22 +318,7 @@ impl Model {
                 }
             }
         }
-        // Movable joints in file order (the root, key 0, stays first).
-        let mut order: Vec<usize> = (0..bodies.len()).collect();
-        order.sort_by_key(|&i| bodies[i].0);
-        let mut new_index = vec![0; bodies.len()];
-        for (new, &old) in order.iter().enumerate() {
-            new_index[old] = new;
-        }
-        let mut sorted: Vec<Option<Body>> = vec![None; bodies.len()];
-        for (old, (_, mut b)) in bodies.into_iter().enumerate() {
-            b.parent = b.parent.map(|p| new_index[p]);
-            sorted[new_index[old]] = Some(b);
-        }
-        let bodies: Vec<Body> = sorted.into_iter().flatten().collect();
-        for f in &mut frames {
-            f.body = new_index[f.body];
-        }
+        let (bodies, frames) = in_file_order(bodies, frames);
         // Parents before children, for forward kinematics.
         let mut fk_order = Vec::with_capacity(bodies.len());
         let mut visit = vec![0usize];
@@ -466,6 +403,86 @@ impl Model {
         }
         Some(q)
     }
+}
+
+/// The description's tree: each link's index by name, each link's child
+/// joints, and the root link (past a `world` link on a floating joint).
+#[allow(clippy::type_complexity)]
+fn tree(
+    desc: &RobotDescription,
+) -> Result<(HashMap<&str, usize>, Vec<Vec<usize>>, usize), ModelError> {
+    let err = |m: String| ModelError::Structure(format!("{}: {m}", desc.name));
+    let link_index: HashMap<&str, usize> = desc
+        .links
+        .iter()
+        .enumerate()
+        .map(|(i, l)| (l.name.as_str(), i))
+        .collect();
+    if link_index.len() != desc.links.len() {
+        return Err(err("duplicate link names".into()));
+    }
+    // child link -> joint
+    let mut parent_joint: Vec<Option<usize>> = vec![None; desc.links.len()];
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); desc.links.len()];
+    for (ji, j) in desc.joints.iter().enumerate() {
+        let p = *link_index.get(j.parent.as_str()).ok_or_else(|| {
+            err(format!(
+                "joint {} names unknown parent link {}",
+                j.name, j.parent
+            ))
+        })?;
+        let c = *link_index.get(j.child.as_str()).ok_or_else(|| {
+            err(format!(
+                "joint {} names unknown child link {}",
+                j.name, j.child
+            ))
+        })?;
+        if parent_joint[c].replace(ji).is_some() {
+            return Err(err(format!("link {} has two parent joints", j.child)));
+        }
+        children[p].push(ji);
+    }
+    let roots: Vec<usize> = (0..desc.links.len())
+        .filter(|&i| parent_joint[i].is_none())
+        .collect();
+    let mut root = match roots.as_slice() {
+        [r] => *r,
+        [] => return Err(err("no root link (the joints form a loop)".into())),
+        many => {
+            let names: Vec<_> = many.iter().map(|&i| desc.links[i].name.as_str()).collect();
+            return Err(err(format!("several root links: {}", names.join(", "))));
+        }
+    };
+    // A `world` link joined by a floating joint is the free base: drop it.
+    if desc.links[root].inertial.is_none()
+        && children[root].len() == 1
+        && desc.joints[children[root][0]].kind == JointKind::Floating
+    {
+        root = link_index[desc.joints[children[root][0]].child.as_str()];
+    }
+    Ok((link_index, children, root))
+}
+
+/// The bodies (keyed by their joint's file index) sorted into file order —
+/// the root, key 0, first — with the parents and frames renumbered.
+fn in_file_order(bodies: Vec<(usize, Body)>, mut frames: Vec<Frame>) -> (Vec<Body>, Vec<Frame>) {
+    // Movable joints in file order (the root, key 0, stays first).
+    let mut order: Vec<usize> = (0..bodies.len()).collect();
+    order.sort_by_key(|&i| bodies[i].0);
+    let mut new_index = vec![0; bodies.len()];
+    for (new, &old) in order.iter().enumerate() {
+        new_index[old] = new;
+    }
+    let mut sorted: Vec<Option<Body>> = vec![None; bodies.len()];
+    for (old, (_, mut b)) in bodies.into_iter().enumerate() {
+        b.parent = b.parent.map(|p| new_index[p]);
+        sorted[new_index[old]] = Some(b);
+    }
+    let bodies: Vec<Body> = sorted.into_iter().flatten().collect();
+    for f in &mut frames {
+        f.body = new_index[f.body];
+    }
+    (bodies, frames)
 }
 
 #[cfg(test)]

@@ -155,6 +155,18 @@ pub struct RetargetReport {
     pub keypoint_rms_m: f64,
 }
 
+/// The human's mean leg length (hip → knee → ankle), both legs, every frame.
+fn mean_human_leg(human: &HumanMotion) -> f64 {
+    let mut sum = 0.0;
+    for j in &human.joints {
+        for side in ["left", "right"] {
+            let p = |n: &str| j[smpl(&format!("{side}_{n}"))];
+            sum += ((p("hip") - p("knee")).norm() + (p("knee") - p("ankle")).norm()) / 2.0;
+        }
+    }
+    sum / human.joints.len() as f64
+}
+
 /// Retargets `human` to the G1 `model`.
 pub fn retarget(model: &Model, human: &HumanMotion) -> (Motion, RetargetReport) {
     let frame = |n: &str| model.frame(n).unwrap_or_else(|| panic!("the G1 has {n}"));
@@ -178,14 +190,7 @@ pub fn retarget(model: &Model, human: &HumanMotion) -> (Motion, RetargetReport) 
     // thigh + shank, which bending does not change
     let g1_leg = (at("left_hip_roll_link", &poses0) - at("left_knee_link", &poses0)).norm()
         + (at("left_knee_link", &poses0) - at("left_ankle_roll_link", &poses0)).norm();
-    let mut human_leg = 0.0;
-    for j in &human.joints {
-        for side in ["left", "right"] {
-            let p = |n: &str| j[smpl(&format!("{side}_{n}"))];
-            human_leg += ((p("hip") - p("knee")).norm() + (p("knee") - p("ankle")).norm()) / 2.0;
-        }
-    }
-    let scale = g1_leg / (human_leg / human.joints.len() as f64);
+    let scale = g1_leg / mean_human_leg(human);
     // The G1's pelvis frame sits above its hips; SMPL's pelvis joint is between
     // them: place the root so the hip midpoints coincide.
     let g1_hips = (at("left_hip_roll_link", &poses0) + at("right_hip_roll_link", &poses0)) / 2.0;

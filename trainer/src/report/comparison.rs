@@ -280,7 +280,7 @@ fn rise_figures(d: &mut Drawing, state: &AdaptState, seed: u64) -> Result<(), Ad
     .caption(format!("RISE seed {seed}; {conditions}"))
     .mark(0.0, "")
     .mark(1.0, "scale (1)");
-    let fig = response_evolution(&state)
+    let fig = response_evolution(state)
         .into_iter()
         .fold(fig, |f, s| f.with(s));
     let p = d.file("response-evolution");

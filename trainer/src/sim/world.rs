@@ -258,27 +258,7 @@ impl G1World {
             }
         }
         let cfg = &cfg;
-        let mut world = PhysicsWorld::new();
-        world.gravity = Vec3::new(0.0, 0.0, -9.81);
-        world.integration_parameters.dt = cfg.dt;
-        world.integration_parameters.num_solver_iterations = cfg.solver_iterations;
-        world
-            .integration_parameters
-            .static_contact_softness
-            .natural_frequency = cfg.ground_contact_hz;
-        let ground = world.insert_body(RigidBodyBuilder::fixed());
-        world.insert_collider(
-            ColliderBuilder::cuboid(50.0, 50.0, 0.5)
-                .translation(Vec3::new(0.0, 0.0, -0.5))
-                .friction(cfg.ground_friction)
-                .collision_groups(InteractionGroups::new(
-                    GROUND,
-                    Group::ALL,
-                    InteractionTestMode::And,
-                )),
-            Some(ground),
-        );
-
+        let (mut world, ground) = physics_world(cfg);
         let table_to_body: [usize; NUM_JOINTS] = {
             let map = model
                 .table_to_model()
@@ -290,108 +270,9 @@ impl G1World {
             .expect("a G1 model has every table joint");
         let poses = model.body_poses(base, &q_model);
 
-        let mut links = Vec::with_capacity(model.bodies.len());
-        for (i, b) in model.bodies.iter().enumerate() {
-            let m = &b.mass;
-            let scale = variation
-                .and_then(|v| v.link_mass_scale.get(i).copied())
-                .unwrap_or(1.0);
-            let shift = match variation {
-                Some(v) if i == 0 => v.com_offset[0],
-                Some(v) if b.name == "torso_link" => v.com_offset[1],
-                _ => [0.0; 3],
-            };
-            let inertia = Mat3::from_cols_array(&std::array::from_fn(|k| {
-                m.inertia[(k % 3, k / 3)] as f32 * scale
-            }));
-            let props = MassProperties::with_inertia_matrix(
-                Vec3::new(
-                    m.com.x as f32 + shift[0],
-                    m.com.y as f32 + shift[1],
-                    m.com.z as f32 + shift[2],
-                ),
-                m.mass as f32 * scale,
-                inertia,
-            );
-            let h = world.insert_body(
-                RigidBodyBuilder::dynamic()
-                    .pose(pose(&poses[i]))
-                    .additional_mass_properties(props)
-                    .can_sleep(false),
-            );
-            if b.name.ends_with("ankle_roll_link") {
-                let [hx, hy, hz] = cfg.sole_half_extents;
-                let [cx, cy, cz] = cfg.sole_center;
-                world.insert_collider(
-                    ColliderBuilder::cuboid(hx, hy, hz)
-                        .translation(Vec3::new(cx, cy, cz))
-                        .density(0.0)
-                        .friction(cfg.ground_friction)
-                        .collision_groups(InteractionGroups::new(
-                            FEET,
-                            GROUND,
-                            InteractionTestMode::And,
-                        )),
-                    Some(h),
-                );
-            }
-            links.push(h);
-        }
-        let mut joints = Vec::with_capacity(NUM_JOINTS);
-        for t in 0..NUM_JOINTS {
-            let bi = table_to_body[t];
-            let b = &model.bodies[bi];
-            let j = b.joint.as_ref().expect("non-root bodies have joints");
-            let axis = j.axis.into_inner();
-            let align = Quat::from_rotation_arc(
-                Vec3::X,
-                Vec3::new(axis.x as f32, axis.y as f32, axis.z as f32),
-            );
-            let frame1 = pose(&j.origin) * Pose3::from_rotation(align);
-            let frame2 = Pose3::from_rotation(align);
-            let spec = &JOINTS[t];
-            // The joint's mechanical range (the table's limits), enforced by the
-            // solver, not only on the targets (softly, at one solver iteration:
-            // tested).
-            // No rapier motor: the actuator's torque is applied explicitly.
-            let data = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
-                .local_frame1(frame1)
-                .local_frame2(frame2)
-                .limits(JointAxis::AngX, [spec.lower, spec.upper])
-                .build();
-            let parent = links[b.parent.expect("non-root bodies have parents")];
-            let h = world
-                .multibody_joints
-                .insert(parent, links[bi], data, true)
-                .expect("a tree has no loops");
-            joints.push(h);
-        }
-        // The multibody starts at zero joint coordinates: move it to q.
-        let slots: Vec<(usize, f32)> = joints
-            .iter()
-            .enumerate()
-            .filter_map(|(t, h)| {
-                let (mb, link) = world.multibody_joints.get(*h)?;
-                Some((mb.link(link)?.assembly_id(), q[t] as f32))
-            })
-            .collect();
-        let slots_ids: Vec<usize> = slots.iter().map(|(a, _)| *a).collect();
-        if let Some((mb, _)) = world.multibody_joints.get_mut(joints[0]) {
-            let mut disp = vec![0.0f32; mb.ndofs()];
-            for &(a, v) in &slots {
-                disp[a] = v;
-            }
-            mb.apply_displacements(&disp);
-            mb.forward_kinematics(&world.bodies, true);
-            if cfg.motor_inertia_and_friction {
-                for (t, &(a, _)) in slots.iter().enumerate() {
-                    let d = &cfg.drives[t];
-                    mb.armature_mut()[a] = d.armature();
-                    mb.damping_mut()[a] = d.viscous_friction();
-                    mb.frictions_mut()[a] = d.static_friction();
-                }
-            }
-        }
+        let links = insert_links(&mut world, model, cfg, &poses, variation);
+        let joints = insert_joints(&mut world, model, &table_to_body, &links);
+        let slots_ids = place_at(&mut world, &joints, q, cfg);
         let assembly = slots_ids;
         let axes: [Vec3; NUM_JOINTS] = std::array::from_fn(|t| {
             let j = model.bodies[table_to_body[t]]
@@ -732,6 +613,168 @@ pub fn isometry(p: &Pose3) -> Isometry3<f64> {
 pub fn base_height_and_tilt(p: &Pose3) -> (f32, f32) {
     let up = p.rotation * Vec3::Z;
     (p.translation.z, up.z.clamp(-1.0, 1.0).acos())
+}
+
+/// An empty rapier world with the configuration's step, solver and ground
+/// contact, and the ground (a 100 m × 100 m slab whose top is z = 0).
+fn physics_world(cfg: &WorldConfig) -> (PhysicsWorld, RigidBodyHandle) {
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vec3::new(0.0, 0.0, -9.81);
+    world.integration_parameters.dt = cfg.dt;
+    world.integration_parameters.num_solver_iterations = cfg.solver_iterations;
+    world
+        .integration_parameters
+        .static_contact_softness
+        .natural_frequency = cfg.ground_contact_hz;
+    let ground = world.insert_body(RigidBodyBuilder::fixed());
+    world.insert_collider(
+        ColliderBuilder::cuboid(50.0, 50.0, 0.5)
+            .translation(Vec3::new(0.0, 0.0, -0.5))
+            .friction(cfg.ground_friction)
+            .collision_groups(InteractionGroups::new(
+                GROUND,
+                Group::ALL,
+                InteractionTestMode::And,
+            )),
+        Some(ground),
+    );
+    (world, ground)
+}
+
+/// The model's bodies as dynamic rigid bodies at `poses` (masses, centres and
+/// inertias scaled and shifted by `variation`), the feet with their soles.
+fn insert_links(
+    world: &mut PhysicsWorld,
+    model: &Model,
+    cfg: &WorldConfig,
+    poses: &[Isometry3<f64>],
+    variation: Option<&super::randomisation::Variation>,
+) -> Vec<RigidBodyHandle> {
+    let mut links = Vec::with_capacity(model.bodies.len());
+    for (i, b) in model.bodies.iter().enumerate() {
+        let m = &b.mass;
+        let scale = variation
+            .and_then(|v| v.link_mass_scale.get(i).copied())
+            .unwrap_or(1.0);
+        let shift = match variation {
+            Some(v) if i == 0 => v.com_offset[0],
+            Some(v) if b.name == "torso_link" => v.com_offset[1],
+            _ => [0.0; 3],
+        };
+        let inertia = Mat3::from_cols_array(&std::array::from_fn(|k| {
+            m.inertia[(k % 3, k / 3)] as f32 * scale
+        }));
+        let props = MassProperties::with_inertia_matrix(
+            Vec3::new(
+                m.com.x as f32 + shift[0],
+                m.com.y as f32 + shift[1],
+                m.com.z as f32 + shift[2],
+            ),
+            m.mass as f32 * scale,
+            inertia,
+        );
+        let h = world.insert_body(
+            RigidBodyBuilder::dynamic()
+                .pose(pose(&poses[i]))
+                .additional_mass_properties(props)
+                .can_sleep(false),
+        );
+        if b.name.ends_with("ankle_roll_link") {
+            let [hx, hy, hz] = cfg.sole_half_extents;
+            let [cx, cy, cz] = cfg.sole_center;
+            world.insert_collider(
+                ColliderBuilder::cuboid(hx, hy, hz)
+                    .translation(Vec3::new(cx, cy, cz))
+                    .density(0.0)
+                    .friction(cfg.ground_friction)
+                    .collision_groups(InteractionGroups::new(
+                        FEET,
+                        GROUND,
+                        InteractionTestMode::And,
+                    )),
+                Some(h),
+            );
+        }
+        links.push(h);
+    }
+    links
+}
+
+/// The 23 revolute joints (joint-table order) as multibody joints with the
+/// table's limits; no rapier motor: the actuator's torque is applied explicitly.
+fn insert_joints(
+    world: &mut PhysicsWorld,
+    model: &Model,
+    table_to_body: &[usize; NUM_JOINTS],
+    links: &[RigidBodyHandle],
+) -> Vec<MultibodyJointHandle> {
+    let mut joints = Vec::with_capacity(NUM_JOINTS);
+    for t in 0..NUM_JOINTS {
+        let bi = table_to_body[t];
+        let b = &model.bodies[bi];
+        let j = b.joint.as_ref().expect("non-root bodies have joints");
+        let axis = j.axis.into_inner();
+        let align = Quat::from_rotation_arc(
+            Vec3::X,
+            Vec3::new(axis.x as f32, axis.y as f32, axis.z as f32),
+        );
+        let frame1 = pose(&j.origin) * Pose3::from_rotation(align);
+        let frame2 = Pose3::from_rotation(align);
+        let spec = &JOINTS[t];
+        // The joint's mechanical range (the table's limits), enforced by the
+        // solver, not only on the targets (softly, at one solver iteration:
+        // tested).
+        // No rapier motor: the actuator's torque is applied explicitly.
+        let data = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+            .local_frame1(frame1)
+            .local_frame2(frame2)
+            .limits(JointAxis::AngX, [spec.lower, spec.upper])
+            .build();
+        let parent = links[b.parent.expect("non-root bodies have parents")];
+        let h = world
+            .multibody_joints
+            .insert(parent, links[bi], data, true)
+            .expect("a tree has no loops");
+        joints.push(h);
+    }
+    joints
+}
+
+/// Moves the multibody from zero joint coordinates to `q` and sets the
+/// drives' armature and friction; returns each table joint's coordinate index.
+fn place_at(
+    world: &mut PhysicsWorld,
+    joints: &[MultibodyJointHandle],
+    q: &[f64; NUM_JOINTS],
+    cfg: &WorldConfig,
+) -> Vec<usize> {
+    // The multibody starts at zero joint coordinates: move it to q.
+    let slots: Vec<(usize, f32)> = joints
+        .iter()
+        .enumerate()
+        .filter_map(|(t, h)| {
+            let (mb, link) = world.multibody_joints.get(*h)?;
+            Some((mb.link(link)?.assembly_id(), q[t] as f32))
+        })
+        .collect();
+    let slots_ids: Vec<usize> = slots.iter().map(|(a, _)| *a).collect();
+    if let Some((mb, _)) = world.multibody_joints.get_mut(joints[0]) {
+        let mut disp = vec![0.0f32; mb.ndofs()];
+        for &(a, v) in &slots {
+            disp[a] = v;
+        }
+        mb.apply_displacements(&disp);
+        mb.forward_kinematics(&world.bodies, true);
+        if cfg.motor_inertia_and_friction {
+            for (t, &(a, _)) in slots.iter().enumerate() {
+                let d = &cfg.drives[t];
+                mb.armature_mut()[a] = d.armature();
+                mb.damping_mut()[a] = d.viscous_friction();
+                mb.frictions_mut()[a] = d.static_friction();
+            }
+        }
+    }
+    slots_ids
 }
 
 #[cfg(test)]

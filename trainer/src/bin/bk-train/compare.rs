@@ -102,12 +102,8 @@ fn compare_cmd(
     grid: &Grid,
     fmt: bk_trainer::report::plot::Format,
 ) -> Result<()> {
-    use bk_trainer::experiment::adapt::{Method, Progress};
-    use bk_trainer::experiment::compare::slurm::{GridFile, slurm_script};
-    use bk_trainer::experiment::compare::{
-        CompareConfig, CompareProgress, Scope, compare, run_task, tasks,
-    };
-    use bk_trainer::report::comparison::{figures, tables};
+    use bk_trainer::experiment::compare::CompareConfig;
+    use bk_trainer::experiment::compare::slurm::GridFile;
     let (methods, seeds) = (methods.to_vec(), seeds.to_vec());
     let mut cfg = CompareConfig {
         template: run.config(Method::Rise, 0)?,
@@ -135,103 +131,144 @@ fn compare_cmd(
             None => {}
         }
     }
-    let (inner, budget, bank) = (
-        cfg.template.inner_iterations,
-        cfg.template.budget_iterations,
-        cfg.template.bank_size,
-    );
-    let contexts = cfg.eval_contexts;
     if let Some(dir) = &grid.emit_slurm {
-        // Paths as given: relative ones stay relative to the folder this ran
-        // in (the script says to submit from there), so a grid committed from
-        // a repository's root runs from any clone's root.
-        GridFile {
-            config: cfg.clone(),
-            prior: prior.clone(),
-        }
-        .write(out)?;
-        std::fs::create_dir_all(dir).with_context(|| dir.display().to_string())?;
-        let exe = std::env::current_exe().context("locating bk-train")?;
-        let exe = std::env::current_dir()
-            .ok()
-            .and_then(|cwd| {
-                exe.strip_prefix(&cwd)
-                    .ok()
-                    .map(|rel| Path::new(".").join(rel))
-            })
-            .unwrap_or(exe);
-        let script = dir.join("compare.sbatch");
-        std::fs::write(
-            &script,
-            slurm_script(out, &cfg, &exe, &grid.resources, &script),
-        )
-        .with_context(|| format!("writing {}", script.display()))?;
-        println!(
-            "{}: a job array of {} tasks ({} methods × {} seeds), {} cores, {} GiB, {} h each; settings in {}",
-            script.display(),
-            tasks(&cfg).len(),
-            cfg.methods.len(),
-            cfg.seeds.len(),
-            grid.resources.cpus,
-            grid.resources.mem_gib,
-            grid.resources.hours,
-            out.join(GridFile::NAME).display()
-        );
-        println!(
-            "submit: sbatch {}; then: bk-train compare --out {} --collect",
-            script.display(),
-            out.display()
-        );
-        return Ok(());
+        return emit_slurm(out, &cfg, &prior, dir, &grid.resources);
     }
     let stop = stop_flag()?;
     if let Some(k) = grid.task {
-        let (method, seed) = *tasks(&cfg).get(k).with_context(|| {
-            format!(
-                "--task {k}: the grid has {} tasks (0 to {})",
-                tasks(&cfg).len(),
-                tasks(&cfg).len().saturating_sub(1)
-            )
-        })?;
-        println!("task {k}: {} seed {seed}", method.label());
-        let bar = bar(budget);
-        let r = run_task(
-            out,
-            &cfg,
-            &prior,
-            k,
-            |p| match p {
-                CompareProgress::Run(Progress::Iteration {
-                    round, stats, used, ..
-                }) => {
-                    bar.set_position(used);
-                    bar.set_message(format!("round {round}: reward {:.3}", stats.mean_reward));
-                }
-                CompareProgress::Run(Progress::Round(r)) => bar.suspend(|| println!("  {r}")),
-                CompareProgress::Evaluating(..) => {
-                    bar.set_message(format!("evaluating on {contexts} contexts"))
-                }
-                CompareProgress::Start(..) => {}
-            },
-            || stop.load(std::sync::atomic::Ordering::Relaxed),
-        )?;
-        bar.finish_and_clear();
-        match r {
-            Some(r) => println!(
-                "task {k} finished ({}): {} rounds, {} accepted; evaluation cached in {}",
-                r.finished,
-                r.rounds,
-                r.accepted,
-                bk_trainer::experiment::compare::run_dir(out, method, seed).display()
-            ),
-            None => println!("task {k} interrupted; run it again to continue"),
-        }
-        return Ok(());
+        return one_task(out, &cfg, &prior, k, &stop);
     }
-    if !grid.collect {
+    whole_grid(out, &cfg, &prior, grid.collect, fmt, &stop)
+}
+
+/// `--emit-slurm DIR`: the grid's settings into `out` and its job-array script into `dir`.
+fn emit_slurm(
+    out: &std::path::Path,
+    cfg: &bk_trainer::experiment::compare::CompareConfig,
+    prior: &Path,
+    dir: &Path,
+    resources: &bk_trainer::experiment::compare::slurm::SlurmResources,
+) -> Result<()> {
+    use bk_trainer::experiment::compare::slurm::{GridFile, slurm_script};
+    use bk_trainer::experiment::compare::tasks;
+    // Paths as given: relative ones stay relative to the folder this ran
+    // in (the script says to submit from there), so a grid committed from
+    // a repository's root runs from any clone's root.
+    GridFile {
+        config: cfg.clone(),
+        prior: prior.to_path_buf(),
+    }
+    .write(out)?;
+    std::fs::create_dir_all(dir).with_context(|| dir.display().to_string())?;
+    let exe = std::env::current_exe().context("locating bk-train")?;
+    let exe = std::env::current_dir()
+        .ok()
+        .and_then(|cwd| {
+            exe.strip_prefix(&cwd)
+                .ok()
+                .map(|rel| Path::new(".").join(rel))
+        })
+        .unwrap_or(exe);
+    let script = dir.join("compare.sbatch");
+    std::fs::write(&script, slurm_script(out, cfg, &exe, resources, &script))
+        .with_context(|| format!("writing {}", script.display()))?;
+    println!(
+        "{}: a job array of {} tasks ({} methods × {} seeds), {} cores, {} GiB, {} h each; settings in {}",
+        script.display(),
+        tasks(cfg).len(),
+        cfg.methods.len(),
+        cfg.seeds.len(),
+        resources.cpus,
+        resources.mem_gib,
+        resources.hours,
+        out.join(GridFile::NAME).display()
+    );
+    println!(
+        "submit: sbatch {}; then: bk-train compare --out {} --collect",
+        script.display(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// `--task K`: one run of the grid, its evaluation cached.
+fn one_task(
+    out: &std::path::Path,
+    cfg: &bk_trainer::experiment::compare::CompareConfig,
+    prior: &Path,
+    k: usize,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<()> {
+    use bk_trainer::experiment::adapt::Progress;
+    use bk_trainer::experiment::compare::{CompareProgress, run_task, tasks};
+    let (budget, contexts) = (cfg.template.budget_iterations, cfg.eval_contexts);
+    let (method, seed) = *tasks(cfg).get(k).with_context(|| {
+        format!(
+            "--task {k}: the grid has {} tasks (0 to {})",
+            tasks(cfg).len(),
+            tasks(cfg).len().saturating_sub(1)
+        )
+    })?;
+    println!("task {k}: {} seed {seed}", method.label());
+    let bar = bar(budget);
+    let r = run_task(
+        out,
+        cfg,
+        prior,
+        k,
+        |p| match p {
+            CompareProgress::Run(Progress::Iteration {
+                round, stats, used, ..
+            }) => {
+                bar.set_position(used);
+                bar.set_message(format!("round {round}: reward {:.3}", stats.mean_reward));
+            }
+            CompareProgress::Run(Progress::Round(r)) => bar.suspend(|| println!("  {r}")),
+            CompareProgress::Evaluating(..) => {
+                bar.set_message(format!("evaluating on {contexts} contexts"))
+            }
+            CompareProgress::Start(..) => {}
+        },
+        || stop.load(std::sync::atomic::Ordering::Relaxed),
+    )?;
+    bar.finish_and_clear();
+    match r {
+        Some(r) => println!(
+            "task {k} finished ({}): {} rounds, {} accepted; evaluation cached in {}",
+            r.finished,
+            r.rounds,
+            r.accepted,
+            bk_trainer::experiment::compare::run_dir(out, method, seed).display()
+        ),
+        None => println!("task {k} interrupted; run it again to continue"),
+    }
+    Ok(())
+}
+
+/// The whole grid here (or, with `collect`, the runs that finished):
+/// tables, figures, report.
+fn whole_grid(
+    out: &std::path::Path,
+    cfg: &bk_trainer::experiment::compare::CompareConfig,
+    prior: &Path,
+    collect: bool,
+    fmt: bk_trainer::report::plot::Format,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<()> {
+    use bk_trainer::experiment::adapt::Progress;
+    use bk_trainer::experiment::compare::slurm::GridFile;
+    use bk_trainer::experiment::compare::{CompareProgress, Scope, compare};
+    use bk_trainer::report::comparison::{figures, tables};
+    let (inner, budget, bank, contexts) = (
+        cfg.template.inner_iterations,
+        cfg.template.budget_iterations,
+        cfg.template.bank_size,
+        cfg.eval_contexts,
+    );
+    if !collect {
         GridFile {
             config: cfg.clone(),
-            prior: prior.clone(),
+            prior: prior.to_path_buf(),
         }
         .write(out)?;
     }
@@ -248,15 +285,11 @@ fn compare_cmd(
     let total = budget * (cfg.methods.len() * cfg.seeds.len()) as u64;
     let bar = bar(total);
     let mut done_runs = 0u64;
-    let scope = if grid.collect {
-        Scope::Collect
-    } else {
-        Scope::All
-    };
+    let scope = if collect { Scope::Collect } else { Scope::All };
     let result = compare(
         out,
-        &cfg,
-        &prior,
+        cfg,
+        prior,
         scope,
         |p| match p {
             CompareProgress::Start(m, s) => {
