@@ -565,8 +565,8 @@ impl Drop for RunLock {
 /// Reads a run's `state.json`.
 pub fn load_state(dir: &Path) -> Result<AdaptState, AdaptError> {
     let path = dir.join("state.json");
-    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
-    serde_json::from_str(&text).map_err(|e| AdaptError::State {
+    let bytes = crate::files::durable::read_maybe_compressed(&path).map_err(io(&path))?;
+    serde_json::from_slice(&bytes).map_err(|e| AdaptError::State {
         path,
         what: e.to_string(),
     })

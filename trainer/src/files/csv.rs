@@ -170,12 +170,17 @@ pub fn records<'a>(
 }
 
 /// Reads a file for [`records`]: its text, or an error naming it.
+/// A table kept compressed (`NAME.gz`, see
+/// [`crate::files::durable::read_maybe_compressed`]) is read the same.
 pub fn read(path: &std::path::Path) -> Result<String, CsvError> {
-    std::fs::read_to_string(path).map_err(|e| CsvError {
+    let err = |reason: String| CsvError {
         path: path.display().to_string(),
         line: 0,
-        reason: format!("cannot read: {e}"),
-    })
+        reason,
+    };
+    let bytes = crate::files::durable::read_maybe_compressed(path)
+        .map_err(|e| err(format!("cannot read: {e}")))?;
+    String::from_utf8(bytes).map_err(|e| err(format!("not UTF-8 text: {e}")))
 }
 
 #[cfg(test)]

@@ -34,6 +34,35 @@ fn stop_point() {
     }
 }
 
+/// The compressed twin of `path`: `NAME.gz` beside it.
+pub fn gz_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".gz");
+    path.with_file_name(name)
+}
+
+/// The bytes of `path`; where only its gzip twin ([`gz_path`]) is there,
+/// that one's, decompressed. Run folders kept as a record (the grids in
+/// `docs/`) compress their bulky state and response tables so that a clone
+/// stays small; everything that reads a run reads them through this.
+pub fn read_maybe_compressed(path: &Path) -> std::io::Result<Vec<u8>> {
+    match std::fs::read(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound && gz_path(path).is_file() => {
+            use std::io::Read;
+            let mut out = Vec::new();
+            flate2::read::GzDecoder::new(std::fs::File::open(gz_path(path))?)
+                .read_to_end(&mut out)?;
+            Ok(out)
+        }
+        other => other,
+    }
+}
+
+/// Whether `path`, or its gzip twin, is a file.
+pub fn is_file_maybe_compressed(path: &Path) -> bool {
+    path.is_file() || gz_path(path).is_file()
+}
+
 /// Where [`write_atomic`] writes before the rename.
 pub fn part_path(path: &Path) -> PathBuf {
     let mut name = path.file_name().unwrap_or_default().to_os_string();
@@ -63,6 +92,28 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_file_kept_compressed_reads_as_the_plain_one() {
+        let dir = std::env::temp_dir().join(format!("bk-gz-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let plain = dir.join("state.json");
+        assert_eq!(gz_path(&plain), dir.join("state.json.gz"));
+        assert!(!is_file_maybe_compressed(&plain));
+        assert_eq!(
+            read_maybe_compressed(&plain).unwrap_err().kind(),
+            std::io::ErrorKind::NotFound
+        );
+        let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+        gz.write_all(b"{\"rounds\": []}").unwrap();
+        std::fs::write(gz_path(&plain), gz.finish().unwrap()).unwrap();
+        assert!(is_file_maybe_compressed(&plain));
+        assert_eq!(read_maybe_compressed(&plain).unwrap(), b"{\"rounds\": []}");
+        // The plain file, where both are there, is the one read.
+        std::fs::write(&plain, b"plain").unwrap();
+        assert_eq!(read_maybe_compressed(&plain).unwrap(), b"plain");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn a_file_is_replaced_whole_and_a_failed_write_keeps_the_old_one() {

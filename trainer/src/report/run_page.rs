@@ -316,7 +316,7 @@ pub fn write(dir: &Path) -> Result<PathBuf, ReportError> {
     let out = dir.join("report.html");
     if dir.join("comparison.json").is_file() {
         comparison(dir, &out)
-    } else if dir.join("state.json").is_file() {
+    } else if crate::files::durable::is_file_maybe_compressed(&dir.join("state.json")) {
         adaptation(dir, &out)
     } else if dir.join("config.json").is_file() && dir.join("log.csv").is_file() {
         prior(dir, &out)

@@ -80,7 +80,8 @@ pub(crate) fn flights_csv(f: &[FlightFigures]) -> String {
 /// `eval.flights.csv`: the flights, and whether the file records carries (a
 /// file written before them has only the first three columns).
 pub(crate) fn read_flights_table(path: &Path) -> Result<(Vec<FlightFigures>, bool), AdaptError> {
-    let text = std::fs::read_to_string(path).map_err(io(path))?;
+    let bytes = crate::files::durable::read_maybe_compressed(path).map_err(io(path))?;
+    let text = String::from_utf8_lossy(&bytes);
     let has_carry = text.lines().next() == Some(FLIGHTS_HEADER);
     let bad = |i: usize| AdaptError::State {
         path: path.to_path_buf(),
@@ -138,7 +139,8 @@ pub(crate) fn cached_evaluation(
     contexts: &[Context],
 ) -> Result<CachedEvaluation, AdaptError> {
     let (rp, fp) = (dir.join("eval.responses.csv"), dir.join("eval.flights.csv"));
-    if rp.exists() && fp.exists() {
+    use crate::files::durable::is_file_maybe_compressed as there;
+    if there(&rp) && there(&fp) {
         let t = ResponseTable::read(&rp).map_err(|e| AdaptError::State {
             path: rp.clone(),
             what: e.to_string(),

@@ -435,7 +435,9 @@ pub fn prior_policy(dir: &Path) -> PathBuf {
 
 /// A run folder's state if that run has finished and left its policy.
 pub(crate) fn finished_run(rd: &Path) -> Result<Option<AdaptState>, AdaptError> {
-    if !rd.join("state.json").exists() || !rd.join("final.bkp").exists() {
+    if !crate::files::durable::is_file_maybe_compressed(&rd.join("state.json"))
+        || !rd.join("final.bkp").exists()
+    {
         return Ok(None);
     }
     let state = crate::experiment::adapt::load_state(rd)?;
