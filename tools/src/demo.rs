@@ -271,20 +271,6 @@ fn finish(mut child: Child, what: &str, limit: Duration) -> Result<String, DemoE
     }
 }
 
-/// `path` as a caption names it: relative paths as given, an absolute one
-/// relative to the current folder when inside it, else by its file name (a
-/// figure does not carry the folders of the machine it was drawn on).
-pub fn shown(path: &Path) -> String {
-    if path.is_relative() {
-        return path.display().to_string();
-    }
-    std::env::current_dir()
-        .ok()
-        .and_then(|cwd| path.strip_prefix(cwd).ok().map(|r| r.display().to_string()))
-        .or_else(|| path.file_name().map(|n| n.to_string_lossy().into_owned()))
-        .unwrap_or_else(|| path.display().to_string())
-}
-
 /// Runs the demo.
 pub fn run(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     std::fs::create_dir_all(&o.out).map_err(io(&o.out))?;
@@ -381,7 +367,7 @@ pub fn run(o: &DemoOptions) -> Result<DemoReport, DemoError> {
     let path = ball_path(&recording);
     let caption = format!(
         "policy {}, {} ticks at 200 Hz, bk-sim (rapier) + bk-runtime + bk-record; first foot {}, ball {:.1} m/s",
-        shown(
+        bk_trainer::report::plot::shown(
             o.policy
                 .as_deref()
                 .unwrap_or(Path::new("the embedded kick reference"))
@@ -520,17 +506,6 @@ pub fn plot_top_view(path: &[[f64; 4]], caption: &str, png: &Path) -> Result<(),
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn captions_name_no_folder_of_the_machine() {
-        assert_eq!(shown(Path::new("policies/prior.bkp")), "policies/prior.bkp");
-        let cwd = std::env::current_dir().unwrap();
-        assert_eq!(shown(&cwd.join("policies/prior.bkp")), "policies/prior.bkp");
-        assert_eq!(
-            shown(Path::new("/elsewhere/x/banana_kick.bkp")),
-            "banana_kick.bkp"
-        );
-    }
 
     #[test]
     fn figures_of_a_curving_path_and_its_plot() {

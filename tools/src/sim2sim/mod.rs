@@ -175,7 +175,7 @@ pub fn plot_pelvis(
     write_panels(
         &format!(
             "Sim-to-sim after the gantry's release: {}",
-            policy.display()
+            bk_trainer::report::plot::shown(policy)
         ),
         "bk-sim2sim: the runtime's controller in lock-step with each engine; gantry start, 200 Hz ticks; lower panels to the first fault",
         &[pelvis, ankle, ahead],

@@ -415,7 +415,7 @@ pub fn plot_curve(dir: &Path, path: &Path) -> Result<(), PriorError> {
     };
     let randomised = cfg.randomisation.label();
     write_panels(
-        &format!("Prior training: {}", dir.display()),
+        &format!("Prior training: {}", crate::report::plot::shown(dir)),
         &format!(
             "per {CURVE_WINDOW} iterations, rates over the episodes that ended; {} envs x {} steps, seed {}, randomisation {randomised}{}",
             cfg.ppo.num_envs,

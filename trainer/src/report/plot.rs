@@ -94,6 +94,20 @@ pub enum Style {
     Marker,
 }
 
+/// `path` as a caption names it: relative paths as given, an absolute one
+/// relative to the current folder when inside it, else by its file name (a
+/// figure does not carry the folders of the machine it was drawn on).
+pub fn shown(path: &Path) -> String {
+    if path.is_relative() {
+        return path.display().to_string();
+    }
+    std::env::current_dir()
+        .ok()
+        .and_then(|cwd| path.strip_prefix(cwd).ok().map(|r| r.display().to_string()))
+        .or_else(|| path.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .unwrap_or_else(|| path.display().to_string())
+}
+
 /// The most dots an SVG figure draws ([`Figure::write`]): each is one element,
 /// and a browser takes seconds to open a file of a hundred thousand.
 pub const MAX_SVG_DOTS: usize = 5_000;
@@ -725,6 +739,17 @@ use dynamic::DynBackend;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn captions_name_no_folder_of_the_machine() {
+        assert_eq!(shown(Path::new("policies/prior.bkp")), "policies/prior.bkp");
+        let cwd = std::env::current_dir().unwrap();
+        assert_eq!(shown(&cwd.join("policies/prior.bkp")), "policies/prior.bkp");
+        assert_eq!(
+            shown(Path::new("/elsewhere/x/banana_kick.bkp")),
+            "banana_kick.bkp"
+        );
+    }
 
     #[test]
     fn a_dense_scatter_is_thinned_in_svg_only_and_says_so() {
