@@ -6,6 +6,7 @@ pub mod actuator;
 pub mod env;
 pub mod kick;
 pub mod mujoco;
+pub mod playback;
 pub mod randomisation;
 pub mod world;
 

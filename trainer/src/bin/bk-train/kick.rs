@@ -2,7 +2,6 @@
 
 use super::common::*;
 use anyhow::Result;
-use bk_trainer::model::Model;
 use bk_trainer::report::plot::Format;
 use std::path::PathBuf;
 
@@ -46,7 +45,6 @@ fn kick(
     contact: bk_trainer::ball::calibration::ContactPreset,
 ) -> Result<()> {
     use bk_trainer::motion::Motion;
-    use bk_trainer::sim::{Context, G1World, KickEnv, KickTask, WorldConfig};
     let o: [f64; 2] = numbers(offset, "two numbers x,y")
         .map_err(|e| anyhow::anyhow!("--offset {offset:?}: {e}"))?;
     anyhow::ensure!(
@@ -58,23 +56,11 @@ fn kick(
         "--distance: allowed 0 < d <= 100 m"
     );
     let reference = Motion::read_robot_csv(motion)?;
-    let world = WorldConfig {
-        gains: G1World::standing_gains(),
-        ..WorldConfig::default()
-    };
-    let task = std::sync::Arc::new(KickTask::new(
-        Model::builtin_g1(),
-        world,
-        contact.ball_setup(),
-        &reference,
-        0.5,
-        0.3,
-    ));
-    let mut env = KickEnv::reset(task.clone(), Context { ball_offset: o });
-    env.world.set_root_pinned(true);
-    while env.step(&[0.0; 23]).is_none() {}
-    let response = env.response();
-    let flight = env.flight(distance);
+    let bk_trainer::sim::playback::Playback {
+        task,
+        response,
+        flight,
+    } = bk_trainer::sim::playback::play_reference(&reference, contact, o, distance);
     if json {
         let v = serde_json::json!({
             "motion": motion.display().to_string(),
