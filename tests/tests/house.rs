@@ -485,11 +485,9 @@ fn the_function_measure_counts_from_fn_to_its_closing_brace() {
     assert!(long_functions(text, 4).is_empty());
 }
 
-/// No library or binary function is longer than about a screenful and a
-/// half (150 lines, issue 39; checked at 160 so that a line or two of
-/// formatting does not fail it).
+/// No library or binary function is longer than 150 lines (issue 39).
 #[test]
-fn no_function_outside_tests_is_over_160_lines() {
+fn no_function_outside_tests_is_over_150_lines() {
     let mut long = Vec::new();
     for krate in [
         "shared",
@@ -512,7 +510,7 @@ fn no_function_outside_tests_is_over_160_lines() {
                 if p.is_dir() {
                     stack.push(p);
                 } else if p.extension().is_some_and(|x| x == "rs") {
-                    for f in long_functions(&std::fs::read_to_string(&p).unwrap(), 160) {
+                    for f in long_functions(&std::fs::read_to_string(&p).unwrap(), 150) {
                         long.push(format!(
                             "{}: {f}",
                             p.strip_prefix(root()).unwrap_or(&p).display()
@@ -525,7 +523,7 @@ fn no_function_outside_tests_is_over_160_lines() {
     long.sort();
     assert!(
         long.is_empty(),
-        "functions over 160 lines:\n{}",
+        "functions over 150 lines:\n{}",
         long.join("\n")
     );
 }

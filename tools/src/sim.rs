@@ -397,6 +397,41 @@ impl CommandTimeout {
     }
 }
 
+/// The gantry follows the runtime's status: it lets the robot go when the
+/// runtime runs, and catches it where it is when the runtime stops running.
+fn follow_the_runtime(
+    status: &iceoryx2::port::subscriber::Subscriber<
+        iceoryx2::prelude::ipc::Service,
+        RuntimeStatus,
+        (),
+    >,
+    sim: &mut SimG1,
+    on_gantry: &mut bool,
+    caught: &mut bool,
+) {
+    while let Ok(Some(s)) = status.receive() {
+        let running = s.payload().mode == RuntimeMode::Running as u32;
+        if !*on_gantry && !running && !*caught {
+            // The runtime is done (or stopped): the gantry catches the
+            // robot where it is, as on a hoist.
+            *caught = true;
+            sim.world.set_root_pinned(true);
+            tracing::info!(
+                "runtime left Running: caught by the gantry at step {}",
+                sim.world.steps
+            );
+        }
+        if *on_gantry && running {
+            *on_gantry = false;
+            sim.release();
+            tracing::info!(
+                "runtime running: released from the gantry at step {}",
+                sim.world.steps
+            );
+        }
+    }
+}
+
 /// Runs the simulator behind `services` until `stop` or `max_steps`; in real
 /// time the drivers damp by themselves after `timeout` without a command; in
 /// lock-step at most `lockstep_hz` steps a second when given (a recorder that
@@ -474,27 +509,7 @@ pub fn run(
             }
         }
         if setup.gantry && !setup.pin_pelvis {
-            while let Ok(Some(s)) = status.receive() {
-                let running = s.payload().mode == RuntimeMode::Running as u32;
-                if !on_gantry && !running && !caught {
-                    // The runtime is done (or stopped): the gantry catches the
-                    // robot where it is, as on a hoist.
-                    caught = true;
-                    sim.world.set_root_pinned(true);
-                    tracing::info!(
-                        "runtime left Running: caught by the gantry at step {}",
-                        sim.world.steps
-                    );
-                }
-                if on_gantry && running {
-                    on_gantry = false;
-                    sim.release();
-                    tracing::info!(
-                        "runtime running: released from the gantry at step {}",
-                        sim.world.steps
-                    );
-                }
-            }
+            follow_the_runtime(&status, &mut sim, &mut on_gantry, &mut caught);
         }
         if pace == Pace::RealTime {
             let now = monotonic_ns();
