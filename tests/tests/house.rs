@@ -16,36 +16,58 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// Module path (`["sim", "env"]`) of each library source file under `src`.
-fn modules(src: &Path) -> BTreeMap<Vec<String>, PathBuf> {
-    fn walk(src: &Path, dir: &Path, out: &mut BTreeMap<Vec<String>, PathBuf>) {
-        let mut entries: Vec<_> = std::fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .collect();
-        entries.sort();
-        for p in entries {
-            let rel = p.strip_prefix(src).unwrap();
-            if rel.starts_with("bin") {
-                continue;
-            }
+/// The crates whose sources the house rules read.
+const CRATES: [&str; 8] = [
+    "shared",
+    "runtime",
+    "trainer",
+    "tools",
+    "tools/cli",
+    "tools/g1-bridge",
+    "firmware-config",
+    "tests",
+];
+
+/// Every `.rs` file under `dir`, sorted (none where `dir` is not there).
+fn rs_files(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries {
+            let p = e.unwrap().path();
             if p.is_dir() {
-                walk(src, &p, out);
-            } else if p.extension().is_some_and(|e| e == "rs") {
-                let mut segs: Vec<String> = rel
-                    .with_extension("")
-                    .iter()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .collect();
-                if segs.last().is_some_and(|l| l == "mod" || l == "lib") {
-                    segs.pop();
-                }
-                out.insert(segs, p);
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                out.push(p);
             }
         }
     }
+    out.sort();
+    out
+}
+
+/// Module path (`["sim", "env"]`) of each library source file under `src`
+/// (binaries, under `src/bin`, are left out).
+fn modules(src: &Path) -> BTreeMap<Vec<String>, PathBuf> {
     let mut out = BTreeMap::new();
-    walk(src, src, &mut out);
+    for p in rs_files(src) {
+        let rel = p.strip_prefix(src).unwrap();
+        if rel.starts_with("bin") {
+            continue;
+        }
+        let mut segs: Vec<String> = rel
+            .with_extension("")
+            .iter()
+            .map(|s| s.to_string_lossy().into_owned())
+            .collect();
+        if segs.last().is_some_and(|l| l == "mod" || l == "lib") {
+            segs.pop();
+        }
+        out.insert(segs, p);
+    }
     out
 }
 
@@ -367,16 +389,7 @@ fn the_path_reader_resolves_crate_super_self_and_child_paths() {
 #[test]
 fn no_crate_has_an_import_circle() {
     let mut all = Vec::new();
-    for krate in [
-        "shared",
-        "runtime",
-        "trainer",
-        "tools",
-        "tools/cli",
-        "tools/g1-bridge",
-        "firmware-config",
-        "tests",
-    ] {
+    for krate in CRATES {
         let src = root().join(krate).join("src");
         if !src.is_dir() {
             continue;
@@ -489,34 +502,13 @@ fn the_function_measure_counts_from_fn_to_its_closing_brace() {
 #[test]
 fn no_function_outside_tests_is_over_150_lines() {
     let mut long = Vec::new();
-    for krate in [
-        "shared",
-        "runtime",
-        "trainer",
-        "tools",
-        "tools/cli",
-        "tools/g1-bridge",
-        "firmware-config",
-        "tests",
-    ] {
-        let src = root().join(krate).join("src");
-        let mut stack = vec![src];
-        while let Some(dir) = stack.pop() {
-            let Ok(entries) = std::fs::read_dir(&dir) else {
-                continue;
-            };
-            for e in entries {
-                let p = e.unwrap().path();
-                if p.is_dir() {
-                    stack.push(p);
-                } else if p.extension().is_some_and(|x| x == "rs") {
-                    for f in long_functions(&std::fs::read_to_string(&p).unwrap(), 150) {
-                        long.push(format!(
-                            "{}: {f}",
-                            p.strip_prefix(root()).unwrap_or(&p).display()
-                        ));
-                    }
-                }
+    for krate in CRATES {
+        for p in rs_files(&root().join(krate).join("src")) {
+            for f in long_functions(&std::fs::read_to_string(&p).unwrap(), 150) {
+                long.push(format!(
+                    "{}: {f}",
+                    p.strip_prefix(root()).unwrap_or(&p).display()
+                ));
             }
         }
     }
