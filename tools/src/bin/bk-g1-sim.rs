@@ -1,18 +1,10 @@
 //! `bk-g1-sim`: a simulated G1 behind the real robot's DDS topics.
 use anyhow::{Context, Result};
 use bk_tools::dds_g1::{DdsG1Options, run};
+use bk_tools::sim2sim::Engine;
 use bk_tools::sim2sim::{Mujoco, Plant, Rapier};
 use clap::Parser;
 use std::path::PathBuf;
-
-/// `--engine`: the physics behind the DDS topics.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-enum Engine {
-    /// MuJoCo on ASAP's MJCF (python3 with `mujoco`).
-    Mujoco,
-    /// Our rapier G1.
-    Rapier,
-}
 
 /// Headless simulated G1 speaking the robot's DDS interface (rt/lowstate with
 /// Unitree's CRC, rt/lowcmd checked) and publishing ball perception on the

@@ -4,19 +4,11 @@
 
 use anyhow::{Context, Result};
 use bk_firmware_config::{DeploymentConfig, G1_SIM_TOML};
+use bk_tools::sim2sim::Engine;
 use bk_tools::sim2sim::{Mujoco, Plant, Rapier, run_traced, trace_header};
 use clap::Parser;
 use std::io::Write;
 use std::path::PathBuf;
-
-/// `--only`: one engine of the two.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-enum Engine {
-    /// Our rapier G1.
-    Rapier,
-    /// MuJoCo on the G1's MJCF.
-    Mujoco,
-}
 
 /// Sim-to-sim: the same policy and runtime against rapier and MuJoCo.
 #[derive(Parser)]

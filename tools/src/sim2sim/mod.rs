@@ -25,7 +25,9 @@ use bk_trainer::model::Model;
 pub use mujoco::Mujoco;
 use nalgebra::Vector3;
 pub use observer::{KickObserver, Sim2SimReport};
-pub use plant::{FirstContact, Plant, PlantState, Sim2SimError, ball_state, find_mjcf, low_state};
+pub use plant::{
+    Engine, FirstContact, Plant, PlantState, Sim2SimError, ball_state, find_mjcf, low_state,
+};
 pub use rapier::Rapier;
 use std::io::Write;
 use std::path::Path;

@@ -46,6 +46,15 @@ pub fn find_mjcf(mjcf: &Path) -> Result<PathBuf, Sim2SimError> {
         })
 }
 
+/// The two engines a plant runs on (`--engine`, `--only`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Engine {
+    /// Our G1 in rapier.
+    Rapier,
+    /// MuJoCo on the G1's MJCF (python3 with `mujoco`).
+    Mujoco,
+}
+
 /// What a plant reports after each tick.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlantState {
