@@ -68,30 +68,43 @@ pub fn escape(s: &str) -> String {
 /// cells; lines after that are a paragraph. Cells that read as numbers are
 /// right-aligned. Any other block stays preformatted text.
 pub fn text_tables_html(text: &str) -> String {
-    fn cells(line: &str) -> Vec<&str> {
+    // (start, end) in characters of each run of non-spaces in `line`, runs
+    // split where `min_gap` or more spaces separate them.
+    fn spans(line: &str, min_gap: usize) -> Vec<(usize, usize)> {
+        let chars: Vec<char> = line.chars().collect();
         let mut out = Vec::new();
-        let (mut start, mut spaces) = (None::<usize>, 0usize);
-        let mut end = 0;
-        for (i, c) in line.char_indices() {
-            if c == ' ' {
-                spaces += 1;
-                if spaces == 2
-                    && let Some(s) = start.take()
-                {
-                    out.push(line[s..end].trim());
-                }
-            } else {
-                if start.is_none() {
-                    start = Some(i);
-                }
-                spaces = 0;
-                end = i + c.len_utf8();
+        let mut p = 0;
+        while p < chars.len() {
+            if chars[p] == ' ' {
+                p += 1;
+                continue;
             }
-        }
-        if let Some(s) = start {
-            out.push(line[s..].trim());
+            let (start, mut end) = (p, p);
+            while p < chars.len() {
+                if chars[p] != ' ' {
+                    p += 1;
+                    end = p;
+                } else if chars[p..].iter().take(min_gap).all(|c| *c == ' ') {
+                    break;
+                } else {
+                    p += 1;
+                }
+            }
+            out.push((start, end));
         }
         out
+    }
+    // A line's cells: its runs two or more spaces apart.
+    fn cells(line: &str) -> Vec<&str> {
+        let byte: Vec<usize> = line
+            .char_indices()
+            .map(|(i, _)| i)
+            .chain([line.len()])
+            .collect();
+        spans(line, 2)
+            .into_iter()
+            .map(|(s, e)| &line[byte[s]..byte[e]])
+            .collect()
     }
     // A header's names may be one space apart ("Win (%) Foot (%)"): where it
     // has fewer cells than its widest rows, each of its words goes to the
@@ -103,33 +116,6 @@ pub fn text_tables_html(text: &str) -> String {
         if plain.len() >= widest {
             return plain;
         }
-        // (start, end) in characters of each run of non-spaces, split where
-        // `min_gap` or more spaces separate them.
-        let spans = |line: &str, min_gap: usize| {
-            let chars: Vec<char> = line.chars().collect();
-            let mut out: Vec<(usize, usize)> = Vec::new();
-            let mut p = 0;
-            while p < chars.len() {
-                if chars[p] == ' ' {
-                    p += 1;
-                    continue;
-                }
-                let start = p;
-                let mut end = p;
-                while p < chars.len() {
-                    if chars[p] != ' ' {
-                        p += 1;
-                        end = p;
-                    } else if chars[p..].iter().take(min_gap).all(|c| *c == ' ') {
-                        break;
-                    } else {
-                        p += 1;
-                    }
-                }
-                out.push((start, end));
-            }
-            out
-        };
         let mut columns = vec![(usize::MAX, 0usize); widest];
         for r in rows.iter().filter(|r| cells(r).len() == widest) {
             for (c, (s, e)) in columns.iter_mut().zip(spans(r, 2)) {
