@@ -256,7 +256,7 @@ impl Figure {
         for s in out.series.iter_mut().filter(|s| s.style == Style::Dots) {
             s.points = s.points.iter().copied().step_by(k).collect();
         }
-        let note = format!("(SVG: every {k}th of {dots} dots drawn; the PNG draws all)");
+        let note = format!("(SVG: one dot in {k} of {dots} drawn; the PNG draws all)");
         out.caption = if out.caption.is_empty() {
             note
         } else {
@@ -769,7 +769,7 @@ mod tests {
         assert_eq!(t.series[2].points, dots, "lines are kept whole");
         assert_eq!(
             t.caption,
-            "c\n(SVG: every 3th of 15 dots drawn; the PNG draws all)"
+            "c\n(SVG: one dot in 3 of 15 drawn; the PNG draws all)"
         );
         assert_eq!(fig.thinned(15), fig, "within the limit: unchanged");
         let dir = std::env::temp_dir().join(format!("bk-thin-{}", std::process::id()));
