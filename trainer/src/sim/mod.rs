@@ -3,6 +3,7 @@
 //! kick environments with responses ([`env`]).
 
 pub mod actuator;
+pub mod articulation;
 pub mod env;
 pub mod kick;
 pub mod mujoco;

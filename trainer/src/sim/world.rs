@@ -59,6 +59,12 @@ pub struct WorldConfig {
     /// range has impulse bounds [0, 0]: it does nothing. The same motion, 7 % of a
     /// step less (the profile, issue 16); `false` builds all 23, as rapier would.
     pub limits_near_only: bool,
+    /// How rapier's multibody builds and factors the G1's mass matrix: the
+    /// composite-rigid-body algorithm and a tree-sparse factorisation (our
+    /// patch to rapier, `vendor/rapier3d/PATCHES.md`), or rapier 0.36.1's
+    /// dense path, kept for the side-by-side benchmark and the tests that
+    /// compare the two.
+    pub mass_matrix: MassMatrixAlgorithm,
 }
 
 /// How close to a limit (rad), beyond twice the step's travel at the current
@@ -80,6 +86,7 @@ impl Default for WorldConfig {
             drives: g1_drives(),
             motor_inertia_and_friction: true,
             limits_near_only: true,
+            mass_matrix: MassMatrixAlgorithm::CompositeRigidBody,
         }
     }
 }
@@ -763,6 +770,7 @@ fn place_at(
         for &(a, v) in &slots {
             disp[a] = v;
         }
+        mb.set_mass_matrix_algorithm(cfg.mass_matrix);
         mb.apply_displacements(&disp);
         mb.forward_kinematics(&world.bodies, true);
         if cfg.motor_inertia_and_friction {
