@@ -13,9 +13,11 @@
 //! reduced coordinates keep the joints exact. Merging fixed links into their
 //! parents leaves 24 bodies, and only the soles collide (with the ground; the
 //! ball is handled by [`super::kick`]). The multibody's cost scales with the
-//! solver iterations, which rebuild the mass matrix: 4 iterations 620–800 µs
-//! per step, 2 iterations 290–340 µs, 1 iteration 150–157 µs (p50 148 µs), so
-//! one iteration is the default. With rapier's default 60 Hz static contact the
+//! solver iterations, which rebuild the mass matrix. rapier 0.36.1 built it
+//! dense (4 iterations 620–830 µs per step, 2 iterations 290–340 µs, 1
+//! iteration p50 140–178 µs); our patched rapier (`vendor/rapier3d`, the
+//! composite-rigid-body algorithm, [`WorldConfig::mass_matrix`]) takes p50 228,
+//! 111 and 55–72 µs. One iteration is the default. With rapier's default 60 Hz static contact the
 //! standing robot rocked on its soles and leaned or fell depending on the
 //! iteration count; ground contact at 240 Hz ([`WorldConfig::ground_contact_hz`])
 //! stands 10.5 s at 1, 2 and 4 iterations (tilt ≤ 0.06 rad).
