@@ -365,17 +365,23 @@ fn standing_two_seconds_patched_moves_as_unpatched() {
     assert!((zc - zd).abs() < 1e-3);
 }
 
+/// The shipped banana kick's file and the task it was trained on.
+fn shipped_kick() -> (Vec<u8>, Arc<KickTask>) {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let bytes = std::fs::read(root.join("policies/banana_kick.bkp")).unwrap();
+    let task = bk_trainer::learning::imitation::task_for_policy(
+        &bytes,
+        bk_trainer::ball::calibration::ContactPreset::Legacy,
+    );
+    (bytes, task)
+}
+
 /// The shipped kick, patched against unpatched, on 8 contexts: the joints
 /// over its first 25 policy steps (100 physics steps), and the outcome of each
 /// whole episode (how it ends, the first foot, the ball's speed within 1 %).
 #[test]
 fn the_shipped_kick_patched_has_the_outcome_of_unpatched() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let bytes = std::fs::read(root.join("policies/banana_kick.bkp")).unwrap();
-    let base = bk_trainer::learning::imitation::task_for_policy(
-        &bytes,
-        bk_trainer::ball::calibration::ContactPreset::Legacy,
-    );
+    let (bytes, base) = shipped_kick();
     let task = |alg| {
         let mut t: KickTask = (*base).clone();
         t.world.mass_matrix = alg;
@@ -429,12 +435,7 @@ fn the_shipped_kick_patched_has_the_outcome_of_unpatched() {
 /// 1, 2 and 3 threads.
 #[test]
 fn rollouts_are_the_same_bytes_on_1_2_and_3_threads() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let bytes = std::fs::read(root.join("policies/banana_kick.bkp")).unwrap();
-    let task = bk_trainer::learning::imitation::task_for_policy(
-        &bytes,
-        bk_trainer::ball::calibration::ContactPreset::Legacy,
-    );
+    let (bytes, task) = shipped_kick();
     let contexts = Context::bank(6, 11, 0.05);
     let randomisation = bk_trainer::sim::Randomisation::default();
     let run = |threads| {
@@ -503,12 +504,7 @@ fn the_dense_path_is_the_published_crate_bit_for_bit() {
     }
     assert_eq!(h, 0x7abba18706f7793, "standing");
 
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let bytes = std::fs::read(root.join("policies/banana_kick.bkp")).unwrap();
-    let task = bk_trainer::learning::imitation::task_for_policy(
-        &bytes,
-        bk_trainer::ball::calibration::ContactPreset::Legacy,
-    );
+    let (bytes, task) = shipped_kick();
     let mut t: KickTask = (*task).clone();
     t.world.mass_matrix = DENSE;
     let (r, _) = bk_trainer::experiment::compare::cache::terminal_evaluation(
