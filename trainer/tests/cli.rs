@@ -747,6 +747,26 @@ fn prior_export_and_play_end_to_end() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(text.contains("4 episodes: right foot first"), "{text}");
+    assert!(
+        text.contains("strike ours: start diagnostics (fig:starvation, 4 responses)"),
+        "{text}"
+    );
+    // the paper's strike point, and its starvation diagnostics
+    let paper = succeeds(&[
+        "play",
+        "--policy",
+        policy.to_str().unwrap(),
+        "--contexts",
+        "4",
+        "--strike",
+        "paper",
+    ]);
+    assert!(
+        paper.contains(
+            "strike paper: start diagnostics (fig:starvation, 4 responses): mean patch error"
+        ),
+        "{paper}"
+    );
     // on training's randomisation, from rest: seeded, so the same twice
     let varied = [
         "play",

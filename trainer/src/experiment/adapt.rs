@@ -191,9 +191,19 @@ pub struct AdaptConfig {
     /// defaults for runs before this field).
     #[serde(default)]
     pub weights: crate::learning::imitation::ImitationWeights,
+    /// Where the kicks are asked to strike: ours (runs before this field), or
+    /// the paper's starting point (`--strike paper`).
+    #[serde(default, skip_serializing_if = "crate::sim::Strike::is_ours")]
+    pub strike: crate::sim::Strike,
 }
 
 impl AdaptConfig {
+    /// The task this run trains and evaluates on: its contact set, the
+    /// reference's feet and the strike point.
+    pub fn task(&self) -> std::sync::Arc<crate::sim::KickTask> {
+        crate::learning::imitation::task_at(self.contact, self.feet, self.strike)
+    }
+
     /// The CPU preset for `method`: 60 iterations a round, 480 in all, a bank of
     /// 512 contexts (the paper: 4,096), λ = 10 (the prior's kick bonus).
     pub fn cpu(method: Method, seed: u64) -> AdaptConfig {
@@ -213,6 +223,7 @@ impl AdaptConfig {
             contact: crate::ball::calibration::ContactPreset::Legacy,
             feet: crate::motion::planting::ReferenceFeet::Retargeted,
             weights: crate::learning::imitation::ImitationWeights::default(),
+            strike: crate::sim::Strike::Ours,
         }
     }
 }
@@ -586,7 +597,7 @@ pub fn run(
     check(cfg)?;
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let _lock = RunLock::take(dir)?;
-    let task = crate::learning::imitation::task(cfg.contact, cfg.feet);
+    let task = cfg.task();
     let bank = Context::bank(cfg.bank_size, cfg.bank_seed, cfg.context_range);
     let log_path = dir.join("log.csv");
     let mut state = start_or_resume(dir, cfg, &task, &bank, prior, resume)?;

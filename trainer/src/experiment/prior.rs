@@ -105,6 +105,7 @@ pub fn task_of(
             &crate::motion::Motion::read_robot_csv(Path::new(path))?,
             contact,
             feet,
+            crate::sim::Strike::Ours,
         ),
         None => crate::learning::imitation::task(contact, feet),
     })

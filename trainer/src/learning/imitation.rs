@@ -243,12 +243,26 @@ pub fn default_task() -> Arc<KickTask> {
 /// [`default_task`] with the foot–ball contact set `contact` (`--contact`)
 /// and the reference's feet `feet` (`--feet`).
 pub fn task(contact: ContactPreset, feet: ReferenceFeet) -> Arc<KickTask> {
-    task_from(&Motion::embedded_kick(), contact, feet)
+    task_at(contact, feet, crate::sim::Strike::Ours)
+}
+
+/// [`task`] with the kicks asked to strike at `strike` (`--strike`).
+pub fn task_at(
+    contact: ContactPreset,
+    feet: ReferenceFeet,
+    strike: crate::sim::Strike,
+) -> Arc<KickTask> {
+    task_from(&Motion::embedded_kick(), contact, feet, strike)
 }
 
 /// [`task`] on the reference motion `reference` (a G1 kick reference such as
 /// `bk-train retarget` writes) instead of the embedded `kick_level2`.
-pub fn task_from(reference: &Motion, contact: ContactPreset, feet: ReferenceFeet) -> Arc<KickTask> {
+pub fn task_from(
+    reference: &Motion,
+    contact: ContactPreset,
+    feet: ReferenceFeet,
+    strike: crate::sim::Strike,
+) -> Arc<KickTask> {
     let stance = bk_shared::joints::DEFAULT_POSE.map(f64::from);
     let mut task = KickTask::new(
         Model::builtin_g1(),
@@ -263,7 +277,7 @@ pub fn task_from(reference: &Motion, contact: ContactPreset, feet: ReferenceFeet
         task = task.plant_feet(RETURN_STEPS, &stance);
     }
     task.stand_steps = STAND_STEPS;
-    Arc::new(task)
+    Arc::new(task.with_strike(strike))
 }
 
 /// The task whose reference the policy file `bytes` carries (contact set

@@ -89,10 +89,122 @@ pub fn excitation(samples: &[Response], fixed: &FixedTerms, eta: &Eta, z: &Norma
     channel_excitation(samples, fixed, eta, z).iter().sum()
 }
 
+/// The paper's starvation diagnostics of a starting policy (`sec:mechanism`,
+/// `fig:starvation`), over its responses on a bank: at the paper's start the
+/// mean patch error is 15.78 cm against a 2 cm patch-kernel scale, the raw
+/// patch excitation 2.07×10⁻¹⁶, and the spin zero in every context.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Starvation {
+    /// Responses it was computed on.
+    pub n: usize,
+    /// Mean patch error, m.
+    pub mean_patch_m: f64,
+    /// Mean |sidespin| (the spin channel), rad/s.
+    pub mean_abs_sidespin: f64,
+    /// The patch channel's raw excitation (unit normaliser): `w_patch · mean g_patch(e; σ)`.
+    pub raw_patch_excitation: f64,
+    /// The scale it was computed at, m.
+    pub sigma_patch: f64,
+    /// Share of kicks with the right foot first.
+    pub correct_foot_rate: f64,
+}
+
+/// The paper's values at initialization (`sec:mechanism`).
+pub const PAPER_START_PATCH_M: f64 = 0.1578;
+/// The paper's raw patch excitation at initialization.
+pub const PAPER_START_EXCITATION: f64 = 2.07e-16;
+
+impl Starvation {
+    /// The diagnostics of `samples` with the patch kernel at scale `sigma_patch`.
+    pub fn of(samples: &[Response], fixed: &FixedTerms, sigma_patch: f64) -> Starvation {
+        let n = samples.len();
+        let mean = |f: &dyn Fn(&Response) -> f64| {
+            if n == 0 {
+                0.0
+            } else {
+                samples.iter().map(f).sum::<f64>() / n as f64
+            }
+        };
+        Starvation {
+            n,
+            mean_patch_m: mean(&|r| r.e_patch),
+            mean_abs_sidespin: mean(&|r| r.spin.abs()),
+            raw_patch_excitation: fixed.w_patch
+                * mean_sensitivity(samples, fixed, Channel::Patch, sigma_patch),
+            sigma_patch,
+            correct_foot_rate: mean(&|r| if r.correct_foot { 1.0 } else { 0.0 }),
+        }
+    }
+
+    /// Whether this is the paper's start, by the bounds of issue 41: mean
+    /// patch error 15.8 ± 1.5 cm, mean |sidespin| under 1 rad/s, raw patch
+    /// excitation under 1e-10, right foot first in at least 85 %; each bound's
+    /// verdict in that order.
+    pub fn paper_start(&self) -> [bool; 4] {
+        [
+            (self.mean_patch_m - 0.158).abs() <= 0.015,
+            self.mean_abs_sidespin < 1.0,
+            self.raw_patch_excitation < 1e-10,
+            self.correct_foot_rate >= 0.85,
+        ]
+    }
+}
+
+impl std::fmt::Display for Starvation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let ok = self.paper_start();
+        let mark = |b: bool| if b { "ok" } else { "not the paper's start" };
+        write!(
+            f,
+            "start diagnostics (fig:starvation, {} responses): mean patch error {:.2} cm (paper {:.2}; 15.8 ± 1.5: {}), \
+             mean |sidespin| {:.2} rad/s (paper 0; < 1: {}), raw patch excitation at σ_patch {} m {:.3e} (paper {:.2e}; < 1e-10: {}), \
+             right foot first {:.1} % (≥ 85: {})",
+            self.n,
+            self.mean_patch_m * 100.0,
+            PAPER_START_PATCH_M * 100.0,
+            mark(ok[0]),
+            self.mean_abs_sidespin,
+            mark(ok[1]),
+            self.sigma_patch,
+            self.raw_patch_excitation,
+            PAPER_START_EXCITATION,
+            mark(ok[2]),
+            self.correct_foot_rate * 100.0,
+            mark(ok[3]),
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::rise::kernels::{bell_dy, sat_dy};
+
+    #[test]
+    fn starvation_diagnostics_match_a_hand_computation() {
+        // two kicks, patch errors 10 and 12 cm, sidespin ±2 and 0, one wrong foot
+        let a = Response::new(0.10, 1.0, 2.0, 7.0, 0.9, true);
+        let mut b = Response::new(0.12, 1.0, 0.0, 7.0, 0.9, false);
+        b.spin = -2.0;
+        let d = Starvation::of(&[a, b], &FixedTerms::default(), 0.02);
+        assert!((d.mean_patch_m - 0.11).abs() < 1e-12);
+        assert!((d.mean_abs_sidespin - 2.0).abs() < 1e-12);
+        assert_eq!(d.correct_foot_rate, 0.5);
+        // g(e; σ) = 2 e / σ² · exp(−e²/σ²): 500 e^−25 and 600 e^−36, averaged
+        let want = (500.0 * (-25f64).exp() + 600.0 * (-36f64).exp()) / 2.0;
+        assert!(
+            (d.raw_patch_excitation - want).abs() < 1e-12 * want,
+            "{d:?}"
+        );
+        assert!((d.raw_patch_excitation - 3.472_0e-9).abs() < 1e-12);
+        assert_eq!(d.paper_start(), [false, false, false, false]);
+        // a centred straight kick measured against the paper's point: √2·r
+        let r = 0.11;
+        let c = Response::new(2f64.sqrt() * r, 0.5, 0.0, 7.0, 0.9, true);
+        let d = Starvation::of(&[c; 8], &FixedTerms::default(), 0.02);
+        assert_eq!(d.paper_start(), [true, true, true, true], "{d}");
+        assert!(d.raw_patch_excitation < 1e-20);
+    }
 
     fn y(e: f64, t: f64, w: f64, v: f64) -> Response {
         Response::new(e, t, w, v, 0.9, true)

@@ -20,6 +20,74 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use std::sync::Arc;
 
+/// Where on the ball a kick is asked to strike ([`KickTask::desired_strike`]),
+/// against which the patch error `e_patch` is measured.
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Strike {
+    /// Ours, what the shipped policies were trained on: the ball's back-right
+    /// side seen along the kick, `(−0.9, −0.42, −0.1)/|·|` in the heading
+    /// frame, 26° round from its back: an inside curl with the right foot.
+    #[default]
+    Ours,
+    /// The paper's start (`sec:mechanism`): the ball's right side at its
+    /// equator, a quarter turn round from the back along the kick direction
+    /// `d` (`d × ẑ`). A centred straight kick (struck at `−r·d`) misses it by
+    /// `√2·r`, 15.6 cm at r = 0.11 m: the paper's 15.78 cm at initialization.
+    Paper,
+}
+
+impl Strike {
+    /// The desired strike point, a unit direction from the ball's centre, for
+    /// a kick along `kick_direction` (heading frame).
+    pub fn point(self, kick_direction: &Vector3<f64>) -> Vector3<f64> {
+        match self {
+            Strike::Ours => Vector3::new(-0.9, -0.42, -0.1).normalize(),
+            Strike::Paper => {
+                let d = Vector3::new(kick_direction.x, kick_direction.y, 0.0)
+                    .try_normalize(1e-9)
+                    .unwrap_or(Vector3::x());
+                d.cross(&Vector3::z())
+            }
+        }
+    }
+
+    /// Whether this is [`Strike::Ours`] (a config leaves the default unwritten).
+    pub fn is_ours(&self) -> bool {
+        *self == Strike::Ours
+    }
+}
+
+impl std::fmt::Display for Strike {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Strike::Ours => "ours",
+            Strike::Paper => "paper",
+        })
+    }
+}
+
+/// `--strike ours|paper`, for a command's arguments (`#[command(flatten)]`).
+#[derive(Clone, Copy, Debug, clap::Args)]
+pub struct StrikeArg {
+    /// Where on the ball the kick is asked to strike: `ours` (the ball's
+    /// back-right side, what the shipped policies were trained on) or `paper`
+    /// (its right side, a quarter turn from a straight kick's contact: the
+    /// paper's starting point, 15.8 cm of patch error for a centred kick).
+    #[arg(id = "strike", long = "strike", value_name = "STRIKE", value_enum, default_value_t = Strike::Ours)]
+    pub set: Strike,
+}
+
 /// Everything shared by the environments of one task.
 #[derive(Clone, Debug)]
 pub struct KickTask {
@@ -183,7 +251,7 @@ impl KickTask {
             ball_nominal: nominal,
             // Strike the ball's back-right side (seen along the kick): an inside
             // curl with the right foot.
-            desired_strike: Vector3::new(-0.9, -0.42, -0.1).normalize(),
+            desired_strike: Strike::Ours.point(&kick_direction),
             kick_direction,
             fall_height: 0.45,
             fall_tilt: 1.0,
@@ -195,6 +263,14 @@ impl KickTask {
 }
 
 impl KickTask {
+    /// Asks this task's kicks to strike at `strike` (the patch error is
+    /// measured against it); call after [`KickTask::plant_feet`], which
+    /// recomputes the kick direction.
+    pub fn with_strike(mut self, strike: Strike) -> KickTask {
+        self.desired_strike = strike.point(&self.kick_direction);
+        self
+    }
+
     /// Ends the window with a return to `pose` over `steps` policy steps: the
     /// frames after the window's last are dropped and replaced by joint angles
     /// blended (smoothstep) from that frame to `pose`, the pelvis turning
@@ -681,6 +757,31 @@ pub fn step_all(envs: &mut [KickEnv], actions: &[[f32; ACTION_DIM]]) -> Vec<Opti
 
 #[cfg(test)]
 mod tests {
+    use super::Strike;
+
+    #[test]
+    fn the_paper_strike_is_a_quarter_turn_from_a_centred_kick() {
+        let r = 0.11;
+        for d in [
+            nalgebra::Vector3::new(1.0, 0.0, 0.0),
+            nalgebra::Vector3::new(0.8, 0.6, 0.05),
+        ] {
+            let p = Strike::Paper.point(&d);
+            let flat = nalgebra::Vector3::new(d.x, d.y, 0.0).normalize();
+            assert!((p.norm() - 1.0).abs() < 1e-12 && p.z.abs() < 1e-12);
+            assert!(p.dot(&flat).abs() < 1e-12, "square to the kick");
+            // the right side, seen along the kick
+            assert!(flat.cross(&p).z < 0.0);
+            // a centred straight kick strikes the back, −r·d: √2·r away
+            let miss = (-flat * r - p * r).norm();
+            assert!((miss - 2f64.sqrt() * r).abs() < 1e-12);
+            assert!((miss * 100.0 - 15.56).abs() < 0.01);
+        }
+        // ours is the shipped policies' point, whatever the direction
+        let ours = Strike::Ours.point(&nalgebra::Vector3::new(0.0, 1.0, 0.0));
+        assert_eq!(ours, nalgebra::Vector3::new(-0.9, -0.42, -0.1).normalize());
+    }
+
     use super::*;
 
     fn synthetic_task() -> Arc<KickTask> {

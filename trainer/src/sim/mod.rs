@@ -15,7 +15,7 @@ pub mod world;
 pub const DECIMATION: usize = 4;
 
 pub use actuator::{JointDrive, MotorCommand};
-pub use env::{Context, KickEnv, KickTask, Termination, step_all};
+pub use env::{Context, KickEnv, KickTask, Strike, StrikeArg, Termination, step_all};
 pub use kick::{BallSetup, Foot, Impact};
 pub use randomisation::{Randomisation, Variation};
 pub use world::{ActuatorScales, G1World, WorldConfig};

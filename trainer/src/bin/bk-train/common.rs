@@ -33,6 +33,8 @@ pub(crate) struct RunArgs {
     pub(crate) contact: bk_trainer::ball::calibration::ContactArg,
     #[command(flatten)]
     pub(crate) feet: bk_trainer::motion::planting::FeetArg,
+    #[command(flatten)]
+    pub(crate) strike: bk_trainer::sim::StrikeArg,
     /// The fixed reward's weights: a JSON file of the fields to change (the
     /// `weights` object of the prior run's config.json); give the prior's.
     #[arg(long)]
@@ -109,6 +111,7 @@ impl RunArgs {
             randomisation: self.randomisation.load()?,
             contact: self.contact.set,
             feet: self.feet.set,
+            strike: self.strike.set,
             weights: match &self.weights {
                 Some(path) => imitation_weights(path)?,
                 None => Default::default(),

@@ -37,6 +37,8 @@ pub struct Args {
     pub contact: bk_trainer::ball::calibration::ContactArg,
     #[command(flatten)]
     pub feet: bk_trainer::motion::planting::FeetArg,
+    #[command(flatten)]
+    pub strike: bk_trainer::sim::StrikeArg,
 }
 
 /// Runs `bk-train play`.
@@ -51,6 +53,7 @@ pub fn run(args: Args, _fmt: Format) -> Result<()> {
         randomisation: r,
         contact,
         feet,
+        strike,
     } = args;
     play_cmd(
         &policy,
@@ -63,6 +66,7 @@ pub fn run(args: Args, _fmt: Format) -> Result<()> {
             randomisation: r.load()?,
             contact: contact.set,
             feet: feet.set,
+            strike: strike.set,
         },
     )?;
     Ok(())
@@ -74,6 +78,7 @@ struct PlayConditions {
     randomisation: bk_trainer::sim::Randomisation,
     contact: bk_trainer::ball::calibration::ContactPreset,
     feet: bk_trainer::motion::planting::ReferenceFeet,
+    strike: bk_trainer::sim::Strike,
 }
 
 fn play_cmd(
@@ -91,10 +96,11 @@ fn play_cmd(
         randomisation,
         contact,
         feet,
+        strike,
     } = conditions;
     let at_rest = *at_rest;
     let bytes = std::fs::read(policy).with_context(|| format!("reading {}", policy.display()))?;
-    let task = bk_trainer::learning::imitation::task(*contact, *feet);
+    let task = bk_trainer::learning::imitation::task_at(*contact, *feet, *strike);
     let bank = bk_trainer::sim::Context::bank(contexts, seed, 0.05);
     let scale = if at_rest { 0.0 } else { 1.0 };
     let episodes = bk_trainer::experiment::prior::evaluate_policy_varied(
@@ -108,9 +114,17 @@ fn play_cmd(
     )
     .with_context(|| format!("{}", policy.display()))?;
     println!("{}", bk_trainer::experiment::prior::summary(&episodes));
+    let r = task.ball.ball.radius;
+    let rows: Vec<Response> = episodes.iter().map(|e| scored_response(e, r)).collect();
+    println!(
+        "strike {strike}: {}",
+        bk_trainer::rise::excitation::Starvation::of(
+            &rows,
+            &bk_trainer::rise::FixedTerms::default(),
+            0.02
+        )
+    );
     if let Some(path) = responses {
-        let r = task.ball.ball.radius;
-        let rows: Vec<Response> = episodes.iter().map(|e| scored_response(e, r)).collect();
         std::fs::write(path, responses_csv(seed, &rows))
             .with_context(|| format!("writing {}", path.display()))?;
         println!("responses: {}", path.display());

@@ -353,7 +353,7 @@ pub fn run_task(
             cfg.seeds.len()
         ))
     })?;
-    let task = crate::learning::imitation::task(cfg.template.contact, cfg.template.feet);
+    let task = cfg.template.task();
     let contexts = Context::bank(cfg.eval_contexts, cfg.eval_seed, cfg.template.context_range);
     let state = train(dir, cfg, prior, (method, seed), &mut progress, &stop)?;
     let evaluated = evaluate_run(dir, &state, &task, &contexts, &mut progress)?;
@@ -480,7 +480,7 @@ pub fn compare(
         ));
     }
     std::fs::create_dir_all(dir).map_err(io(dir))?;
-    let task = crate::learning::imitation::task(cfg.template.contact, cfg.template.feet);
+    let task = cfg.template.task();
     let contexts = Context::bank(cfg.eval_contexts, cfg.eval_seed, cfg.template.context_range);
     let prior_bytes =
         crate::experiment::prior::export(&crate::learning::ppo::Ppo::load(prior)?, &task)?;
@@ -638,7 +638,7 @@ pub fn flight_paths(dir: &Path, c: &Comparison) -> Result<Option<FlightPaths>, A
     let Some((method, seed)) = flight_run(finished.map(|r| (r.method, r.seed, r.accepted))) else {
         return Ok(None);
     };
-    let task = crate::learning::imitation::task(c.config.template.contact, c.config.template.feet);
+    let task = c.config.template.task();
     let contexts = Context::bank(20, c.config.eval_seed, c.config.template.context_range);
     let flights = |bytes: &[u8]| -> Result<Vec<Vec<[f64; 4]>>, AdaptError> {
         Ok(
