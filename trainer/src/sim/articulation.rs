@@ -144,8 +144,8 @@ impl Articulation {
         self.world.step();
     }
 
-    /// The multibody's generalized coordinates' displacement state: each link
-    /// body's pose, flattened (for comparing two runs).
+    /// Each link body's pose (translation, then quaternion x, y, z, w),
+    /// flattened: for comparing two runs.
     pub fn poses(&self) -> Vec<f32> {
         self.links
             .iter()
