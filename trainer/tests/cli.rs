@@ -42,6 +42,43 @@ fn model_prints_the_model_layout_and_hash() {
 }
 
 #[test]
+fn model_reach_draws_the_foot_speed_envelope() {
+    let dir = std::env::temp_dir().join(format!("bk-train-reach-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let fig = dir.join("reach.png");
+    let responses = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../docs/grid-paper/responses-direct-eval.csv.gz");
+    let text = succeeds(&[
+        "model",
+        "--reach",
+        fig.to_str().unwrap(),
+        "--responses",
+        responses.to_str().unwrap(),
+    ]);
+    assert!(text.starts_with("frame  t_s"), "{text}");
+    // one row per frame of the window, the strike among them at t = 0
+    assert!(text.lines().any(|l| l.contains("+0.00")), "{text}");
+    // the grid's best kick, read from the compressed file
+    assert!(text.contains("best kick v_tan 3.74 m/s"), "{text}");
+    assert!(text.contains("full-torque swing from frame"), "{text}");
+    assert!(text.contains("m/s at the ball"), "{text}");
+    assert_eq!(&std::fs::read(&fig).unwrap()[1..4], b"PNG");
+    // a responses file that is not there: named, and nothing drawn
+    let absent = dir.join("absent.csv");
+    let out = bk_train(&[
+        "model",
+        "--reach",
+        dir.join("other.png").to_str().unwrap(),
+        "--responses",
+        absent.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("absent.csv"));
+    assert!(!dir.join("other.png").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn model_json_is_valid_json() {
     let out = bk_train(&["model", "--json"]);
     assert!(out.status.success());
@@ -833,6 +870,20 @@ fn prior_export_and_play_end_to_end() {
     assert!(text.contains("round 1: "), "{text}");
     assert!(text.contains("finished ("), "{text}");
     assert!(adapt.join("final.bkp").exists() && adapt.join("state.json").exists());
+    // its advance against the prior over the iterations: a row a round, the
+    // prior's first, and the figure
+    let text = succeeds(&["curve", adapt.to_str().unwrap(), "--format", "svg"]);
+    assert!(text.starts_with("iterations  advance"), "{text}");
+    assert_eq!(
+        text.lines().filter(|l| l.starts_with("         ")).count(),
+        3,
+        "{text}"
+    );
+    let svg = std::fs::read_to_string(adapt.join("advance.svg")).unwrap();
+    assert!(
+        svg.contains("Frontier advance") && svg.contains("κ = 0.15"),
+        "{svg}"
+    );
     let cmp = dir.join("compare");
     // the grid: two methods, one seed, one iteration each
     let grid_args = |out: &std::path::Path| -> Vec<String> {

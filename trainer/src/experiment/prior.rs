@@ -619,6 +619,10 @@ pub struct Episode {
     /// The ball's launch elevation after the first contact, radians
     /// ([`crate::sim::KickEnv::launch_elevation`]).
     pub launch_elevation: Option<f64>,
+    /// How far to the side of the ball's centre the first contact was, m
+    /// ([`crate::sim::KickEnv::lateral_offset`]: positive towards the ball's
+    /// right side seen along the kick).
+    pub lateral_offset: Option<f64>,
 }
 
 /// How far an evaluation simulates each episode.
@@ -800,6 +804,7 @@ pub fn roll_out(
                 steps: env.steps,
                 foot_point: env.first_impact().map(|i| i.foot_point),
                 launch_elevation: env.launch_elevation(),
+                lateral_offset: env.lateral_offset(),
             }
         })
         .collect())
@@ -903,6 +908,22 @@ pub fn summary(episodes: &[Episode]) -> String {
             m.z,
             from(crate::sim::env::INSTEP),
             from(crate::sim::env::MEDIAL_FOREFOOT)
+        )
+    };
+    // Where on the ball: the contact's sideways offset from its centre.
+    let lateral: Vec<f64> = episodes
+        .iter()
+        .filter(|e| e.response.as_ref().is_some_and(|r| r.correct_foot))
+        .filter_map(|e| e.lateral_offset)
+        .collect();
+    let foot = if lateral.is_empty() {
+        foot
+    } else {
+        let k = lateral.len() as f64;
+        format!(
+            "{foot}\nball struck {:+.1} cm to the side of its centre (mean, + its right seen along the kick; mean |·| {:.1} cm)",
+            100.0 * lateral.iter().sum::<f64>() / k,
+            100.0 * lateral.iter().map(|l| l.abs()).sum::<f64>() / k
         )
     };
     format!(

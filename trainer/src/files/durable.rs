@@ -44,15 +44,23 @@ pub fn gz_path(path: &Path) -> PathBuf {
 /// The bytes of `path`; where only its gzip twin ([`gz_path`]) is there,
 /// that one's, decompressed. Run folders kept as a record (the grids in
 /// `docs/`) compress their bulky state and response tables so that a clone
-/// stays small; everything that reads a run reads them through this.
+/// stays small; everything that reads a run reads them through this. A
+/// path named `*.gz` itself whose bytes are gzip's is decompressed too.
 pub fn read_maybe_compressed(path: &Path) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let gunzip = |bytes: &[u8]| -> std::io::Result<Vec<u8>> {
+        let mut out = Vec::new();
+        flate2::read::GzDecoder::new(bytes).read_to_end(&mut out)?;
+        Ok(out)
+    };
     match std::fs::read(path) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound && gz_path(path).is_file() => {
-            use std::io::Read;
-            let mut out = Vec::new();
-            flate2::read::GzDecoder::new(std::fs::File::open(gz_path(path))?)
-                .read_to_end(&mut out)?;
-            Ok(out)
+            gunzip(&std::fs::read(gz_path(path))?)
+        }
+        Ok(bytes)
+            if bytes.starts_with(&[0x1f, 0x8b]) && path.extension().is_some_and(|e| e == "gz") =>
+        {
+            gunzip(&bytes)
         }
         other => other,
     }
@@ -112,6 +120,11 @@ mod tests {
         // The plain file, where both are there, is the one read.
         std::fs::write(&plain, b"plain").unwrap();
         assert_eq!(read_maybe_compressed(&plain).unwrap(), b"plain");
+        // The gzip file named itself reads decompressed too.
+        assert_eq!(
+            read_maybe_compressed(&gz_path(&plain)).unwrap(),
+            b"{\"rounds\": []}"
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -101,6 +101,23 @@ pub struct ImitationWeights {
     /// top of `kick`'s penalty on |ω|: the paper's straight prior has none
     /// (0: off, as the priors before).
     pub sidespin: f32,
+    /// Penalty per m of the first right-foot contact's sideways offset from
+    /// the ball's centre ([`crate::sim::KickEnv::lateral_offset`], taken
+    /// absolute) under [`KickObjective::Straight`]: a centred straight kick,
+    /// the paper's "ordinary kick with zero spin" (0: off, as the priors
+    /// before; then left unwritten, so the configs before it read and write
+    /// the same).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub centring: f32,
+    /// The approach's centring: a penalty per m of the right instep's
+    /// sideways distance from the ball's centre line
+    /// ([`crate::sim::KickEnv::instep_lateral`]), paid each step of the
+    /// reference's last `approach.1` frames up to its strike while the ball
+    /// is untouched: the same aim as `centring`, taught every step of the
+    /// swing rather than once at the contact (0: off, as the priors before;
+    /// then unwritten).
+    #[serde(skip_serializing_if = "approach_off")]
+    pub approach: (f32, usize),
     /// A bonus for the ball's launch elevation at the first right-foot
     /// contact ([`crate::sim::KickEnv::launch_elevation`]): weight, the
     /// elevation it peaks at and its width, degrees, as a bell
@@ -111,7 +128,35 @@ pub struct ImitationWeights {
     pub loft: (f32, f32, f32),
 }
 
+/// Whether a weight is off (`serde`'s `skip_serializing_if`).
+fn is_zero(w: &f32) -> bool {
+    *w == 0.0
+}
+
+/// Whether [`ImitationWeights::approach`] is off.
+fn approach_off(a: &(f32, usize)) -> bool {
+    a.0 == 0.0
+}
+
 impl ImitationWeights {
+    /// The approach's centring penalty at reference frame `k` of a task
+    /// striking at `strike_frame`, the instep `lateral` m to the side of the
+    /// ball's centre line ([`ImitationWeights::approach`]): paid in the
+    /// `approach.1` frames up to and including the strike.
+    pub fn approach_penalty(&self, k: usize, strike_frame: usize, lateral: f64) -> f32 {
+        let (w, frames) = self.approach;
+        if w == 0.0 || k > strike_frame || k + frames <= strike_frame {
+            return 0.0;
+        }
+        w * lateral.abs() as f32
+    }
+
+    /// The centring penalty of a straight kick whose contact lies `lateral`
+    /// m to the side of the ball's centre ([`ImitationWeights::centring`]).
+    pub fn centring_penalty(&self, lateral: f64) -> f32 {
+        self.centring * lateral.abs() as f32
+    }
+
     /// The loft bonus of a launch at `elevation` radians ([`ImitationWeights::loft`]).
     pub fn loft_bonus(&self, elevation: f64) -> f32 {
         let (w, peak, width) = self.loft;
@@ -141,6 +186,8 @@ impl Default for ImitationWeights {
             speed_limit: 1.0,
             stance_slip: 0.0,
             sidespin: 0.0,
+            centring: 0.0,
+            approach: (0.0, 5),
             loft: (0.0, 20.0, 8.0),
         }
     }
@@ -479,12 +526,22 @@ fn reward(
         + w.velocity.0 * (-w.velocity.1 * e_v).exp()
         + w.feet.0 * (-(w.feet.1 as f64) * e_feet).exp() as f32
         + w.root.0 * (-w.root.1 * e_h * e_h - w.root.2 * e_t * e_t).exp();
+    if w.approach.0 != 0.0
+        && impacts_before == 0
+        && env.first_impact().is_none()
+        && *objective == KickObjective::Straight
+    {
+        r -= w.approach_penalty(k, task.strike_frame, env.instep_lateral().unwrap_or(0.0));
+    }
     // The first foot contact, if this step made it.
     if impacts_before == 0
         && let Some(resp) = env.response()
     {
         if resp.correct_foot {
             r += objective.reward(w, &resp) + w.loft_bonus(env.launch_elevation().unwrap_or(0.0));
+            if *objective == KickObjective::Straight {
+                r -= w.centring_penalty(env.lateral_offset().unwrap_or(0.0));
+            }
         } else {
             r -= w.wrong_foot;
         }
@@ -668,6 +725,39 @@ mod tests {
         assert!((KickObjective::Straight.reward(&w, &y) - 3.0).abs() < 1e-5);
         w.sidespin = 0.5;
         assert!((KickObjective::Straight.reward(&w, &y) - 1.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_centring_penalty_hand_computed() {
+        // Off by default.
+        let mut w = ImitationWeights::default();
+        assert_eq!(w.centring_penalty(0.03), 0.0);
+        // 100 per m: a contact 3 cm to either side costs 3.
+        w.centring = 100.0;
+        assert!((w.centring_penalty(0.03) - 3.0).abs() < 1e-5);
+        assert!((w.centring_penalty(-0.03) - 3.0).abs() < 1e-5);
+        // The offset it is given: a contact at the ball's back-right, 30°
+        // round from the back of a ball of radius 0.11 m kicked along +x, lies
+        // 0.11 · sin 30° = 5.5 cm to the right (−y); one kicked along +y, at
+        // its back (−y), lies on the centre line.
+        let back_right = Vector3::new(-0.11 * 30f64.to_radians().cos(), -0.055, 0.0);
+        let lateral = crate::sim::env::lateral_offset(&back_right, &Vector3::x());
+        assert!((lateral - 0.055).abs() < 1e-12);
+        let back = Vector3::new(0.0, -0.11, -0.02);
+        assert!(crate::sim::env::lateral_offset(&back, &Vector3::y()).abs() < 1e-12);
+        // The approach's: 50 per m over the 3 frames up to the strike at 40,
+        // an instep 2 cm to the side: 1 at frames 38, 39, 40; nothing at 37
+        // or after the strike.
+        w.approach = (50.0, 3);
+        assert_eq!(w.approach_penalty(37, 40, 0.02), 0.0);
+        for k in 38..=40 {
+            assert!((w.approach_penalty(k, 40, -0.02) - 1.0).abs() < 1e-6);
+        }
+        assert_eq!(w.approach_penalty(41, 40, 0.02), 0.0);
+        assert_eq!(
+            ImitationWeights::default().approach_penalty(40, 40, 0.02),
+            0.0
+        );
     }
 
     #[test]

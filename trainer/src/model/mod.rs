@@ -10,6 +10,7 @@ pub mod description;
 #[rustfmt::skip] // generated (see `description::RobotDescription::to_rust`)
 pub mod g1_data;
 pub mod joint;
+pub mod reach;
 pub mod table;
 
 pub use description::{DescriptionError, JointKind, RobotDescription};

@@ -9,6 +9,7 @@ use super::kick::{BallSetup, Foot, Impact};
 use super::randomisation::Variation;
 use super::world::{G1World, WorldConfig, base_height_and_tilt};
 use crate::model::Model;
+use crate::model::reach::{horizontal_envelope, max_speed_along, point_jacobian, velocity_limits};
 use crate::motion::Motion;
 use crate::rise::Response;
 use crate::rng::SplitMix64;
@@ -220,7 +221,7 @@ fn ball_placement(
     (nominal, heading.inverse() * dir)
 }
 
-fn heading_of(q: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+pub(crate) fn heading_of(q: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
     let (_, _, yaw) = q.euler_angles();
     UnitQuaternion::from_euler_angles(0.0, 0.0, yaw)
 }
@@ -262,7 +263,85 @@ impl KickTask {
     }
 }
 
+/// One reference frame of [`KickTask::strike_reach`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReachFrame {
+    /// The frame.
+    pub frame: usize,
+    /// The reference instep's speed there (backward difference), m/s.
+    pub reference_speed: f64,
+    /// Where the reference instep is from the ball's nominal centre, m: along
+    /// the kick direction `d`, and to the side along `d × ẑ` (positive towards
+    /// the ball's right side seen along the kick, as
+    /// [`KickEnv::lateral_offset`]).
+    pub reference_offset: (f64, f64),
+    /// The largest instep speed along the kick direction with every joint at
+    /// its velocity limit, the pelvis still ([`max_speed_along`]), m/s.
+    pub max_speed: f64,
+}
+
 impl KickTask {
+    /// The instep's Jacobian at reference frame `k` ([`point_jacobian`]).
+    fn instep_jacobian(&self, k: usize) -> Vec<Vector3<f64>> {
+        let f = &self.motion.frames[k];
+        let q = self.model.q_from_table(&f.q).expect("a G1 model");
+        let right = self
+            .model
+            .frame("right_ankle_roll_link")
+            .expect("the G1 has a right foot");
+        let local = right.offset * Point3::from(INSTEP);
+        point_jacobian(&self.model, &f.root_pose(), &q, right.body, &local)
+    }
+
+    /// The kick direction in the world frame of the reference (the task's is
+    /// in the heading frame of the window's first frame).
+    pub(crate) fn world_kick_direction(&self) -> Vector3<f64> {
+        heading_of(&self.motion.frames[self.window.0].root_rot) * self.kick_direction
+    }
+
+    /// The ball's nominal centre in the reference's world frame (the task's
+    /// is relative to the pelvis at the window's first frame, in its heading
+    /// frame, on the ground).
+    pub(crate) fn ball_centre_in_reference(&self) -> Vector3<f64> {
+        let f0 = &self.motion.frames[self.window.0];
+        let mut c = heading_of(&f0.root_rot) * self.ball_nominal;
+        c.x += f0.root_pos.x;
+        c.y += f0.root_pos.y;
+        c.z = self.ball.ball.radius;
+        c
+    }
+
+    /// The kicking foot's speed envelope over the window's frames
+    /// ([`crate::model::reach`]): per frame, the reference instep's speed and
+    /// place, and the largest instep speed along the kick direction the
+    /// joints' velocity limits allow with the pelvis still.
+    pub fn strike_reach(&self) -> Vec<ReachFrame> {
+        let limits = velocity_limits(&self.model);
+        let d = self.world_kick_direction();
+        let (_, instep) = reference_strike(&self.model, &self.motion, self.ball.ball.radius);
+        let ball = self.ball_centre_in_reference();
+        let side = Strike::Paper.point(&d);
+        (self.window.0.max(1)..=self.window.1.min(self.motion.frames.len() - 1))
+            .map(|k| ReachFrame {
+                frame: k,
+                reference_speed: (instep[k] - instep[k - 1]).norm() * self.motion.rate_hz,
+                reference_offset: (
+                    (instep[k].coords - ball).dot(&d),
+                    (instep[k].coords - ball).dot(&side),
+                ),
+                max_speed: max_speed_along(&self.instep_jacobian(k), &limits, &d),
+            })
+            .collect()
+    }
+
+    /// The horizontal envelope at the strike frame ([`horizontal_envelope`],
+    /// `n` directions from the kick direction), the pelvis still.
+    pub fn strike_envelope(&self, n: usize) -> Vec<(f64, f64)> {
+        let limits = velocity_limits(&self.model);
+        let d = self.world_kick_direction();
+        horizontal_envelope(&self.instep_jacobian(self.strike_frame), &limits, &d, n)
+    }
+
     /// Asks this task's kicks to strike at `strike` (the patch error is
     /// measured against it); call after [`KickTask::plant_feet`], which
     /// recomputes the kick direction.
@@ -667,6 +746,33 @@ impl KickEnv {
         Some(v.z.atan2(v.x.hypot(v.y)))
     }
 
+    /// How far the right instep ([`INSTEP`]) is to the side of the ball's
+    /// centre line along the kick now, m (as [`KickEnv::lateral_offset`]:
+    /// positive towards the ball's right side seen along the kick); `None`
+    /// without a ball.
+    pub fn instep_lateral(&self) -> Option<f64> {
+        let ball = self.world.ball.as_ref()?;
+        let c = self.world.world.bodies[ball.handle].translation();
+        let foot = self.world.world.bodies[self.world.foot_link(Foot::Right)].position();
+        let p = super::world::isometry(foot) * Point3::from(INSTEP);
+        let offset = p.coords - Vector3::new(c.x as f64, c.y as f64, c.z as f64);
+        Some(lateral_offset(&offset, &self.task.kick_direction))
+    }
+
+    /// How far the first impact's contact point lies to the side of the ball's
+    /// centre, m: its offset from the ball's centre along `d × ẑ` (`d` the
+    /// kick direction, flattened), positive towards the ball's right side seen
+    /// along the kick (where [`Strike::Paper`] asks for the strike). A centred
+    /// kick, struck in the vertical plane through the ball's centre along `d`,
+    /// has 0; `None` before the ball is touched.
+    pub fn lateral_offset(&self) -> Option<f64> {
+        let imp = self.first_impact()?;
+        Some(lateral_offset(
+            &imp.contact_offset,
+            &self.task.kick_direction,
+        ))
+    }
+
     /// The kick's response (`eq:task-param` plus alignment and the correct-foot
     /// flag), measured at the first impact; `None` before the ball is touched.
     pub fn response(&self) -> Option<Response> {
@@ -708,6 +814,12 @@ impl KickEnv {
             distance,
         ))
     }
+}
+
+/// The component of a contact point's `offset` from the ball's centre along
+/// `d × ẑ`, `d` the kick direction flattened ([`KickEnv::lateral_offset`]).
+pub fn lateral_offset(offset: &Vector3<f64>, kick_direction: &Vector3<f64>) -> f64 {
+    offset.dot(&Strike::Paper.point(kick_direction))
 }
 
 /// The flight of a ball launched at height `z` with `velocity` and `spin`

@@ -9,6 +9,7 @@ pub mod kick;
 pub mod mujoco;
 pub mod playback;
 pub mod randomisation;
+pub mod swing;
 pub mod world;
 
 /// Physics steps per policy step (200 Hz / 50 Hz).

@@ -79,8 +79,10 @@ enum Command {
     /// tables, every figure (linked beside it) and the commands that
     /// reproduce it (`prior`, `adapt` and `compare` write it at their end).
     Report(report::Args),
-    /// Draw a prior run's training curve again from its log.csv and config.json
-    /// (reward, right foot first, falls: three panels).
+    /// Draw a run's curve again from its folder: a prior's training curve (reward,
+    /// right foot first, falls: three panels), or an adaptation run's frontier
+    /// advance Δ against its prior over the iterations spent, with κ (and the patch
+    /// error and sidespin beside it), and its table.
     Curve(curve::Args),
     /// Print the G1 model, the joint table, the observation/action layouts and their hash.
     Model(model::Args),
