@@ -32,15 +32,18 @@ pub struct AdvancePoint {
 }
 
 /// The advance of every round of `state` against its prior's bank means, in
-/// the direction of the round's objective's change from `η_0` (the
-/// direction RISE's first round would test that objective in).
+/// the direction of the round's objective's change from the task's own `η_0`
+/// ([`Eta::initial`], `1,1,1,0.02,3,15`: the direction RISE's first round
+/// would test that objective in; a `direct` run given `--eta0 η′` records
+/// η′ as its own `eta0`).
 pub fn advance_curve(state: &AdaptState) -> Vec<AdvancePoint> {
     let c = &state.config;
+    let from = Eta::initial();
     state
         .rounds
         .iter()
         .map(|r| {
-            let u = targeted_direction(&c.eta0, &r.eta, &c.rise.fixed, &state.prior_mean);
+            let u = targeted_direction(&from, &r.eta, &c.rise.fixed, &state.prior_mean);
             AdvancePoint {
                 round: r.round,
                 iterations: r.iterations_used,
@@ -90,6 +93,7 @@ pub fn plot_advance(
             .collect()
     };
     let eta = points.last().map(|p| p.eta).unwrap_or(c.eta0);
+    let from = Eta::initial();
     let advance: Vec<(f64, f64)> = std::iter::once((0.0, 0.0))
         .chain(points.iter().map(|p| (p.iterations as f64, p.advance)))
         .collect();
@@ -122,7 +126,7 @@ pub fn plot_advance(
         &format!(
             "Δ against iterations at η′ = {:?} (from η₀ = {:?})",
             eta.to_array(),
-            c.eta0.to_array()
+            from.to_array()
         ),
         caption,
         &panels,
@@ -149,9 +153,11 @@ mod tests {
 
     #[test]
     fn the_advance_of_a_widened_patch_scale_hand_computed() {
-        let config = AdaptConfig::cpu(Method::DirectFinal, 1);
+        let mut config = AdaptConfig::cpu(Method::DirectFinal, 1);
         let mut eta = config.eta0;
         eta.sigma_patch = 0.10;
+        // As `adapt --method direct --eta0 η′` records it.
+        config.eta0 = eta;
         let round = |k: usize, it: u64, m: MeanResponse| RoundRecord {
             round: k,
             eta,
