@@ -1,9 +1,9 @@
 //! The runtime's iceoryx2 services.
 //!
-//! In: low state, ball state and operator commands, polled with `receive()` on
-//! the control thread's own clock (no WaitSet: its wait allocates). `receive()`
-//! allocates only while it sets up a connection to a new publisher; see
-//! [`LiveInputs::connect`]. Out: joint
+//! In: low state, ball state and operator commands, received with
+//! `receive()` by a receiver thread when each tick asks for them (no WaitSet:
+//! its wait allocates), because `receive()` allocates while it sets up a
+//! connection to a new publisher; see [`LiveInputs`]. Out: joint
 //! commands, status and tick records (what each tick consumed, for replay). iceoryx2 0.10's `send_copy` / `loan_uninit`
 //! allocate once per sample, so the control thread never publishes: it pushes
 //! each tick's command and status into a preallocated wait-free ring
@@ -18,7 +18,6 @@ use bk_shared::ipc::{
 };
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use std::path::Path;
 use std::sync::Arc;
@@ -175,25 +174,6 @@ pub fn publisher<T: Message + std::fmt::Debug + ZeroCopySend>(
         .map_err(|e| ipc_err("create publisher", name, e))
 }
 
-/// The newest sample waiting on `sub`, draining older ones; receive errors
-/// are counted, never raised in the tick.
-fn newest<T: Message + std::fmt::Debug + ZeroCopySend>(
-    sub: &Subscriber<ipc::Service, T, ()>,
-    errors: &mut u64,
-) -> Option<T> {
-    let mut last = None;
-    loop {
-        match sub.receive() {
-            Ok(Some(sample)) => last = Some(*sample.payload()),
-            Ok(None) => return last,
-            Err(_) => {
-                *errors += 1;
-                return last;
-            }
-        }
-    }
-}
-
 /// Something that supplies each tick's inputs (live: iceoryx2; replay: a log).
 pub trait Inputs {
     /// The newest inputs at `now_ns`.
@@ -280,84 +260,266 @@ impl crate::clock::Clock for LockstepClock {
     }
 }
 
-/// The live inputs: three subscribers, polled without blocking.
+/// The live inputs, received off the control thread.
+///
+/// iceoryx2's `receive()` sets up the connection to a publisher that appeared
+/// since the last call (a driver, a bridge or a simulator that starts, stops
+/// or restarts after the runtime), and that set-up allocates. So the
+/// subscribers live on a receiver thread of their own: each tick's
+/// [`Inputs::poll`] asks it to drain them (an atomic increment and an
+/// `unpark`, one futex call), waits at most [`LiveInputs::wait`] for its
+/// answer, spinning, and pops what it pushed into preallocated wait-free
+/// rings ([`rtrb`]), keeping the newest sample of each service. A connection
+/// set-up then costs the receiver's time, never the tick's memory: if it
+/// takes longer than the wait, that tick sees no new sample (the watchdogs
+/// count it) and the next one gets it.
 pub struct LiveInputs {
-    _node: Node<ipc::Service>,
-    low: Subscriber<ipc::Service, LowState, ()>,
-    ball: Subscriber<ipc::Service, BallState, ()>,
-    operator: Subscriber<ipc::Service, OperatorCommand, ()>,
-    /// The three services, whose publishers are counted every tick.
-    services: (
+    low: rtrb::Consumer<LowState>,
+    ball: rtrb::Consumer<BallState>,
+    operator: rtrb::Consumer<OperatorCommand>,
+    shared: Arc<ReceiverShared>,
+    receiver: Option<JoinHandle<()>>,
+    /// How long a poll waits for the receiver's answer.
+    pub wait: std::time::Duration,
+    /// Receive errors so far (the receiver's, read at each poll).
+    pub receive_errors: u64,
+}
+
+/// Samples each input ring holds between two polls (a subscriber buffers
+/// [`SUBSCRIBER_BUFFER`]; the rest is slack for a late poll).
+pub const INPUT_RING: usize = 64;
+
+/// What the control thread and the receiver share.
+#[derive(Debug, Default)]
+struct ReceiverShared {
+    /// Polls asked for so far.
+    asked: AtomicU64,
+    /// The last poll the receiver has answered.
+    answered: AtomicU64,
+    /// The `tick_flags::MANY_*_SOURCES` bits at the last answer.
+    many_sources: AtomicU64,
+    /// Receive errors.
+    receive_errors: AtomicU64,
+    /// Samples dropped because a ring was full.
+    dropped: AtomicU64,
+    /// Set to end the receiver.
+    stop: AtomicBool,
+}
+
+/// Pushes every sample waiting on `sub` into `ring` (dropping what does not
+/// fit, counted); receive errors are counted.
+fn drain<T: Message + std::fmt::Debug + ZeroCopySend>(
+    sub: &Subscriber<ipc::Service, T, ()>,
+    ring: &mut rtrb::Producer<T>,
+    shared: &ReceiverShared,
+) {
+    loop {
+        match sub.receive() {
+            Ok(Some(sample)) => {
+                if ring.push(*sample.payload()).is_err() {
+                    shared.dropped.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+            Ok(None) => return,
+            Err(_) => {
+                shared.receive_errors.fetch_add(1, Ordering::Relaxed);
+                return;
+            }
+        }
+    }
+}
+
+/// The newest value in `ring`, draining older ones.
+fn newest<T>(ring: &mut rtrb::Consumer<T>) -> Option<T> {
+    let mut last = None;
+    while let Ok(v) = ring.pop() {
+        last = Some(v);
+    }
+    last
+}
+
+impl LiveInputs {
+    /// How long a poll waits for the receiver by default: a fifth of the
+    /// 200 Hz tick; the receiver answers in tens of µs when it is not setting
+    /// up a connection.
+    pub const WAIT: std::time::Duration = std::time::Duration::from_millis(1);
+
+    /// Starts the receiver thread with the three input subscribers (node
+    /// `node_name`); returns once they are open.
+    pub fn open(services: &ServiceNames, node_name: &str) -> Result<LiveInputs, IpcError> {
+        let (low_tx, low) = rtrb::RingBuffer::<LowState>::new(INPUT_RING);
+        let (ball_tx, ball) = rtrb::RingBuffer::<BallState>::new(INPUT_RING);
+        let (operator_tx, operator) = rtrb::RingBuffer::<OperatorCommand>::new(INPUT_RING);
+        let shared = Arc::new(ReceiverShared::default());
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), IpcError>>();
+        let services = services.clone();
+        let label = node_name.to_string();
+        let node_name = node_name.to_string();
+        let thread_shared = shared.clone();
+        let receiver = std::thread::Builder::new()
+            .name("bk-receiver".into())
+            .spawn(move || {
+                let opened = (|| -> Result<_, IpcError> {
+                    let node = create_node(&node_name)?;
+                    let factories = (
+                        open_service::<LowState>(&node, &services.low_state)?,
+                        open_service::<BallState>(&node, &services.ball_state)?,
+                        open_service::<OperatorCommand>(&node, &services.operator)?,
+                    );
+                    let subs = (
+                        subscriber::<LowState>(&node, &services.low_state)?,
+                        subscriber::<BallState>(&node, &services.ball_state)?,
+                        subscriber::<OperatorCommand>(&node, &services.operator)?,
+                    );
+                    Ok((node, factories, subs))
+                })();
+                let (_node, factories, subs) = match opened {
+                    Ok(o) => {
+                        let _ = ready_tx.send(Ok(()));
+                        o
+                    }
+                    Err(e) => {
+                        let _ = ready_tx.send(Err(e));
+                        return;
+                    }
+                };
+                receive_loop(
+                    &thread_shared,
+                    &factories,
+                    &subs,
+                    (low_tx, ball_tx, operator_tx),
+                );
+            })
+            .map_err(|e| ipc_err("spawn the receiver thread of node", &label, e))?;
+        match ready_rx.recv() {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => {
+                let _ = receiver.join();
+                return Err(e);
+            }
+            Err(e) => return Err(ipc_err("start the receiver thread of node", &label, e)),
+        }
+        Ok(LiveInputs {
+            low,
+            ball,
+            operator,
+            shared,
+            receiver: Some(receiver),
+            wait: Self::WAIT,
+            receive_errors: 0,
+        })
+    }
+
+    /// Asks the receiver for one drain and waits up to `limit` for it;
+    /// whether it answered.
+    fn ask(&mut self, limit: std::time::Duration) -> bool {
+        let ask = self.shared.asked.fetch_add(1, Ordering::AcqRel) + 1;
+        if let Some(r) = &self.receiver {
+            r.thread().unpark();
+        }
+        let t0 = std::time::Instant::now();
+        loop {
+            if self.shared.answered.load(Ordering::Acquire) >= ask {
+                return true;
+            }
+            if t0.elapsed() >= limit {
+                return false;
+            }
+            std::hint::spin_loop();
+        }
+    }
+
+    /// Connects to the publishers present now (the receiver's first drain
+    /// sets the connections up), waiting up to 2 s; call it before the
+    /// control loop. What it received is kept for the first poll.
+    pub fn connect(&mut self) {
+        if !self.ask(std::time::Duration::from_secs(2)) {
+            self.receive_errors += 1;
+        }
+    }
+
+    /// Samples dropped because an input ring was full (the control thread
+    /// polled too rarely).
+    pub fn dropped(&self) -> u64 {
+        self.shared.dropped.load(Ordering::Relaxed)
+    }
+}
+
+/// The three input subscribers: low state, ball state, operator.
+type InputSubscribers = (
+    Subscriber<ipc::Service, LowState, ()>,
+    Subscriber<ipc::Service, BallState, ()>,
+    Subscriber<ipc::Service, OperatorCommand, ()>,
+);
+
+/// The receiver thread: drains the subscribers into the rings whenever the
+/// control thread asks (and every 5 ms regardless, so connections are set up
+/// even while nobody polls), then answers with the publisher counts.
+fn receive_loop(
+    shared: &ReceiverShared,
+    factories: &(
         PubSubFactory<LowState>,
         PubSubFactory<BallState>,
         PubSubFactory<OperatorCommand>,
     ),
-    /// Receive errors so far.
-    pub receive_errors: u64,
-}
-
-impl LiveInputs {
-    /// Opens the input services.
-    pub fn open(services: &ServiceNames, node_name: &str) -> Result<LiveInputs, IpcError> {
-        let node = create_node(node_name)?;
-        let factories = (
-            open_service::<LowState>(&node, &services.low_state)?,
-            open_service::<BallState>(&node, &services.ball_state)?,
-            open_service::<OperatorCommand>(&node, &services.operator)?,
+    subs: &InputSubscribers,
+    mut rings: (
+        rtrb::Producer<LowState>,
+        rtrb::Producer<BallState>,
+        rtrb::Producer<OperatorCommand>,
+    ),
+) {
+    use iceoryx2::service::port_factory::PortFactory;
+    while !shared.stop.load(Ordering::Acquire) {
+        let asked = shared.asked.load(Ordering::Acquire);
+        drain(&subs.0, &mut rings.0, shared);
+        drain(&subs.1, &mut rings.1, shared);
+        drain(&subs.2, &mut rings.2, shared);
+        // Who may move the robot: one process per input service.
+        let many = |n: usize, bit: u32| if n > 1 { bit } else { 0 };
+        let bits = many(
+            factories.0.dynamic_config().number_of_publishers(),
+            tick_flags::MANY_LOW_STATE_SOURCES,
+        ) | many(
+            factories.1.dynamic_config().number_of_publishers(),
+            tick_flags::MANY_BALL_STATE_SOURCES,
+        ) | many(
+            factories.2.dynamic_config().number_of_publishers(),
+            tick_flags::MANY_OPERATOR_SOURCES,
         );
-        Ok(LiveInputs {
-            low: subscriber(&node, &services.low_state)?,
-            ball: subscriber(&node, &services.ball_state)?,
-            operator: subscriber(&node, &services.operator)?,
-            services: factories,
-            _node: node,
-            receive_errors: 0,
-        })
+        shared.many_sources.store(bits as u64, Ordering::Relaxed);
+        shared.answered.store(asked, Ordering::Release);
+        if shared.asked.load(Ordering::Acquire) == asked {
+            std::thread::park_timeout(std::time::Duration::from_millis(5));
+        }
     }
 }
 
-impl LiveInputs {
-    /// Connects to the publishers present now. iceoryx2's `receive` sets up
-    /// connections to new publishers itself, and that set-up allocates; call this
-    /// before the control loop so steady-state ticks do not. (A publisher that
-    /// joins later costs one connection set-up in the tick it first appears.)
-    pub fn connect(&mut self) {
-        let ok = self.low.update_connections().is_ok()
-            & self.ball.update_connections().is_ok()
-            & self.operator.update_connections().is_ok();
-        if !ok {
-            self.receive_errors += 1;
+impl Drop for LiveInputs {
+    fn drop(&mut self) {
+        self.shared.stop.store(true, Ordering::Release);
+        if let Some(r) = self.receiver.take() {
+            r.thread().unpark();
+            let _ = r.join();
         }
     }
 }
 
 impl Inputs for LiveInputs {
     fn poll(&mut self, now_ns: u64) -> TickInputs {
-        let low_state = newest(&self.low, &mut self.receive_errors);
-        let ball_state = newest(&self.ball, &mut self.receive_errors);
-        let operator = newest(&self.operator, &mut self.receive_errors)
+        self.ask(self.wait);
+        self.receive_errors = self.shared.receive_errors.load(Ordering::Relaxed);
+        let low_state = newest(&mut self.low);
+        let ball_state = newest(&mut self.ball);
+        let operator = newest(&mut self.operator)
             .and_then(|c| OperatorAction::from_code(c.action))
             .filter(|a| *a != OperatorAction::None);
-        // Who may move the robot: one process per input service. Counting the
-        // publishers reads the service's shared state (no allocation, no call).
-        use iceoryx2::service::port_factory::PortFactory;
-        let many = |n: usize, bit: u32| if n > 1 { bit } else { 0 };
-        let many_sources = many(
-            self.services.0.dynamic_config().number_of_publishers(),
-            tick_flags::MANY_LOW_STATE_SOURCES,
-        ) | many(
-            self.services.1.dynamic_config().number_of_publishers(),
-            tick_flags::MANY_BALL_STATE_SOURCES,
-        ) | many(
-            self.services.2.dynamic_config().number_of_publishers(),
-            tick_flags::MANY_OPERATOR_SOURCES,
-        );
         TickInputs {
             now_ns,
             low_state,
             ball_state,
             operator,
-            many_sources,
+            many_sources: self.shared.many_sources.load(Ordering::Relaxed) as u32,
         }
     }
 }

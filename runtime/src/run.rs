@@ -363,7 +363,15 @@ pub fn run_live_with(
         &format!("bk_runtime_pub_{pid}"),
         publisher_stop.clone(),
     )?;
+    // The receiver thread starts before the real-time settings, so it runs
+    // at the ordinary priority on any core (not pinned beside the control
+    // thread, which spins while it waits for its answer).
     let mut inputs = LiveInputs::open(services, &format!("bk_runtime_{pid}"))?;
+    if clock == LiveClock::Lockstep {
+        // The simulator waits for this tick's command: every tick must see
+        // the state it published, however long the receiver takes.
+        inputs.wait = LockstepClock::PATIENCE;
+    }
     inputs.connect();
     let rt = realtime::apply(&prepared.config.realtime);
     for line in rt.lines(&prepared.config.realtime) {

@@ -4,11 +4,12 @@
 //! - the policy evaluation;
 //! - 100,000 controller ticks through the same loop the binary runs, with an
 //!   in-memory clock and I/O;
-//! - 100,000 ticks of the live path: iceoryx2 `receive` of low and ball state,
-//!   the tick, and the push to the publisher thread (whose `send_copy`
-//!   allocations happen on that thread, outside the checked one). iceoryx2's
-//!   `receive` allocates only when the set of publishers changes (connection
-//!   set-up), which `LiveInputs::connect` does before the loop.
+//! - 100,000 ticks of the live path: the poll of the receiver thread, which
+//!   `receive`s low and ball state from iceoryx2, the tick, and the push to
+//!   the publisher thread (whose `send_copy` allocations happen on that
+//!   thread, outside the checked one), with the low-state driver replaced by
+//!   a new process's twice mid-run: iceoryx2's `receive` allocates when the
+//!   set of publishers changes (connection set-up), on the receiver thread.
 
 use assert_no_alloc::{AllocDisabler, assert_no_alloc};
 use bk_firmware_config::{DeploymentConfig, G1_SIM_TOML, ServiceNames};
@@ -148,12 +149,25 @@ fn one_hundred_thousand_live_ticks_over_iceoryx2_without_allocation() {
     let (mut outbox, handle, stats) =
         spawn_publisher(&services, &format!("{tag}_pub"), stop.clone()).unwrap();
     let mut inputs = LiveInputs::open(&services, &format!("{tag}_rt")).unwrap();
-    let feeder_node = create_node(&format!("{tag}_feed")).unwrap();
-    let low_pub = publisher::<LowState>(&feeder_node, &services.low_state).unwrap();
-    let ball_pub = publisher::<BallState>(&feeder_node, &services.ball_state).unwrap();
+    // Every poll waits for the receiver's answer here, so that no sample is
+    // late however loaded the machine (the runtime waits 1 ms).
+    inputs.wait = std::time::Duration::from_secs(5);
+    let mut feeder_node = create_node(&format!("{tag}_feed")).unwrap();
+    let mut low_pub = publisher::<LowState>(&feeder_node, &services.low_state).unwrap();
+    let ball_node = create_node(&format!("{tag}_ball")).unwrap();
+    let ball_pub = publisher::<BallState>(&ball_node, &services.ball_state).unwrap();
     let mut controller = Controller::new(controller_config(), policy(30_000));
     let mut received = 0u64;
     for k in 1..=100_000u64 {
+        // The low-state driver goes away and a new one (a new process's node
+        // and publisher) comes, twice: the connection set-up that brings
+        // happens on the receiver thread, never in the tick.
+        if k == 30_000 || k == 60_000 {
+            drop(low_pub);
+            drop(feeder_node);
+            feeder_node = create_node(&format!("{tag}_feed{k}")).unwrap();
+            low_pub = publisher::<LowState>(&feeder_node, &services.low_state).unwrap();
+        }
         // Feeding allocates (iceoryx2's send_copy); it happens outside the check.
         let mut low = LowState::new();
         low.sequence = k;
@@ -169,9 +183,8 @@ fn one_hundred_thousand_live_ticks_over_iceoryx2_without_allocation() {
                 .unwrap();
         }
         if k == 1 {
-            // The first receive sets up the connection to the new publishers, which
-            // allocates (iceoryx2 `update_connections`); the runtime does this before
-            // its loop (`LiveInputs::connect`), so do the same here.
+            // As the runtime does before its loop (not needed: the first
+            // poll's drain would connect too).
             inputs.connect();
         }
         assert_no_alloc(|| {

@@ -570,14 +570,18 @@ fn a_simulator_killed_and_restarted_damps_the_runtime_which_runs_again_after_a_r
     assert!(!running.trip().is_some(), "a reset clears the trip");
     std::thread::sleep(Duration::from_millis(300));
     signal(&runtime, "-INT");
-    let (_, _, rt_err) = wait_output(runtime, "bk-runtime", Duration::from_secs(30));
+    let (_, rt_out, rt_err) = wait_output(runtime, "bk-runtime", Duration::from_secs(30));
     signal(&sim, "-INT");
     let _ = wait_output(sim, "bk-sim", Duration::from_secs(30));
     std::thread::sleep(Duration::from_millis(200));
     signal(&recorder, "-INT");
     ok_child(recorder);
     let _ = rec_err.join();
-    println!("{rt_err}");
+    println!("{rt_err}\n{rt_out}");
+    // The simulator going away, its successor connecting, the fault and the
+    // reset: no allocation in any tick, by the binary's own count (86 when
+    // the control thread received from iceoryx2 itself).
+    assert!(rt_out.contains("; 0 allocations in ticks;"), "{rt_out}");
 
     let r = bk_tools::log::read(std::slice::from_ref(&mcap)).unwrap();
     assert!(r.cut.is_none());
@@ -775,6 +779,9 @@ fn a_second_publisher_on_an_input_damps_the_runtime() {
     signal(&runtime, "-INT");
     let (out, _) = ok(runtime, "bk-runtime", 30);
     assert!(out.contains("SECOND_SOURCE"), "{out}");
+    // The intruder's connection and the fault it tripped cost the tick no
+    // allocation (the connection is set up on the receiver thread).
+    assert!(out.contains("; 0 allocations in ticks;"), "{out}");
     interrupt(sim, "bk-sim");
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -851,5 +858,116 @@ fn in_a_terminal_the_live_status_line_says_what_damped_the_runtime() {
         !piped.contains('\r') && piped.starts_with("stopped after 100 ticks"),
         "{piped:?}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every fault the runtime trips on its inputs, tripped in turn on the real
+/// binary, with this test as its sensor processes (a low-state and a
+/// ball-state publisher at 200 Hz from a thread, each sample as the step
+/// asks): a NaN joint position, a tilted base, a joint over its speed limit,
+/// a base turning too fast, a joint far past its range, the low state gone
+/// quiet, an operator stop, and a second low-state publisher (another
+/// process's node); each damps the runtime with its bit, and an operator
+/// reset brings it back to Running. Then the binary's own count of
+/// allocations inside its ticks, on its stop line: none.
+#[test]
+fn every_input_fault_tripped_in_turn_and_reset_costs_the_tick_no_allocation() {
+    use bk_shared::ipc::{BallState, LowState, OperatorAction, RuntimeMode, fault};
+    use bk_shared::joints::{DEFAULT_POSE, JOINTS};
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+    let (dir, config) = setup("every-fault");
+    let cfg = config.to_str().unwrap();
+    let services = bk_firmware_config::DeploymentConfig::load(&config)
+        .unwrap()
+        .services;
+    // What the low state says: 0 a robot standing still, else the fault's.
+    const NAN: u32 = 1;
+    const TILT: u32 = 2;
+    const JOINT_SPEED: u32 = 3;
+    const TURNING: u32 = 4;
+    const OUT_OF_RANGE: u32 = 5;
+    const QUIET: u32 = 6;
+    let condition = Arc::new(AtomicU32::new(0));
+    let stop = Arc::new(AtomicBool::new(false));
+    let driver = {
+        let (condition, stop, services) = (condition.clone(), stop.clone(), services.clone());
+        let node_name = format!("bk_faults_driver_{}", std::process::id());
+        std::thread::spawn(move || {
+            let node = bk_runtime::ipc::create_node(&node_name).unwrap();
+            let low = bk_runtime::ipc::publisher::<LowState>(&node, &services.low_state).unwrap();
+            let ball =
+                bk_runtime::ipc::publisher::<BallState>(&node, &services.ball_state).unwrap();
+            let mut k = 0u64;
+            while !stop.load(Ordering::Relaxed) {
+                k += 1;
+                let mut s = LowState::new();
+                s.sequence = k;
+                s.timestamp_ns = monotonic_ns();
+                s.joint_pos = DEFAULT_POSE;
+                s.imu_accel = [0.0, 0.0, 9.81];
+                match condition.load(Ordering::Relaxed) {
+                    NAN => s.joint_pos[0] = f32::NAN,
+                    // 1.2 rad about x: past the 1 rad tilt limit
+                    TILT => s.imu_quat = [0.6f32.cos(), 0.6f32.sin(), 0.0, 0.0],
+                    JOINT_SPEED => s.joint_vel[3] = 40.0,
+                    TURNING => s.imu_ang_vel = [10.0, 0.0, 0.0],
+                    OUT_OF_RANGE => s.joint_pos[3] = JOINTS[3].upper + 1.0,
+                    _ => {}
+                }
+                if condition.load(Ordering::Relaxed) != QUIET {
+                    low.send_copy(s).unwrap();
+                }
+                let mut b = BallState::new();
+                b.valid = 1;
+                b.sequence = k;
+                b.timestamp_ns = s.timestamp_ns;
+                b.position = [0.3, -0.1, -0.6];
+                ball.send_copy(b).unwrap();
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        })
+    };
+    let mut console = Console::open(&config);
+    let runtime = spawn("bk-runtime", &["--config", cfg, "--log", "warn"]);
+    console.wait_for(RuntimeMode::Running, 30);
+    let mut tripped = Vec::new();
+    let mut trip = |console: &mut Console, bit: u32, undo: &dyn Fn()| {
+        let damped = console.wait_for(RuntimeMode::Damping, 20);
+        assert_ne!(damped.fault_flags & bit, 0, "{:#x}", damped.fault_flags);
+        tripped.push(format!("{}", damped.trip()));
+        undo();
+        console.reset_until_running(3, 20);
+    };
+    for (c, bit) in [
+        (NAN, fault::NON_FINITE),
+        (TILT, fault::BAD_ORIENTATION),
+        (JOINT_SPEED, fault::JOINT_VELOCITY),
+        (TURNING, fault::BASE_ANG_VEL),
+        (OUT_OF_RANGE, fault::OUT_OF_RANGE),
+        (QUIET, fault::STALE_LOW_STATE),
+    ] {
+        condition.store(c, Ordering::Relaxed);
+        trip(&mut console, bit, &|| condition.store(0, Ordering::Relaxed));
+    }
+    console.press(OperatorAction::Stop);
+    trip(&mut console, fault::ESTOP, &|| {});
+    // A second process publishing low states: it connects, trips the fault,
+    // goes away.
+    let intruder =
+        bk_runtime::ipc::create_node(&format!("bk_faults_second_{}", std::process::id())).unwrap();
+    let second = bk_runtime::ipc::publisher::<LowState>(&intruder, &services.low_state).unwrap();
+    let second = std::cell::RefCell::new(Some(second));
+    trip(&mut console, fault::SECOND_SOURCE, &|| {
+        second.borrow_mut().take();
+    });
+    drop(intruder);
+    println!("tripped in turn, each reset: {tripped:?}");
+    signal(&runtime, "-INT");
+    let (out, _) = ok(runtime, "bk-runtime", 30);
+    stop.store(true, Ordering::Relaxed);
+    driver.join().unwrap();
+    println!("{out}");
+    assert!(out.contains("; 0 allocations in ticks;"), "{out}");
     let _ = std::fs::remove_dir_all(&dir);
 }

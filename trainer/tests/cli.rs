@@ -620,6 +620,8 @@ fn prior_export_and_play_end_to_end() {
         "off",
         "--entropy-coef",
         "0.002",
+        "--desired-kl",
+        "0.03",
         "--steps-per-env",
         "12",
         "--minibatches",
@@ -642,6 +644,7 @@ fn prior_export_and_play_end_to_end() {
         cfg.contains("\"num_envs\": 8")
             && cfg.contains("\"ground_friction\": null")
             && cfg.contains("\"entropy_coef\": 0.002")
+            && cfg.contains("\"desired_kl\": 0.03")
             && cfg.contains("\"steps_per_env\": 12")
             && cfg.contains("\"minibatches\": 2"),
         "{cfg}"
@@ -743,6 +746,15 @@ fn prior_export_and_play_end_to_end() {
     ]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--entropy-coef"));
+    let out = bk_train(&[
+        "prior",
+        "--out",
+        tuned.to_str().unwrap(),
+        "--desired-kl",
+        "0",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--desired-kl 0: expected"));
     let out = bk_train(&[
         "prior",
         "--out",

@@ -122,13 +122,19 @@ pub fn plot_advance(
             ))
             .mark(10.0, "target ω̄ = 10 rad/s"),
     ];
+    let list = |e: &Eta| {
+        e.to_array()
+            .iter()
+            .map(|v| format!("{v}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     write_panels(
+        &format!("Δ against PPO iterations at η′ = ({})", list(&eta)),
         &format!(
-            "Δ against iterations at η′ = {:?} (from η₀ = {:?})",
-            eta.to_array(),
-            from.to_array()
+            "{caption}\nη′ = (w_tan, w_spin, w_speed, σ_patch, σ_tan, σ_spin), trained from the prior; Δ in the direction of its change from η₀ = ({})",
+            list(&from)
         ),
-        caption,
         &panels,
         900,
         320,

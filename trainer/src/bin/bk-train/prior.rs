@@ -57,6 +57,11 @@ pub struct Args {
     /// --resume (the run's settings must match).
     #[arg(long)]
     pub entropy_coef: Option<f32>,
+    /// The KL divergence per update the adaptive learning rate aims at (the
+    /// preset's by default: 0.01, rsl_rl's); larger lets each update move the
+    /// policy further when fine-tuning. Give it again with --resume.
+    #[arg(long)]
+    pub desired_kl: Option<f32>,
     /// Steps each environment collects per iteration (the preset's by
     /// default: 24); with --envs, the batch size.
     #[arg(long)]
@@ -100,6 +105,7 @@ pub fn run(args: Args, fmt: Format) -> Result<()> {
         randomisation: r,
         envs,
         entropy_coef,
+        desired_kl,
         steps_per_env,
         minibatches,
         weights,
@@ -124,6 +130,11 @@ pub fn run(args: Args, fmt: Format) -> Result<()> {
         entropy_coef.is_finite() && entropy_coef >= 0.0,
         "--entropy-coef {entropy_coef}: expected a finite value ≥ 0"
     );
+    let desired_kl = desired_kl.unwrap_or(ppo.desired_kl);
+    anyhow::ensure!(
+        desired_kl.is_finite() && desired_kl > 0.0,
+        "--desired-kl {desired_kl}: expected a finite value > 0"
+    );
     if let Some(std) = init_action_std {
         anyhow::ensure!(
             std.is_finite() && std > 0.0,
@@ -143,6 +154,7 @@ pub fn run(args: Args, fmt: Format) -> Result<()> {
             seed,
             num_envs,
             entropy_coef,
+            desired_kl,
             steps_per_env,
             minibatches,
             ..ppo
