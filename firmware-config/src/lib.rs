@@ -255,6 +255,12 @@ pub struct G1BridgeConfig {
     pub wrist_kd: [f64; 6],
     /// `[g1_bridge.remote]`.
     pub remote: RemoteMapping,
+    /// `[g1_bridge.realtime]`: the bridge's loop thread, as `[realtime]` is
+    /// the runtime's control thread (absent: the default scheduler, no
+    /// locking, unpinned). On the robot it belongs beside the runtime's: the
+    /// runtime's watchdog damps when the bridge's low state comes late.
+    #[serde(default)]
+    pub realtime: Option<RealtimeConfig>,
 }
 
 /// `[g1_bridge.remote]`: the wireless remote's button combinations (names:
@@ -412,6 +418,32 @@ fn column_at(text: &str, offset: usize) -> usize {
     before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1
 }
 
+/// A `[realtime]` table at `at` (the runtime's, or the bridge's
+/// `[g1_bridge.realtime]`): a SCHED_FIFO priority within 0..=99, a CPU
+/// within 0..=1023.
+fn validate_realtime(
+    rt: &RealtimeConfig,
+    at: &[Seg<'_>],
+    c: &Check<'_>,
+) -> Result<(), ConfigError> {
+    let key = |k| {
+        let mut p = at.to_vec();
+        p.push(Seg::Key(k));
+        p
+    };
+    c.range(
+        &key("sched_fifo_priority"),
+        rt.sched_fifo_priority as f64,
+        0.0,
+        99.0,
+        "",
+    )?;
+    if let Some(cpu) = rt.cpu {
+        c.range(&key("cpu"), cpu as f64, 0.0, 1023.0, "")?;
+    }
+    Ok(())
+}
+
 impl DeploymentConfig {
     /// Reads, parses and validates a configuration file; a relative policy path
     /// is resolved against the file's folder.
@@ -460,17 +492,7 @@ impl DeploymentConfig {
         self.validate_rates(c)?;
         self.validate_limits(c)?;
         self.validate_services(c)?;
-        let rt = &self.realtime;
-        c.range(
-            &[K("realtime"), K("sched_fifo_priority")],
-            rt.sched_fifo_priority as f64,
-            0.0,
-            99.0,
-            "",
-        )?;
-        if let Some(cpu) = rt.cpu {
-            c.range(&[K("realtime"), K("cpu")], cpu as f64, 0.0, 1023.0, "")?;
-        }
+        validate_realtime(&self.realtime, &[K("realtime")], c)?;
         if let Some(b) = &self.g1_bridge {
             self.validate_bridge(b, c)?;
         }
@@ -715,6 +737,9 @@ impl DeploymentConfig {
     fn validate_bridge(&self, b: &G1BridgeConfig, c: &Check<'_>) -> Result<(), ConfigError> {
         use Seg::{Index as I, Key as K};
         let g = K("g1_bridge");
+        if let Some(rt) = &b.realtime {
+            validate_realtime(rt, &[g, K("realtime")], c)?;
+        }
         c.range(&[g, K("domain")], b.domain as f64, 0.0, 232.0, "")?;
         if let Some(name) = &b.interface {
             let ok = !name.is_empty()
@@ -945,6 +970,24 @@ mod tests {
                 .robot_address
                 .as_deref(),
             Some("192.168.123.161")
+        );
+        // The bridge's loop at the runtime's priority, on a core of its own.
+        let rt = b
+            .realtime
+            .expect("g1.toml sets the bridge's real-time settings");
+        assert_eq!((rt.sched_fifo_priority, rt.cpu), (80, Some(2)));
+        assert!(rt.lock_memory);
+        let t = with(
+            "sched_fifo_priority = 80\ncpu = 2",
+            "sched_fifo_priority = 120\ncpu = 2",
+        );
+        let e = err(&t);
+        assert!(
+            e.starts_with(&format!(
+                "test.toml:{}: g1_bridge.realtime.sched_fifo_priority = 120: is out of range",
+                line_of(&t, "sched_fifo_priority = 120")
+            )),
+            "{e}"
         );
         let t = with("stop = [\"select\"]", "stop = [\"selekt\"]");
         let e = err(&t);

@@ -121,6 +121,7 @@ fn bridge_plan(cfg: &bk_firmware_config::DeploymentConfig) -> String {
          wrists held at 0 rad kp {:?} kd {:?}\n\
          g1 bridge watchdog: no joint command for {} ms -> damping kd {} until commands resume and a reset; no LowState for {} ms -> sends nothing\n\
          g1 remote -> {}: reset {:?}, start {:?}, stop {:?}\n\
+         g1 bridge realtime: {}\n\
          start order: robot in debug mode (L2+R2), bk-g1-bridge, ball perception (or bk-ball), bk-runtime; remote reset = soft start, start = kick, stop = damping\n",
         b.domain,
         b.interface.as_deref().unwrap_or("(all)"),
@@ -138,6 +139,13 @@ fn bridge_plan(cfg: &bk_firmware_config::DeploymentConfig) -> String {
         r.reset,
         r.start,
         r.stop,
+        b.realtime.map_or(
+            "none ([g1_bridge.realtime] absent: default scheduler)".to_string(),
+            |rt| format!(
+                "mlockall {}, SCHED_FIFO {}, cpu {:?}",
+                rt.lock_memory, rt.sched_fifo_priority, rt.cpu
+            )
+        ),
     )
 }
 

@@ -118,3 +118,53 @@ fn user_errors_end_with_one_clear_message_and_no_backtrace() {
     assert!(err.contains("backtrace"), "{err}");
     let _ = std::fs::remove_dir_all(Path::new(&dir));
 }
+
+/// `bk-g1-bridge --dry-run` checks the configuration and says what the bridge
+/// would do, its real-time settings among it, without opening anything; a
+/// bad `[g1_bridge.realtime]` is refused with its file and line.
+#[test]
+fn the_bridge_dry_run_prints_its_plan_and_refuses_a_bad_priority() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let out = Command::new(bin("bk-g1-bridge"))
+        .args(["--dry-run"])
+        .current_dir(&root)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for want in [
+        "DDS: domain 0, interface eth0",
+        "rt/lowstate → bk/g1/low_state",
+        "at 500 Hz",
+        "realtime (the bridge's loop and the DDS threads it starts): mlockall true, SCHED_FIFO 80, cpu 2",
+        "dry run: configuration verified; not starting",
+    ] {
+        assert!(text.contains(want), "{want}: {text}");
+    }
+    let dir = std::env::temp_dir().join(format!("bk-bridge-dry-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    let g1 = std::fs::read_to_string(root.join("firmware-config/configs/g1.toml")).unwrap();
+    let text = g1.replacen(
+        "sched_fifo_priority = 80\ncpu = 2",
+        "sched_fifo_priority = 120\ncpu = 2",
+        1,
+    );
+    assert_ne!(text, g1);
+    std::fs::write(&bad, &text).unwrap();
+    let line = text
+        .lines()
+        .position(|l| l == "sched_fifo_priority = 120")
+        .unwrap()
+        + 1;
+    fails_cleanly(
+        "bk-g1-bridge",
+        &["--config", bad.to_str().unwrap(), "--dry-run"],
+        &format!("bad.toml:{line}: g1_bridge.realtime.sched_fifo_priority = 120: is out of range"),
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

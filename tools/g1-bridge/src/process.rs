@@ -48,6 +48,8 @@ pub struct Report {
     pub matched: (usize, usize),
     /// Seconds run.
     pub seconds: f64,
+    /// What each real-time step did (`[g1_bridge.realtime]`; empty without it).
+    pub realtime: Vec<String>,
 }
 
 /// Overrides of the configuration from the command line.
@@ -115,12 +117,74 @@ impl Admission {
     }
 }
 
-/// Runs the bridge until `stop`.
+/// What the bridge would do with `b` (`bk-g1-bridge --dry-run`): its DDS
+/// side, the runtime's services it bridges, its rates and timeouts, and the
+/// real-time settings of its loop.
+pub fn plan(cfg: &DeploymentConfig, b: &G1BridgeConfig) -> String {
+    let s = &cfg.services;
+    let rt = match &b.realtime {
+        Some(r) => format!(
+            "mlockall {}, SCHED_FIFO {}, cpu {}",
+            r.lock_memory,
+            if r.sched_fifo_priority > 0 {
+                r.sched_fifo_priority.to_string()
+            } else {
+                "off (default scheduler)".into()
+            },
+            r.cpu.map_or("unpinned".into(), |c| c.to_string())
+        ),
+        None => "none ([g1_bridge.realtime] absent: default scheduler, unpinned)".into(),
+    };
+    format!(
+        "DDS: domain {}, interface {}, robot {}\n\
+         in:  {} → {} (CRC-checked, 29 motors → 23 joints); remote → {}\n\
+         out: {} → {} at {} Hz\n\
+         timeouts: no command for {} ms → the bridge damps (kd {}); no state for {} ms → silent\n\
+         realtime (the bridge's loop and the DDS threads it starts): {rt}\n",
+        b.domain,
+        b.interface.as_deref().unwrap_or("(all)"),
+        b.robot_address
+            .as_deref()
+            .unwrap_or("(the first participant heard)"),
+        b.low_state_topic,
+        s.low_state,
+        s.operator,
+        s.joint_command,
+        b.low_cmd_topic,
+        b.send_hz,
+        b.command_timeout_ms,
+        b.damping_kd,
+        b.state_timeout_ms,
+    )
+}
+
+/// Applies `[g1_bridge.realtime]` to the calling thread (and `mlockall` to
+/// the process), logging each step's outcome; without the privilege it
+/// warns and goes on, as the runtime does.
+pub fn apply_realtime(b: &G1BridgeConfig) -> Vec<String> {
+    let Some(rt) = &b.realtime else {
+        return Vec::new();
+    };
+    let lines = bk_runtime::realtime::apply(rt).lines(rt);
+    for line in &lines {
+        if line.contains("failed") {
+            tracing::warn!("{line}");
+        } else {
+            tracing::info!("{line}");
+        }
+    }
+    lines
+}
+
+/// Runs the bridge until `stop`. The real-time settings are applied first,
+/// on this thread, so the DDS participant's threads, started after, inherit
+/// them.
 pub fn run(
     cfg: &DeploymentConfig,
     b: &G1BridgeConfig,
     stop: &AtomicBool,
 ) -> Result<Report, BridgeError> {
+    let realtime = apply_realtime(b);
     let dp = participant(b.domain, b.interface.as_deref())?;
     let mut dds = ControllerSide::new(dp, &b.low_state_topic, &b.low_cmd_topic)?;
     let node = create_node(&format!("bk_g1_bridge_{}", std::process::id()))?;
@@ -216,5 +280,6 @@ pub fn run(
         write_errors,
         matched,
         seconds: (monotonic_ns() - start) as f64 * 1e-9,
+        realtime,
     })
 }

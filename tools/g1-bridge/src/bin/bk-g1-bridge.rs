@@ -1,6 +1,6 @@
 //! `bk-g1-bridge`: the runtime's iceoryx2 services ↔ the G1's DDS topics.
 use anyhow::{Context, Result};
-use bk_g1_bridge::process::{Overrides, bridge_config, run};
+use bk_g1_bridge::process::{Overrides, bridge_config, plan, run};
 use clap::Parser;
 use std::path::PathBuf;
 
@@ -37,6 +37,11 @@ struct Cli {
     /// nothing, if the service does not answer or the mode stays active.
     #[arg(long)]
     release_motion_control: bool,
+    /// Check the configuration and print what the bridge would do (its DDS
+    /// side, services, rates, timeouts and real-time settings), then exit
+    /// without opening anything.
+    #[arg(long)]
+    dry_run: bool,
 }
 
 fn main() -> Result<()> {
@@ -52,6 +57,11 @@ fn main() -> Result<()> {
             robot_address: cli.robot_address,
         },
     )?;
+    if cli.dry_run {
+        print!("{}", plan(&config, &b));
+        println!("dry run: configuration verified; not starting");
+        return Ok(());
+    }
     // The handlers first: a SIGINT or SIGTERM at any moment from here on is a
     // clean stop (one that came during the release, before them, was lost
     // where the parent had SIGINT ignored, as a shell's background job does).
