@@ -79,19 +79,9 @@ fn main() -> Result<()> {
             tracing::info!("motion control released (was {was:?})");
         }
     }
-    tracing::info!(
-        "domain {}, interface {}, robot {}, {} → {}, {} → {} at {} Hz",
-        b.domain,
-        b.interface.as_deref().unwrap_or("(all)"),
-        b.robot_address
-            .as_deref()
-            .unwrap_or("(the first participant heard)"),
-        b.low_state_topic,
-        config.services.low_state,
-        config.services.joint_command,
-        b.low_cmd_topic,
-        b.send_hz
-    );
+    for line in plan(&config, &b).lines() {
+        tracing::info!("{line}");
+    }
     let report = run(&config, &b, &stop)?;
     println!("{}", serde_json::to_string(&report)?);
     Ok(())
