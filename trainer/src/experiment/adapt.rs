@@ -601,6 +601,12 @@ pub fn run(
     let bank = Context::bank(cfg.bank_size, cfg.bank_seed, cfg.context_range);
     let log_path = dir.join("log.csv");
     let mut state = start_or_resume(dir, cfg, &task, &bank, prior, resume)?;
+    if state.finished.is_some() && dir.join("final.bkp").exists() {
+        // Finished and frozen: nothing to train, and nothing is rewritten
+        // (a run kept as a record may have its state compressed and its
+        // checkpoints gone).
+        return Ok(state);
+    }
     keep_completed_rows(&log_path, state.log_rows)?;
     let mut log = std::fs::OpenOptions::new()
         .append(true)
@@ -725,7 +731,7 @@ fn start_or_resume(
 ) -> Result<AdaptState, AdaptError> {
     let state_path = dir.join("state.json");
     let log_path = dir.join("log.csv");
-    let loaded = if resume && state_path.exists() {
+    let loaded = if resume && crate::files::durable::is_file_maybe_compressed(&state_path) {
         Some(load_state(dir)?)
     } else {
         None
@@ -842,6 +848,36 @@ mod tests {
             bank_size: 6,
             ..AdaptConfig::cpu(method, 3)
         }
+    }
+
+    #[test]
+    fn a_finished_run_kept_compressed_without_checkpoints_resumes_as_finished_untouched() {
+        let base = std::env::temp_dir().join(format!("bk-adapt-kept-{}", std::process::id()));
+        let prior = tiny_prior(&base.join("prior"));
+        let dir = base.join("run");
+        let cfg = tiny(Method::Rise);
+        let done = run(&dir, &cfg, &prior, false, |_| {}, || false).unwrap();
+        assert!(done.finished.is_some());
+        // Kept as the grids in docs/ keep a run: state gzipped, checkpoints gone.
+        let state = std::fs::read(dir.join("state.json")).unwrap();
+        let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+        std::io::Write::write_all(&mut gz, &state).unwrap();
+        std::fs::write(dir.join("state.json.gz"), gz.finish().unwrap()).unwrap();
+        std::fs::remove_file(dir.join("state.json")).unwrap();
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "bkppo") {
+                std::fs::remove_file(p).unwrap();
+            }
+        }
+        let log = std::fs::read(dir.join("log.csv")).unwrap();
+        let mut trained = false;
+        let again = run(&dir, &cfg, &prior, true, |_| trained = true, || false).unwrap();
+        assert_eq!(again, done);
+        assert!(!trained, "a finished run trains nothing");
+        assert!(!dir.join("state.json").exists(), "nothing rewritten");
+        assert_eq!(std::fs::read(dir.join("log.csv")).unwrap(), log);
+        std::fs::remove_dir_all(&base).ok();
     }
 
     #[test]
