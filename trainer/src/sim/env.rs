@@ -285,12 +285,18 @@ impl KickTask {
     fn instep_jacobian(&self, k: usize) -> Vec<Vector3<f64>> {
         let f = &self.motion.frames[k];
         let q = self.model.q_from_table(&f.q).expect("a G1 model");
+        self.instep_jacobian_at(&f.root_pose(), &q)
+    }
+
+    /// The instep's Jacobian with the pelvis at `base` and the joints at `q`
+    /// (model order), the pelvis held still ([`point_jacobian`]).
+    pub(crate) fn instep_jacobian_at(&self, base: &Isometry3<f64>, q: &[f64]) -> Vec<Vector3<f64>> {
         let right = self
             .model
             .frame("right_ankle_roll_link")
             .expect("the G1 has a right foot");
         let local = right.offset * Point3::from(INSTEP);
-        point_jacobian(&self.model, &f.root_pose(), &q, right.body, &local)
+        point_jacobian(&self.model, base, q, right.body, &local)
     }
 
     /// The kick direction in the world frame of the reference (the task's is
@@ -753,8 +759,7 @@ impl KickEnv {
     pub fn instep_lateral(&self) -> Option<f64> {
         let ball = self.world.ball.as_ref()?;
         let c = self.world.world.bodies[ball.handle].translation();
-        let foot = self.world.world.bodies[self.world.foot_link(Foot::Right)].position();
-        let p = super::world::isometry(foot) * Point3::from(INSTEP);
+        let (p, _) = self.world.foot_point(Foot::Right, &Point3::from(INSTEP));
         let offset = p.coords - Vector3::new(c.x as f64, c.y as f64, c.z as f64);
         Some(lateral_offset(&offset, &self.task.kick_direction))
     }

@@ -14,13 +14,11 @@
 //! one that uses the stance leg and the pelvis, may get more), but measured
 //! on the same motors and joint limits as the policies.
 
-use super::env::{INSTEP, KickTask};
+use super::env::{INSTEP, KickTask, reference_strike};
 use super::world::{G1World, isometry};
 use super::{Foot, MotorCommand};
-use crate::model::reach::point_jacobian;
 use bk_shared::joints::NUM_JOINTS;
-use nalgebra::{Point3, Vector3};
-use rapier3d::glamx::Vec3;
+use nalgebra::Point3;
 
 /// The force along `d` the swing asks of the instep, N: each kicking-leg
 /// joint is commanded `Jᵢᵀ d` times this (a Jacobian-transpose push), which
@@ -67,17 +65,8 @@ pub fn full_torque_swing(task: &KickTask, max_steps: usize) -> Swing {
     let d = task.world_kick_direction();
     let r = task.ball.ball.radius;
     let ball = task.ball_centre_in_reference();
-    let right = model
-        .frame("right_ankle_roll_link")
-        .expect("the G1 has a right foot");
-    let local = right.offset * Point3::from(INSTEP);
-    let along = |k: usize| {
-        let f = &task.motion.frames[k];
-        let q = model.q_from_table(&f.q).expect("a G1 model");
-        let p =
-            model.frame_pose(&model.body_poses(&f.root_pose(), &q), right) * Point3::from(INSTEP);
-        (p.coords - ball).dot(&d)
-    };
+    let (_, instep) = reference_strike(model, &task.motion, r);
+    let along = |k: usize| (instep[k].coords - ball).dot(&d);
     let start_frame = (task.window.0..task.strike_frame.max(task.window.0 + 1))
         .min_by(|&a, &b| along(a).total_cmp(&along(b)))
         .unwrap_or(task.window.0);
@@ -87,13 +76,12 @@ pub fn full_torque_swing(task: &KickTask, max_steps: usize) -> Swing {
     let gains = G1World::standing_gains();
     let map = model.table_to_model().expect("a G1 model");
     let dt = world.world.integration_parameters.dt as f64;
-    let foot = world.foot_link(Foot::Right);
     let mut samples = Vec::with_capacity(max_steps);
     let (mut at_ball, mut peak) = (None, 0.0f64);
     for step in 0..max_steps {
         let qt = world.joint_positions();
         let q = model.q_from_table(&qt.map(f64::from)).expect("a G1 model");
-        let jac = point_jacobian(model, &isometry(&world.base_pose()), &q, right.body, &local);
+        let jac = task.instep_jacobian_at(&isometry(&world.base_pose()), &q);
         let commands: [MotorCommand; NUM_JOINTS] = std::array::from_fn(|t| {
             if KICKING_LEG.contains(&t) {
                 MotorCommand {
@@ -111,11 +99,7 @@ pub fn full_torque_swing(task: &KickTask, max_steps: usize) -> Swing {
         });
         world.set_commands(&commands);
         world.step();
-        let pose = isometry(world.world.bodies[foot].position());
-        let p = pose * Point3::from(INSTEP);
-        let v = world.world.bodies[foot]
-            .velocity_at_point(Vec3::new(p.x as f32, p.y as f32, p.z as f32));
-        let v = Vector3::new(v.x as f64, v.y as f64, v.z as f64);
+        let (p, v) = world.foot_point(Foot::Right, &Point3::from(INSTEP));
         let sample = SwingSample {
             t: (step + 1) as f64 * dt,
             s: (p.coords - ball).dot(&d),

@@ -24,7 +24,7 @@
 
 use crate::model::Model;
 use bk_shared::joints::{DEFAULT_POSE, JOINTS, NUM_JOINTS};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::glamx::{Mat3, Pose3, Quat, Vec3};
 use rapier3d::prelude::*;
 
@@ -550,6 +550,15 @@ impl G1World {
     /// A foot's (ankle-roll link's) linear velocity at its centre of mass, world frame.
     pub fn foot_velocity(&self, foot: Foot) -> Vec3 {
         self.world.bodies[self.foot_link(foot)].linvel()
+    }
+
+    /// A point of a foot given in its ankle-roll frame (`local`, e.g.
+    /// [`super::env::INSTEP`]): where it is and how fast it moves, world frame.
+    pub fn foot_point(&self, foot: Foot, local: &Point3<f64>) -> (Point3<f64>, Vector3<f64>) {
+        let body = &self.world.bodies[self.foot_link(foot)];
+        let p = isometry(body.position()) * local;
+        let v = body.velocity_at_point(Vec3::new(p.x as f32, p.y as f32, p.z as f32));
+        (p, Vector3::new(v.x as f64, v.y as f64, v.z as f64))
     }
 
     /// Base linear and angular velocity, world frame.
