@@ -351,54 +351,33 @@ impl LiveInputs {
         let (ball_tx, ball) = rtrb::RingBuffer::<BallState>::new(INPUT_RING);
         let (operator_tx, operator) = rtrb::RingBuffer::<OperatorCommand>::new(INPUT_RING);
         let shared = Arc::new(ReceiverShared::default());
-        let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), IpcError>>();
         let services = services.clone();
-        let label = node_name.to_string();
-        let node_name = node_name.to_string();
         let thread_shared = shared.clone();
-        let receiver = std::thread::Builder::new()
-            .name("bk-receiver".into())
-            .spawn(move || {
-                let opened = (|| -> Result<_, IpcError> {
-                    let node = create_node(&node_name)?;
-                    let factories = (
-                        open_service::<LowState>(&node, &services.low_state)?,
-                        open_service::<BallState>(&node, &services.ball_state)?,
-                        open_service::<OperatorCommand>(&node, &services.operator)?,
-                    );
-                    let subs = (
-                        subscriber::<LowState>(&node, &services.low_state)?,
-                        subscriber::<BallState>(&node, &services.ball_state)?,
-                        subscriber::<OperatorCommand>(&node, &services.operator)?,
-                    );
-                    Ok((node, factories, subs))
-                })();
-                let (_node, factories, subs) = match opened {
-                    Ok(o) => {
-                        let _ = ready_tx.send(Ok(()));
-                        o
-                    }
-                    Err(e) => {
-                        let _ = ready_tx.send(Err(e));
-                        return;
-                    }
-                };
+        let receiver = spawn_port_thread(
+            "bk-receiver",
+            node_name,
+            move |node| {
+                let factories = (
+                    open_service::<LowState>(node, &services.low_state)?,
+                    open_service::<BallState>(node, &services.ball_state)?,
+                    open_service::<OperatorCommand>(node, &services.operator)?,
+                );
+                let subs = (
+                    subscriber::<LowState>(node, &services.low_state)?,
+                    subscriber::<BallState>(node, &services.ball_state)?,
+                    subscriber::<OperatorCommand>(node, &services.operator)?,
+                );
+                Ok((factories, subs))
+            },
+            move |(factories, subs)| {
                 receive_loop(
                     &thread_shared,
                     &factories,
                     &subs,
                     (low_tx, ball_tx, operator_tx),
-                );
-            })
-            .map_err(|e| ipc_err("spawn the receiver thread of node", &label, e))?;
-        match ready_rx.recv() {
-            Ok(Ok(())) => {}
-            Ok(Err(e)) => {
-                let _ = receiver.join();
-                return Err(e);
-            }
-            Err(e) => return Err(ipc_err("start the receiver thread of node", &label, e)),
-        }
+                )
+            },
+        )?;
         Ok(LiveInputs {
             low,
             ball,
@@ -642,6 +621,41 @@ fn log_mode_change(last: &mut Option<(u32, u32)>, status: &RuntimeStatus) {
     }
 }
 
+/// Starts thread `name`, which makes a node `node_name`, opens its ports on
+/// it with `open` and then runs `body` with them (ports stay on the thread
+/// that made them); returns once they are open, or with `open`'s error.
+fn spawn_port_thread<P>(
+    name: &str,
+    node_name: &str,
+    open: impl FnOnce(&Node<ipc::Service>) -> Result<P, IpcError> + Send + 'static,
+    body: impl FnOnce(P) + Send + 'static,
+) -> Result<JoinHandle<()>, IpcError> {
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), IpcError>>();
+    let thread_node_name = node_name.to_string();
+    let handle = std::thread::Builder::new()
+        .name(name.into())
+        .spawn(move || {
+            match create_node(&thread_node_name).and_then(|node| open(&node).map(|p| (node, p))) {
+                Ok((_node, ports)) => {
+                    let _ = ready_tx.send(Ok(()));
+                    body(ports);
+                }
+                Err(e) => {
+                    let _ = ready_tx.send(Err(e));
+                }
+            }
+        })
+        .map_err(|e| ipc_err("spawn the thread of node", node_name, e))?;
+    match ready_rx.recv() {
+        Ok(Ok(())) => Ok(handle),
+        Ok(Err(e)) => {
+            let _ = handle.join();
+            Err(e)
+        }
+        Err(e) => Err(ipc_err("start the thread of node", node_name, e)),
+    }
+}
+
 /// Starts the publisher thread; returns the control thread's outbox and the
 /// thread's handle (it exits once `stop` is set and the ring is empty).
 pub fn spawn_publisher(
@@ -651,30 +665,19 @@ pub fn spawn_publisher(
 ) -> Result<(Outbox, JoinHandle<()>, Arc<PublisherStats>), IpcError> {
     let (producer, mut consumer) = rtrb::RingBuffer::<Outgoing>::new(OUTBOX_CAPACITY);
     let stats = Arc::new(PublisherStats::default());
-    let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), IpcError>>();
     let services = services.clone();
-    let thread_node_name = node_name.to_string();
     let thread_stats = stats.clone();
-    let handle = std::thread::Builder::new()
-        .name("bk-publisher".into())
-        .spawn(move || {
-            let opened = (|| -> Result<_, IpcError> {
-                let node = create_node(&thread_node_name)?;
-                let cmd = publisher::<JointCommand>(&node, &services.joint_command)?;
-                let status = publisher::<RuntimeStatus>(&node, &services.status)?;
-                let record = publisher::<TickRecord>(&node, &services.tick_record)?;
-                Ok((node, cmd, status, record))
-            })();
-            let (_node, cmd, status_pub, record_pub) = match opened {
-                Ok(p) => {
-                    let _ = ready_tx.send(Ok(()));
-                    p
-                }
-                Err(e) => {
-                    let _ = ready_tx.send(Err(e));
-                    return;
-                }
-            };
+    let handle = spawn_port_thread(
+        "bk-publisher",
+        node_name,
+        move |node| {
+            Ok((
+                publisher::<JointCommand>(node, &services.joint_command)?,
+                publisher::<RuntimeStatus>(node, &services.status)?,
+                publisher::<TickRecord>(node, &services.tick_record)?,
+            ))
+        },
+        move |(cmd, status_pub, record_pub)| {
             let mut last_mode = None;
             let mut live = LiveStatus::new();
             loop {
@@ -696,13 +699,8 @@ pub fn spawn_publisher(
                 }
                 std::thread::park_timeout(std::time::Duration::from_millis(5));
             }
-        })
-        .map_err(|e| ipc_err("spawn publisher thread", node_name, e))?;
-    match ready_rx.recv() {
-        Ok(Ok(())) => {}
-        Ok(Err(e)) => return Err(e),
-        Err(e) => return Err(ipc_err("start publisher thread", node_name, e)),
-    }
+        },
+    )?;
     let outbox = Outbox {
         producer,
         publisher: handle.thread().clone(),
