@@ -170,7 +170,7 @@ impl Reached {
 }
 
 /// The kicking foot's speed envelope (`bk-train model --reach`): over the
-/// kick window, the largest instep speed along the kick direction the
+/// kick window (`frames`, [`crate::sim::KickTask::strike_reach`]), the largest instep speed along the kick direction the
 /// joints' velocity limits allow (the pelvis still) beside
 /// the reference's own instep speed; and at the strike frame, the envelope
 /// over every horizontal direction. The paper's tangential-speed target
@@ -179,12 +179,12 @@ impl Reached {
 /// ([`crate::sim::swing`]), the torque–speed side of the envelope.
 pub fn reach_figure(
     task: &crate::sim::KickTask,
+    frames: &[crate::sim::env::ReachFrame],
     swing: &crate::sim::swing::Swing,
     reached: &[Reached],
     path: &std::path::Path,
 ) -> Result<(), crate::report::plot::PlotError> {
     use crate::report::plot::{Figure, Series, Style, write_panels};
-    let frames = task.strike_reach();
     let t = |k: usize| (k as f64 - task.strike_frame as f64) / task.motion.rate_hz;
     let series = |f: &dyn Fn(&crate::sim::env::ReachFrame) -> f64| -> Vec<(f64, f64)> {
         frames.iter().map(|r| (t(r.frame), f(r))).collect()

@@ -136,18 +136,11 @@ mod tests {
         assert!(swing.peak > 1.0, "{swing:?}");
         // It never beats the joints' velocity limits: the kinematic bound
         // with the pelvis still is over 20 m/s throughout the window.
-        let bound = task
-            .strike_reach()
-            .iter()
-            .map(|r| r.max_speed)
-            .fold(0.0, f64::max);
+        let reach = task.strike_reach();
+        let bound = reach.iter().map(|r| r.max_speed).fold(0.0, f64::max);
         assert!(swing.peak <= bound, "{} vs {bound}", swing.peak);
         // And the reference kick's own instep is slower (2 m/s at the strike).
-        let reference = task
-            .strike_reach()
-            .iter()
-            .map(|r| r.reference_speed)
-            .fold(0.0, f64::max);
+        let reference = reach.iter().map(|r| r.reference_speed).fold(0.0, f64::max);
         assert!(swing.peak > reference, "{} vs {reference}", swing.peak);
     }
 }

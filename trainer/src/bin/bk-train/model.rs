@@ -81,7 +81,8 @@ fn reach_envelope(
         bk_trainer::sim::Strike::Ours,
     );
     println!("frame  t_s     reference_mps  along_m  side_m  max_mps");
-    for r in task.strike_reach() {
+    let frames = task.strike_reach();
+    for r in &frames {
         println!(
             "{:>5}  {:+.2}  {:>13.2}  {:>7.3}  {:>6.3}  {:>7.2}",
             r.frame,
@@ -117,7 +118,7 @@ fn reach_envelope(
         swing.peak,
         swing.samples.last().map_or(0.0, |s| s.t)
     );
-    reach_figure(&task, &swing, &reached, fig)
+    reach_figure(&task, &frames, &swing, &reached, fig)
         .with_context(|| format!("drawing {}", fig.display()))?;
     println!("reach: {}", fig.display());
     Ok(())
