@@ -281,8 +281,6 @@ pub struct LiveInputs {
     receiver: Option<JoinHandle<()>>,
     /// How long a poll waits for the receiver's answer.
     pub wait: std::time::Duration,
-    /// Receive errors so far (the receiver's, read at each poll).
-    pub receive_errors: u64,
 }
 
 /// Samples each input ring holds between two polls (a subscriber buffers
@@ -385,7 +383,6 @@ impl LiveInputs {
             shared,
             receiver: Some(receiver),
             wait: Self::WAIT,
-            receive_errors: 0,
         })
     }
 
@@ -413,8 +410,14 @@ impl LiveInputs {
     /// control loop. What it received is kept for the first poll.
     pub fn connect(&mut self) {
         if !self.ask(std::time::Duration::from_secs(2)) {
-            self.receive_errors += 1;
+            self.shared.receive_errors.fetch_add(1, Ordering::Relaxed);
         }
+    }
+
+    /// Receive errors so far: the receiver's, and a [`LiveInputs::connect`]
+    /// it did not answer.
+    pub fn receive_errors(&self) -> u64 {
+        self.shared.receive_errors.load(Ordering::Relaxed)
     }
 
     /// Samples dropped because an input ring was full (the control thread
@@ -487,7 +490,6 @@ impl Drop for LiveInputs {
 impl Inputs for LiveInputs {
     fn poll(&mut self, now_ns: u64) -> TickInputs {
         self.ask(self.wait);
-        self.receive_errors = self.shared.receive_errors.load(Ordering::Relaxed);
         let low_state = newest(&mut self.low);
         let ball_state = newest(&mut self.ball);
         let operator = newest(&mut self.operator)

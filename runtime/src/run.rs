@@ -435,7 +435,7 @@ pub fn run_live_with(
         published = stats.published.load(Ordering::Relaxed),
         dropped = stats.dropped.load(Ordering::Relaxed),
         send_errors = stats.send_errors.load(Ordering::Relaxed),
-        receive_errors = inputs.receive_errors,
+        receive_errors = inputs.receive_errors(),
         rejected_low_states = ?report.rejected,
         tick_allocations = crate::alloc_watch::tick_allocations(),
         "control loop stopped; wake latency {}; tick work {}",
