@@ -103,6 +103,9 @@ pub struct Target {
     /// Applied to every mutated input before it is read (a checksum made to
     /// match again, so that the reader's checks behind it are reached).
     pub fixup: fn(&mut Vec<u8>),
+    /// The folder of `tests/fuzz/corpus/` that holds its seed inputs (its
+    /// own folder, named after it, holds what coverage-guided fuzzing added).
+    pub seeds: &'static str,
 }
 
 fn as_is(_: &mut Vec<u8>) {}
@@ -115,6 +118,72 @@ fn fix_policy_crc(b: &mut Vec<u8>) {
         let crc = bk_shared::crc::crc32(&b[..n - 4]);
         b[n - 4..].copy_from_slice(&crc.to_le_bytes());
     }
+}
+
+/// The `LowState_` frame's trailing CRC (its last field, in the frame's byte
+/// order) made to match the rest, when the frame decodes at all.
+#[allow(clippy::ptr_arg)] // the fixup signature
+fn fix_low_state_crc(b: &mut Vec<u8>) {
+    if let Ok(frame) = bk_shared::unitree::LowState::from_cdr(b) {
+        let crc = frame.compute_crc();
+        let n = b.len();
+        let big_endian = b[1] == 0;
+        b[n - 4..].copy_from_slice(&if big_endian {
+            crc.to_be_bytes()
+        } else {
+            crc.to_le_bytes()
+        });
+    }
+}
+
+/// `bk-g1-bridge`'s ingest of one `rt/lowstate` frame: decode, CRC,
+/// finiteness, the remote's buttons.
+fn bridge_low_state(b: &[u8], _: &Path) -> Result<(), String> {
+    use bk_g1_bridge::translate::{Bridge, Settings};
+    static SETTINGS: std::sync::OnceLock<Settings> = std::sync::OnceLock::new();
+    let settings = SETTINGS.get_or_init(|| {
+        let c = bk_firmware_config::DeploymentConfig::parse(bk_firmware_config::G1_TOML, "g1.toml")
+            .expect("the embedded g1.toml parses");
+        Settings::from_config(c.g1_bridge.as_ref().expect("g1.toml has [g1_bridge]"))
+    });
+    Bridge::new(settings.clone())
+        .on_low_state(b, 1)
+        .map(|_| ())
+        .map_err(|e| format!("{e:?}"))
+}
+
+/// A scratch folder of this process for the targets that read files (tmpfs
+/// where there is one: a write per input).
+fn scratch() -> &'static Path {
+    static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let shm = Path::new("/dev/shm");
+        let base = if shm.is_dir() {
+            shm.to_path_buf()
+        } else {
+            std::env::temp_dir()
+        };
+        let d = base.join(format!("bk-fuzz-{}", std::process::id()));
+        std::fs::create_dir_all(d.join("fuzz")).expect("a scratch folder");
+        d
+    })
+}
+
+/// `bk-record --recover`: the input as a file, rewritten complete; the
+/// recovered file must itself recover with no damage and the same messages
+/// (a panic otherwise: that is a finding, not a rejection).
+fn recover_recording(b: &[u8], p: &Path) -> Result<(), String> {
+    let input = scratch().join(p);
+    std::fs::write(&input, b).map_err(|e| format!("{}: {e}", input.display()))?;
+    let out = scratch().join("fuzz/recovered.mcap");
+    let r = bk_tools::log::recover(&input, &out).map_err(|e| e.to_string())?;
+    let again = bk_tools::log::recover(&out, &scratch().join("fuzz/again.mcap"))
+        .unwrap_or_else(|e| panic!("the recovered file does not recover: {e}"));
+    assert!(
+        again.cut.is_none() && again.messages == r.messages && again.channels == r.channels,
+        "recovering the recovered file changed it: {r:?} then {again:?}"
+    );
+    Ok(())
 }
 
 fn read_policy(b: &[u8], _: &Path) -> Result<(), String> {
@@ -136,6 +205,7 @@ pub fn targets() -> Vec<Target> {
             shape: Shape::Binary,
             path: "fuzz/policy.bkp",
             run: read_policy,
+            seeds: "policy",
             fixup: as_is,
         },
         Target {
@@ -144,6 +214,7 @@ pub fn targets() -> Vec<Target> {
             shape: Shape::Binary,
             path: "fuzz/policy.bkp",
             run: read_policy,
+            seeds: "policy",
             fixup: fix_policy_crc,
         },
         Target {
@@ -156,6 +227,7 @@ pub fn targets() -> Vec<Target> {
                     .map(|_| ())
                     .map_err(|e| e.to_string())
             },
+            seeds: "checkpoint",
             fixup: as_is,
         },
         Target {
@@ -168,6 +240,7 @@ pub fn targets() -> Vec<Target> {
                     .map(|_| ())
                     .map_err(|e| e.to_string())
             },
+            seeds: "config",
             fixup: as_is,
         },
         Target {
@@ -180,6 +253,7 @@ pub fn targets() -> Vec<Target> {
                     .map(|_| ())
                     .map_err(|e| e.to_string())
             },
+            seeds: "recording",
             fixup: as_is,
         },
         Target {
@@ -195,6 +269,7 @@ pub fn targets() -> Vec<Target> {
                 .map(|_| ())
                 .map_err(|e| e.to_string())
             },
+            seeds: "responses",
             fixup: as_is,
         },
         Target {
@@ -207,6 +282,7 @@ pub fn targets() -> Vec<Target> {
                     .map(|_| ())
                     .map_err(|e| e.to_string())
             },
+            seeds: "motion",
             fixup: as_is,
         },
         Target {
@@ -224,18 +300,34 @@ pub fn targets() -> Vec<Target> {
                     .map(|_| ())
                     .map_err(|e| format!("{}: {e}", p.display()))
             },
+            seeds: "urdf",
             fixup: as_is,
         },
         Target {
             name: "lowstate",
-            what: "the G1's LowState_ frame (bk-g1-bridge)",
+            what: "the G1's LowState_ frame (bk-g1-bridge's ingest)",
             shape: Shape::Binary,
             path: "",
-            run: |b, _| {
-                bk_shared::unitree::LowState::from_cdr(b)
-                    .map(|_| ())
-                    .map_err(|e| format!("{e:?}"))
-            },
+            run: bridge_low_state,
+            seeds: "lowstate",
+            fixup: as_is,
+        },
+        Target {
+            name: "lowstate-crc",
+            what: "the same, each mutant's CRC made to match",
+            shape: Shape::Binary,
+            path: "",
+            run: bridge_low_state,
+            seeds: "lowstate",
+            fixup: fix_low_state_crc,
+        },
+        Target {
+            name: "recover",
+            what: "MCAP recovery (bk-record --recover), then its output's",
+            shape: Shape::Binary,
+            path: "fuzz/run.mcap",
+            run: recover_recording,
+            seeds: "recording",
             fixup: as_is,
         },
         Target {
@@ -248,22 +340,36 @@ pub fn targets() -> Vec<Target> {
                     .map(|_| ())
                     .map_err(|e| format!("{e:?}"))
             },
+            seeds: "lowcmd",
             fixup: as_is,
         },
     ]
 }
 
-/// The committed seed corpus, `tests/fuzz/corpus/<target>/`, plus the URDFs of
-/// the project data folder for `urdf` (third-party files, not committed).
-pub fn corpus(target: &str) -> Vec<(PathBuf, Vec<u8>)> {
-    let folder = target.split('-').next().unwrap_or(target);
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("fuzz/corpus")
-        .join(folder);
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .map(|d| d.flatten().map(|e| e.path()).collect())
-        .unwrap_or_default();
-    if target == "urdf"
+/// The committed corpus of target `name`: its seeds folder
+/// `tests/fuzz/corpus/<seeds>/` (inputs made by our writers, findings kept as
+/// regressions) and its own `tests/fuzz/corpus/<name>/` (what coverage-guided
+/// fuzzing added, `tests/fuzz/README.md`), plus the URDFs of the project data
+/// folder for `urdf` (third-party files, not committed).
+pub fn corpus(name: &str) -> Vec<(PathBuf, Vec<u8>)> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus");
+    let seeds = targets()
+        .into_iter()
+        .find(|t| t.name == name)
+        .map_or(name, |t| t.seeds);
+    let mut folders = vec![root.join(seeds)];
+    if seeds != name {
+        folders.push(root.join(name));
+    }
+    let mut files: Vec<PathBuf> = folders
+        .iter()
+        .flat_map(|dir| {
+            std::fs::read_dir(dir)
+                .map(|d| d.flatten().map(|e| e.path()).collect::<Vec<_>>())
+                .unwrap_or_default()
+        })
+        .collect();
+    if name == "urdf"
         && let Some(g1) = crate::shared_file("robots/g1")
     {
         files.extend(
@@ -507,6 +613,76 @@ pub struct Campaign {
     pub elapsed: Duration,
 }
 
+/// What a reader made of one input.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Outcome<'a> {
+    /// Read.
+    Accepted,
+    /// Refused, with this message.
+    Rejected(&'a str),
+    /// Panicked, with this message.
+    Panicked(String),
+}
+
+/// The findings of one input (empty: none): a panic, a rejection that does not
+/// name the file or says nothing, a transient allocation over
+/// [`ALLOCATION_CAP`], a run slower than [`SLOW`]. The one judgement of the
+/// stable campaigns and of coverage-guided fuzzing ([`fuzz_one`]).
+pub fn judge(
+    target: &Target,
+    outcome: &Outcome<'_>,
+    took: Duration,
+    transient: usize,
+    largest: usize,
+) -> Vec<String> {
+    let mut found = Vec::new();
+    match outcome {
+        Outcome::Accepted => {}
+        Outcome::Rejected(msg) => {
+            if !target.path.is_empty() && !msg.contains(target.path) {
+                found.push(format!("the rejection does not name the file: {msg}"));
+            } else if msg.trim().is_empty() {
+                found.push("an empty error message".into());
+            }
+        }
+        Outcome::Panicked(msg) => found.push(format!("panicked: {msg}")),
+    }
+    if transient > ALLOCATION_CAP || largest > ALLOCATION_CAP {
+        found.push(format!(
+            "allocated {transient} bytes (largest request {largest})"
+        ));
+    }
+    if took > SLOW {
+        found.push(format!("took {took:?}"));
+    }
+    found
+}
+
+/// One input of coverage-guided fuzzing (`tests/fuzz/`, libFuzzer): target
+/// `name`'s fixup, its reader, then [`judge`]; any finding panics, which
+/// libFuzzer keeps as a crash. The binary must install [`CountingAlloc`].
+pub fn fuzz_one(name: &str, data: &[u8]) {
+    static TARGETS: std::sync::OnceLock<Vec<Target>> = std::sync::OnceLock::new();
+    let t = TARGETS
+        .get_or_init(targets)
+        .iter()
+        .find(|t| t.name == name)
+        .unwrap_or_else(|| panic!("no fuzz target {name}"));
+    let mut b = data.to_vec();
+    (t.fixup)(&mut b);
+    let base = CountingAlloc::reset_peak();
+    let t0 = Instant::now();
+    let r = (t.run)(&b, Path::new(t.path));
+    let took = t0.elapsed();
+    let (peak, largest) = CountingAlloc::peak();
+    let outcome = match &r {
+        Ok(()) => Outcome::Accepted,
+        Err(msg) => Outcome::Rejected(msg),
+    };
+    let found = judge(t, &outcome, took, peak.saturating_sub(base), largest);
+    assert!(found.is_empty(), "{name}: {}", found.join("; "));
+}
+
 /// Runs `iterations` inputs of `target` from `first` on, under `seed`.
 /// `seeds` must not be empty. Panics are caught (and silenced) per input.
 pub fn campaign(
@@ -534,34 +710,23 @@ pub fn campaign(
         out.executions += 1;
         out.slowest = out.slowest.max(took);
         out.peak_bytes = out.peak_bytes.max(transient);
-        let mut found = Vec::new();
-        match r {
-            Ok(Ok(())) => out.accepted += 1,
+        let outcome = match &r {
+            Ok(Ok(())) => {
+                out.accepted += 1;
+                Outcome::Accepted
+            }
             Ok(Err(msg)) => {
                 out.rejected += 1;
-                if !target.path.is_empty() && !msg.contains(target.path) {
-                    found.push(format!("the rejection does not name the file: {msg}"));
-                } else if msg.trim().is_empty() {
-                    found.push("an empty error message".into());
-                }
+                Outcome::Rejected(msg)
             }
-            Err(p) => {
-                let msg = p
-                    .downcast_ref::<String>()
+            Err(p) => Outcome::Panicked(
+                p.downcast_ref::<String>()
                     .cloned()
                     .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
-                    .unwrap_or_default();
-                found.push(format!("panicked: {msg}"));
-            }
-        }
-        if transient > ALLOCATION_CAP || largest > ALLOCATION_CAP {
-            found.push(format!(
-                "allocated {transient} bytes (largest request {largest})"
-            ));
-        }
-        if took > SLOW {
-            found.push(format!("took {took:?}"));
-        }
+                    .unwrap_or_default(),
+            ),
+        };
+        let found = judge(target, &outcome, took, transient, largest);
         out.findings.extend(found.into_iter().map(|what| Finding {
             target: target.name,
             seed,

@@ -3,7 +3,9 @@
 //! earlier campaigns among them) and some thousands of mutations each: no
 //! panic, no input slower than 2 s, no transient allocation over 256 MiB,
 //! every rejection naming the file. The long campaigns (10⁶ inputs a target)
-//! are `cargo run --profile fuzz -p bk-tests --bin bk-fuzz`.
+//! are `cargo run --profile fuzz -p bk-tests --bin bk-fuzz`; coverage-guided
+//! fuzzing of the same targets is `tests/fuzz/` (nightly, libFuzzer), whose
+//! corpora the seeds here include.
 
 use bk_tests::fuzz::{self, CountingAlloc};
 
@@ -29,7 +31,7 @@ fn every_reader_survives_hostile_input() {
             assert!(r.is_ok(), "{}: seed {i} panicked", t.name);
         }
         let n = match t.name {
-            "urdf" => 2_000,
+            "urdf" | "recover" => 2_000,
             "recording" | "motion" => 10_000,
             _ => 20_000,
         };
@@ -97,4 +99,120 @@ fn the_recording_findings_are_clear_errors() {
         seen += 1;
     }
     assert_eq!(seen, 3);
+}
+
+/// `lowstate-crc`'s fixup: a mutated frame's CRC (its last field, in the
+/// frame's byte order) is made to match, so the bridge's checks behind the CRC
+/// see it; without the fixup the bridge drops it as a CRC failure.
+#[test]
+fn the_lowstate_crc_fixup_gets_a_mutant_past_the_crc() {
+    let targets = fuzz::targets();
+    let fixed = targets.iter().find(|t| t.name == "lowstate-crc").unwrap();
+    let plain = targets.iter().find(|t| t.name == "lowstate").unwrap();
+    let seed = fuzz::corpus("lowstate")
+        .into_iter()
+        .find(|(p, _)| p.ends_with("standing.cdr"))
+        .unwrap()
+        .1;
+    let frame = bk_shared::unitree::LowState::from_cdr(&seed).unwrap();
+    assert!(frame.crc_ok());
+    assert_eq!(seed[seed.len() - 4..], frame.crc.to_le_bytes());
+    // One byte of the frame changed: a CRC failure.
+    let mut b = seed.clone();
+    b[12] ^= 0x5a;
+    let e = (plain.run)(&b, std::path::Path::new("")).unwrap_err();
+    assert_eq!(e, "Crc");
+    (fixed.fixup)(&mut b);
+    assert_ne!(b, seed);
+    assert!(bk_shared::unitree::LowState::from_cdr(&b).unwrap().crc_ok());
+    assert_eq!((fixed.run)(&b, std::path::Path::new("")), Ok(()));
+    // Big endian too.
+    let mut be = seed.clone();
+    be[1] = 0;
+    (fixed.fixup)(&mut be);
+    assert!(
+        bk_shared::unitree::LowState::from_cdr(&be)
+            .unwrap()
+            .crc_ok()
+    );
+    // A frame that does not decode is left as it is.
+    let mut short = seed[..100].to_vec();
+    (fixed.fixup)(&mut short);
+    assert_eq!(short, seed[..100]);
+}
+
+/// The finding of coverage-guided fuzzing in `bk-record --recover`: a channel
+/// whose schema was never written was counted as recovered although the
+/// writer refused it. Now it is the cut, the counts are what the output holds,
+/// and recovering the output again changes nothing (the target's oracle).
+#[test]
+fn a_recovered_channel_is_counted_only_once_written() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/recover");
+    let input = dir.join("finding-unknown-schema.mcap");
+    let out = std::env::temp_dir().join(format!("bk-recover-finding-{}", std::process::id()));
+    std::fs::create_dir_all(&out).unwrap();
+    let r = bk_tools::log::recover(&input, &out.join("a.mcap")).unwrap();
+    let cut = r.cut.as_ref().expect("the damage is named");
+    assert!(cut.reason.contains("unknown schema 116"), "{}", cut.reason);
+    let again = bk_tools::log::recover(&out.join("a.mcap"), &out.join("b.mcap")).unwrap();
+    assert!(again.cut.is_none());
+    assert_eq!(
+        (again.schemas, again.channels, again.messages),
+        (r.schemas, r.channels, r.messages)
+    );
+    assert_eq!(r.channels, 11);
+    let t = fuzz::targets();
+    let recover = t.iter().find(|t| t.name == "recover").unwrap();
+    assert_eq!(
+        (recover.run)(
+            &std::fs::read(&input).unwrap(),
+            std::path::Path::new(recover.path)
+        ),
+        Ok(())
+    );
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// The coverage-guided set-up (`tests/fuzz/`) fuzzes bk-tests' own targets:
+/// each binary names one target, each is declared, and `run.sh` seeds it from
+/// the folder its `Target::seeds` names.
+#[test]
+fn the_libfuzzer_targets_are_the_stable_ones() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz");
+    let targets = fuzz::targets();
+    let manifest = std::fs::read_to_string(root.join("Cargo.toml")).unwrap();
+    let script = std::fs::read_to_string(root.join("run.sh")).unwrap();
+    let mut seen = 0;
+    for e in std::fs::read_dir(root.join("fuzz_targets")).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_stem().unwrap().to_string_lossy().to_string();
+        let t = targets
+            .iter()
+            .find(|t| t.name == name)
+            .unwrap_or_else(|| panic!("{}: no bk-tests target {name}", p.display()));
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert!(
+            text.contains(&format!("fuzz_one(\"{name}\", data)")),
+            "{}",
+            p.display()
+        );
+        assert!(
+            manifest.contains(&format!(
+                "name = \"{name}\"\npath = \"fuzz_targets/{name}.rs\""
+            )),
+            "{name} not declared in tests/fuzz/Cargo.toml"
+        );
+        if t.seeds == t.name {
+            assert!(!script.contains(&format!("  {name}) seeds=")), "{name}");
+        } else {
+            assert!(
+                script.contains(&format!("  {name}) seeds={} ;;", t.seeds)),
+                "run.sh seeds {name} from another folder than {}",
+                t.seeds
+            );
+        }
+        seen += 1;
+    }
+    assert!(seen >= 8, "{seen} libFuzzer targets");
 }

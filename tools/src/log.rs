@@ -817,31 +817,34 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, RecoverError> {
             }
         };
         let written = match rec {
+            // Counted once written: a record the writer refuses (a channel
+            // of an unknown schema) is the cut, not part of what was recovered.
             Record::Schema { header, data } => {
-                if schemas.insert(header.id) {
-                    r.schemas += 1;
-                    w.add_schema_with_id(header.id, &header.name, &header.encoding, &data)
-                        .map(|_| ())
-                } else {
+                if schemas.contains(&header.id) {
                     Ok(())
+                } else {
+                    w.add_schema_with_id(header.id, &header.name, &header.encoding, &data)
+                        .map(|_| {
+                            schemas.insert(header.id);
+                            r.schemas += 1;
+                        })
                 }
             }
-            Record::Channel(c) => {
-                if let std::collections::btree_map::Entry::Vacant(e) = channels.entry(c.id) {
-                    e.insert(c.topic.clone());
-                    r.channels += 1;
-                    w.add_channel_with_id(
+            Record::Channel(c) => match channels.entry(c.id) {
+                std::collections::btree_map::Entry::Occupied(_) => Ok(()),
+                std::collections::btree_map::Entry::Vacant(e) => w
+                    .add_channel_with_id(
                         c.id,
                         c.schema_id,
                         &c.topic,
                         &c.message_encoding,
                         &c.metadata,
                     )
-                    .map(|_| ())
-                } else {
-                    Ok(())
-                }
-            }
+                    .map(|_| {
+                        e.insert(c.topic.clone());
+                        r.channels += 1;
+                    }),
+            },
             Record::Message { header, data } => {
                 let topic = channels.get(&header.channel_id).cloned();
                 match topic {
@@ -860,10 +863,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, RecoverError> {
                     )),
                 }
             }
-            Record::Metadata(m) => {
-                r.metadata += 1;
-                w.write_metadata(&m)
-            }
+            Record::Metadata(m) => w.write_metadata(&m).map(|_| r.metadata += 1),
             // The summary section repeats what was read; a complete input ends here.
             Record::DataEnd(_) | Record::Footer(_) => break,
             _ => Ok(()),

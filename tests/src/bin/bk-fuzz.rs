@@ -17,7 +17,7 @@ static ALLOC: CountingAlloc = CountingAlloc;
 #[command(version)]
 struct Cli {
     /// Targets, comma-separated (default: all): policy, policy-body, checkpoint, config,
-    /// recording, responses, motion, urdf, lowstate, lowcmd.
+    /// recording, recover, responses, motion, urdf, lowstate, lowstate-crc, lowcmd.
     #[arg(long, value_delimiter = ',')]
     target: Vec<String>,
     /// Inputs per target.

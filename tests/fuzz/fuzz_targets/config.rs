@@ -1,0 +1,7 @@
+//! Coverage-guided fuzzing of bk-tests' fuzz target `config` (tests/fuzz/README.md).
+#![no_main]
+
+#[global_allocator]
+static ALLOC: bk_tests::fuzz::CountingAlloc = bk_tests::fuzz::CountingAlloc;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| bk_tests::fuzz::fuzz_one("config", data));
