@@ -58,10 +58,11 @@ fn every_reader_survives_hostile_input() {
     }
 }
 
-/// The three inputs the first campaign found in the recording reader (each
-/// used to allocate gigabytes or panic inside the mcap crate: a string length
-/// of 2.2 GB in a record, one in a chunk header, an uncompressed chunk whose
-/// record overruns it) read without a panic, allocating little, damage named.
+/// The inputs the campaigns found in the recording reader read without a
+/// panic, allocating little, damage named. Each used to allocate gigabytes or
+/// panic inside the mcap crate: a string length of 2.2 GB in a record, one in
+/// a chunk header, an uncompressed chunk whose record overruns it (the first
+/// stable campaign), an attachment that ends before its CRC (libFuzzer).
 #[test]
 fn the_recording_findings_are_clear_errors() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -98,7 +99,7 @@ fn the_recording_findings_are_clear_errors() {
         }
         seen += 1;
     }
-    assert_eq!(seen, 3);
+    assert_eq!(seen, 4);
 }
 
 /// `lowstate-crc`'s fixup: a mutated frame's CRC (its last field, in the

@@ -488,7 +488,9 @@ fn check_lengths(opcode: u8, data: &[u8]) -> Result<(), String> {
             c.fixed(8)?;
             c.prefixed32()?;
             c.prefixed32()?;
-            c.prefixed64()
+            c.prefixed64()?;
+            // the CRC after the data (the mcap crate slices up to it unchecked)
+            c.fixed(4)
         }
         0x0A => {
             for _ in 0..5 {
