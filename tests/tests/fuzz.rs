@@ -62,7 +62,9 @@ fn every_reader_survives_hostile_input() {
 /// panic, allocating little, damage named. Each used to allocate gigabytes or
 /// panic inside the mcap crate: a string length of 2.2 GB in a record, one in
 /// a chunk header, an uncompressed chunk whose record overruns it (the first
-/// stable campaign), an attachment that ends before its CRC (libFuzzer).
+/// stable campaign), an attachment that ends before its CRC, and a chunk
+/// index whose offset map is no whole number of entries, which shifted the
+/// crate onto a 3.7 GB string length (libFuzzer).
 #[test]
 fn the_recording_findings_are_clear_errors() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -99,7 +101,7 @@ fn the_recording_findings_are_clear_errors() {
         }
         seen += 1;
     }
-    assert_eq!(seen, 4);
+    assert_eq!(seen, 5);
 }
 
 /// `lowstate-crc`'s fixup: a mutated frame's CRC (its last field, in the

@@ -407,6 +407,19 @@ fn check_lengths(opcode: u8, data: &[u8]) -> Result<(), String> {
             let n = self.int(4)?;
             self.skip(n)
         }
+        /// An array or integer map of fixed-size entries: the crate reads
+        /// whole entries while it is short of the byte length, so a length
+        /// that is no whole number of entries would shift every field after it.
+        fn entries32(&mut self, entry: u64) -> Result<(), String> {
+            let n = self.int(4)?;
+            if n % entry != 0 {
+                return Err(format!(
+                    "{} record: an array of {n} bytes is no whole number of {entry}-byte entries",
+                    self.what
+                ));
+            }
+            self.skip(n)
+        }
         fn prefixed64(&mut self) -> Result<(), String> {
             let n = self.int(8)?;
             self.skip(n)
@@ -473,13 +486,15 @@ fn check_lengths(opcode: u8, data: &[u8]) -> Result<(), String> {
         }
         0x07 => {
             c.fixed(2)?;
-            c.prefixed32()
+            // (log time, offset) entries
+            c.entries32(16)
         }
         0x08 => {
             for _ in 0..4 {
                 c.fixed(8)?;
             }
-            c.prefixed32()?;
+            // channel id → message index offset
+            c.entries32(10)?;
             c.fixed(8)?;
             c.prefixed32()
         }
@@ -507,7 +522,8 @@ fn check_lengths(opcode: u8, data: &[u8]) -> Result<(), String> {
             }
             c.fixed(8)?;
             c.fixed(8)?;
-            c.prefixed32()
+            // channel id → message count
+            c.entries32(10)
         }
         0x0C => {
             c.prefixed32()?;
