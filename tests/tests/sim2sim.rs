@@ -236,3 +236,109 @@ fn a_traced_run_writes_a_row_per_tick_and_reports_the_same() {
     let last = rows[rows.len() - 1];
     assert!(z(last, lz) < 0.06 || z(last, rz) < 0.06, "{last}");
 }
+
+/// The held-out plant (`bk-sim2sim --held-out`): MuJoCo sets the robot down
+/// by its own kinematics, at rest, the ball where the setting and the seed's
+/// draw put it relative to the pelvis; on the support sole the left sole is
+/// flat; the lowest foot geom (ASAP's spheres hang 5 mm below our box soles)
+/// is the draw's drop height above the floor, so the robot lands and stands on
+/// the published geometry. A run is deterministic: the same seed, the same
+/// report; and the table counts what the runs did.
+#[test]
+fn the_held_out_set_up_sets_the_robot_down_by_mujocos_kinematics() {
+    use bk_tools::sim2sim::Plant;
+    use bk_tools::sim2sim::held_out::{Draw, Row, SETTINGS, run_one, table};
+    let Some(mjcf) = bk_tests::shared_file("robots/g1/mjcf/g1_29dof_anneal_23dof.xml") else {
+        return;
+    };
+    if !bk_tests::mujoco_available() {
+        return;
+    }
+    let model = bk_trainer::model::Model::builtin_g1();
+    let left_foot = model.frame("left_ankle_roll_link").unwrap();
+    for name in ["nominal", "on the support sole", "ball 5 cm left"] {
+        let s = SETTINGS.iter().find(|s| s.name == name).unwrap();
+        let draw = Draw::of(7);
+        let mut m = Mujoco::held_out(&mjcf, ContactPreset::Legacy, s, draw.clone()).unwrap();
+        m.release([0.3, -0.1]).unwrap();
+        let st = m.state();
+        assert!(st.dq.iter().chain(&st.base_velocity).all(|v| *v == 0.0));
+        let rel = [
+            st.ball_position[0] - st.base_position[0],
+            st.ball_position[1] - st.base_position[1],
+        ];
+        for k in 0..2 {
+            let want = [0.3, -0.1][k] + s.ball_offset_m[k] + draw.ball_jitter_m[k];
+            assert!((rel[k] - want).abs() < 1e-9, "{name}: ball {rel:?}");
+        }
+        let base = bk_trainer::model::isometry_wxyz(st.base_position, st.base_quat);
+        let table: [f64; NUM_JOINTS] = std::array::from_fn(|j| st.q[j]);
+        let poses = model.body_poses(&base, &model.q_from_table(&table).unwrap());
+        let foot = model.frame_pose(&poses, left_foot);
+        let up = foot.rotation * nalgebra::Vector3::z();
+        if name == "on the support sole" {
+            assert!(up.z > 0.99999, "{name}: left sole tilted {up:?}");
+        }
+        // The ankle roll link 3 cm above its sole's bottom, the spheres'
+        // 5 mm below that, then the drop: 3.5 cm + 1–2 cm, within a mm of
+        // the two models' difference.
+        let lowest_expected = 0.035 + draw.drop_m;
+        if name != "on the support sole" {
+            assert!(
+                (foot.translation.z - lowest_expected).abs() < 0.002,
+                "{name}: left ankle at {:.4} m, expected {lowest_expected:.4}",
+                foot.translation.z
+            );
+        }
+        // At rest under the hold, it lands and stands on the spheres.
+        let mut hold = bk_shared::ipc::JointCommand::new();
+        hold.mode = bk_shared::ipc::CommandMode::DriverPd as u32;
+        for j in 0..NUM_JOINTS {
+            hold.q[j] = st.q[j] as f32;
+            hold.kp[j] = 150.0;
+            hold.kd[j] = 4.0;
+        }
+        for _ in 0..100 {
+            m.step(&hold).unwrap();
+        }
+        let after = m.state();
+        assert!(
+            after.base_position[2] < st.base_position[2] && after.base_position[2] > 0.6,
+            "{name}: pelvis {} → {}",
+            st.base_position[2],
+            after.base_position[2]
+        );
+    }
+    let cfg =
+        bk_firmware_config::DeploymentConfig::parse(bk_firmware_config::G1_SIM_TOML, "g1-sim.toml")
+            .unwrap();
+    let nominal = &SETTINGS[0];
+    let a = run_one(
+        &mjcf,
+        ContactPreset::Legacy,
+        &policy(),
+        700,
+        &cfg,
+        nominal,
+        2,
+    )
+    .unwrap();
+    let b = run_one(
+        &mjcf,
+        ContactPreset::Legacy,
+        &policy(),
+        700,
+        &cfg,
+        nominal,
+        2,
+    )
+    .unwrap();
+    assert_eq!(a, b, "the same seed, the same run");
+    sane(&a, 700);
+    let t = table(&[Row {
+        setting: *nominal,
+        runs: vec![a.clone()],
+    }]);
+    let stands = usize::from(a.stays_up());
+    assert!(t.contains(&format!("| nominal | {stands}/1 |")), "{t}");
+}

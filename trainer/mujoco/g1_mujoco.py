@@ -11,8 +11,10 @@ Usage:
       plays a JSON list of scenarios, writes the list of trajectories;
   g1_mujoco.py live
       a G1 (and a regulation ball, a free sphere) driven one tick at a time:
-      JSON lines {"init": {...}}, {"release": {"base_position", "base_quat",
-      "q", "ball"}}, {"quit": {}}, and binary steps (see `live`); every
+      JSON lines {"init": {...}} (an optional "plant": {"geometry", "joints",
+      "envelope", "friction"} for the held-out set-ups), {"release":
+      {"base_position", "base_quat", "q", "ball"}} or {"release": {"set_down":
+      {...}}} (see `G1.set_down`), {"quit": {}}, and binary steps (see `live`); every
       request but quit is answered with the state after it, binary. Until
       `release` the pelvis is welded where `init` puts it (a gantry).
 """
@@ -72,6 +74,52 @@ def only_soles_collide(m, mu, ball_geom=-1):
     return soles
 
 
+def published_contacts(m, mu, ball_geom):
+    """The MJCF's contact geometry as published (its own contype and
+    conaffinity: ASAP's four spheres under each foot), the box soles beside
+    it; the floor and every foot geom at friction mu (MuJoCo takes the larger
+    of two geoms' frictions). Returns each foot's colliding geoms -> side."""
+    feet = {}
+    for side in ("left", "right"):
+        body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, side + "_ankle_roll_link")
+        for k in range(m.ngeom):
+            if k != ball_geom and m.geom_bodyid[k] == body and (m.geom_contype[k] or m.geom_conaffinity[k]):
+                feet[k] = side
+    m.geom_friction[0][0] = mu
+    for k in feet:
+        m.geom_friction[k][0] = mu
+    return feet
+
+
+def lowest_point(m, d, geoms):
+    """The lowest world z of the geoms (spheres and boxes; others by their
+    bounding radius)."""
+    low = np.inf
+    for k in geoms:
+        c, size = d.geom_xpos[k], m.geom_size[k]
+        if m.geom_type[k] == mujoco.mjtGeom.mjGEOM_BOX:
+            rot = d.geom_xmat[k].reshape(3, 3)
+            for sx in (-1, 1):
+                for sy in (-1, 1):
+                    for sz in (-1, 1):
+                        low = min(low, (c + rot @ (size * [sx, sy, sz]))[2])
+        elif m.geom_type[k] == mujoco.mjtGeom.mjGEOM_SPHERE:
+            low = min(low, c[2] - size[0])
+        else:
+            low = min(low, c[2] - m.geom_rbound[k])
+    return low
+
+
+def quat_between(a, b):
+    """The shortest rotation (w, x, y, z) taking unit vector a to unit vector b."""
+    axis = np.cross(a, b)
+    s, c = np.linalg.norm(axis), float(np.dot(a, b))
+    if s < 1e-12:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    half = np.arctan2(s, c) / 2
+    return np.concatenate(([np.cos(half)], np.sin(half) * axis / s))
+
+
 def command_arrays(c):
     """A tick's command (lists from JSON) as float64 arrays."""
     return {k: np.asarray(c[k], dtype=np.float64) for k in ("q", "dq", "kp", "kd", "tau_ff")}
@@ -80,7 +128,12 @@ def command_arrays(c):
 class Drives:
     """The 23 drives on a model: joint addresses, actuators, motor terms."""
 
-    def __init__(self, m, drives, motor_terms=True):
+    def __init__(self, m, drives, joints="ours", envelope=True):
+        """joints: "ours" (each motor's armature, viscous and dry friction as
+        our actuator model has them), "published" (the MJCF's own joint terms,
+        none in ASAP's) or "unitree" (unitree_mujoco's G1: armature 0.01,
+        damping 0.05, frictionloss 0.2 on every joint); envelope: clip the PD
+        torque to our torque-speed envelope (else only to the effort limit)."""
         jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j["name"]) for j in drives]
         if min(jid) < 0:
             missing = [j["name"] for j, i in zip(drives, jid) if i < 0]
@@ -96,11 +149,18 @@ class Drives:
         self.env = {k: np.array([float(j[k]) for j in drives])
                     for k in ("count", "y1", "y2", "x1", "x2", "velocity_limit", "effort")}
         self.tau = np.zeros(len(drives))
-        if motor_terms:
-            for k, j in enumerate(drives):
-                m.dof_armature[self.vadr[k]] = j["armature"]
-                m.dof_damping[self.vadr[k]] = j["damping"]
-                m.dof_frictionloss[self.vadr[k]] = j["frictionloss"]
+        self.envelope = envelope
+        if joints not in ("ours", "published", "unitree"):
+            raise SystemExit("joints: expected ours, published or unitree, got %r" % joints)
+        for k, j in enumerate(drives):
+            if joints == "ours":
+                terms = (j["armature"], j["damping"], j["frictionloss"])
+            elif joints == "unitree":
+                terms = (0.01, 0.05, 0.2)
+            else:
+                continue
+            v = self.vadr[k]
+            m.dof_armature[v], m.dof_damping[v], m.dof_frictionloss[v] = terms
 
     def apply(self, d, c):
         """The drivers' explicit PD from the command c, clipped, into d.ctrl
@@ -109,7 +169,7 @@ class Drives:
         dq = d.qvel[self.vadr]
         tau = c["kp"] * (c["q"] - q) + c["kd"] * (c["dq"] - dq) + c["tau_ff"]
         tau = np.where(np.isfinite(tau), tau, 0.0)
-        lim = torque_limits(self.env, dq, tau)
+        lim = torque_limits(self.env, dq, tau) if self.envelope else self.env["effort"]
         self.tau = np.clip(tau, -lim, lim)
         d.ctrl[self.acts] = self.tau
 
@@ -129,7 +189,7 @@ def play(mjcf, sc):
     m = mujoco.MjModel.from_xml_string(xml)
     m.opt.timestep = sc["physics_dt"]
     only_soles_collide(m, sc["ground_friction"])
-    drv = Drives(m, sc["drives"], sc["motor_inertia_and_friction"])
+    drv = Drives(m, sc["drives"], "ours" if sc["motor_inertia_and_friction"] else "published")
     d = mujoco.MjData(m)
     pos, quat = sc["base_position"], sc["base_quat"]
     if sc["pinned"]:
@@ -224,8 +284,15 @@ class G1:
         set_options(m, os.environ.get("BK_MUJOCO_OPT", "{}"))
         self.sub = int(round(c["tick_dt"] / c["physics_dt"]))
         self.ball_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ball")
-        self.soles = only_soles_collide(m, c["ground_friction"], self.ball_geom)
-        self.drv = Drives(m, c["drives"])
+        # The plant: ours (box soles alone collide, our motor terms and
+        # envelope) unless `plant` says otherwise (the held-out set-ups).
+        p = c.get("plant") or {}
+        mu = p.get("friction", c["ground_friction"])
+        if p.get("geometry", "soles") == "published":
+            self.soles = published_contacts(m, mu, self.ball_geom)
+        else:
+            self.soles = only_soles_collide(m, mu, self.ball_geom)
+        self.drv = Drives(m, c["drives"], p.get("joints", "ours"), p.get("envelope", True))
         self.drives = self.drv.drives
         self.qadr, self.vadr = self.drv.qadr, self.drv.vadr
         self.pelvis = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "pelvis")
@@ -286,6 +353,8 @@ class G1:
     def release(self, c):
         m, d = self.m, self.d
         d.eq_active[0] = 0
+        if "set_down" in c:
+            return self.set_down(c["set_down"])
         d.qpos[0:3] = c["base_position"]
         d.qpos[3:7] = c["base_quat"]
         for k in range(len(self.drives)):
@@ -293,6 +362,36 @@ class G1:
         d.qvel[:] = 0.0
         d.qpos[self.bq:self.bq + 3] = c["ball"]
         d.qpos[self.bq + 3:self.bq + 7] = [1, 0, 0, 0]
+        mujoco.mj_forward(m, d)
+        return self.state()
+
+    def set_down(self, s):
+        """The robot put down by MuJoCo's own kinematics, at rest: joint
+        angles s["q"]; s["support"] "both" (the base upright) or "left" (the
+        base turned so the left sole is flat); the lowest foot geom s["drop_m"]
+        above the floor; the ball at s["ball_from_pelvis"] (x, y) from the
+        pelvis, on the floor."""
+        m, d = self.m, self.d
+        d.qvel[:] = 0.0
+        d.qpos[0:3] = [0.0, 0.0, 1.0]
+        d.qpos[3:7] = [1.0, 0.0, 0.0, 0.0]
+        for k in range(len(self.drives)):
+            d.qpos[self.qadr[k]] = s["q"][k]
+        d.qpos[self.bq:self.bq + 3] = [3.0, 0.0, 1.0]
+        d.qpos[self.bq + 3:self.bq + 7] = [1, 0, 0, 0]
+        mujoco.mj_forward(m, d)
+        if s["support"] == "left":
+            foot = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "left_ankle_roll_link")
+            up = d.xmat[foot].reshape(3, 3)[:, 2]
+            d.qpos[3:7] = quat_between(up, np.array([0.0, 0.0, 1.0]))
+            mujoco.mj_forward(m, d)
+        elif s["support"] != "both":
+            raise SystemExit("set_down: support must be both or left, got %r" % s["support"])
+        d.qpos[2] += s["drop_m"] - lowest_point(m, d, list(self.soles))
+        mujoco.mj_forward(m, d)
+        bx, by = s["ball_from_pelvis"]
+        r = m.geom_size[self.ball_geom][0]
+        d.qpos[self.bq:self.bq + 3] = [d.qpos[0] + bx, d.qpos[1] + by, r]
         mujoco.mj_forward(m, d)
         return self.state()
 

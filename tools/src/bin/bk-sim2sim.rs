@@ -61,6 +61,22 @@ struct Args {
     /// that holds in one setting only is luck, not robustness.
     #[arg(long)]
     mujoco_sweep: bool,
+    /// Run the held-out evaluation (`bk_tools::sim2sim::held_out`): MuJoCo
+    /// with the MJCF's own contact geometry and no copied actuator terms,
+    /// MuJoCo's own set-down, ball offsets, latency and friction, each setting
+    /// under --seeds seeds; prints the table. Report it; never select on it.
+    #[arg(long)]
+    held_out: bool,
+    /// Seeds per held-out setting.
+    #[arg(long, default_value_t = 5, requires = "held_out")]
+    seeds: u64,
+    /// Only these held-out settings (by name, e.g. "latency 20 ms"); repeatable.
+    #[arg(long, requires = "held_out")]
+    setting: Vec<String>,
+    /// Write the held-out table (table.md) and every run's report (runs.json)
+    /// into DIR.
+    #[arg(long, value_name = "DIR", requires = "held_out")]
+    out: Option<PathBuf>,
 }
 
 fn main() -> Result<()> {
@@ -68,7 +84,7 @@ fn main() -> Result<()> {
     let a = Args::parse();
     // Every input is checked before MuJoCo (another process) is started.
     bk_runtime::FrozenPolicy::load(&a.policy)?;
-    if a.mujoco_sweep || a.only != Some(Engine::Rapier) {
+    if a.mujoco_sweep || a.held_out || a.only != Some(Engine::Rapier) {
         bk_tools::sim2sim::find_mjcf(&a.mjcf)?;
     }
     let cfg = match &a.config {
@@ -77,6 +93,9 @@ fn main() -> Result<()> {
     };
     if a.mujoco_sweep {
         return sweep(&a, &cfg);
+    }
+    if a.held_out {
+        return held_out(&a, &cfg);
     }
     let mut reports = Vec::new();
     let mut plants: Vec<(&str, Box<dyn Plant>)> = Vec::new();
@@ -143,5 +162,66 @@ fn sweep(a: &Args, cfg: &DeploymentConfig) -> Result<()> {
         "stays up, no fault, in {up} of {} MuJoCo settings",
         runs.len()
     );
+    Ok(())
+}
+
+/// `--held-out`: every held-out setting under `--seeds` seeds, a progress
+/// bar, then the table (and with `--out`, table.md and runs.json).
+fn held_out(a: &Args, cfg: &DeploymentConfig) -> Result<()> {
+    use bk_tools::sim2sim::held_out::{SETTINGS, evaluate, table};
+    for s in &a.setting {
+        anyhow::ensure!(
+            SETTINGS.iter().any(|k| k.name == s),
+            "--setting {s:?}: expected one of {}",
+            SETTINGS
+                .iter()
+                .map(|k| format!("{:?}", k.name))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;
+    }
+    let settings = if a.setting.is_empty() {
+        SETTINGS.len()
+    } else {
+        a.setting.len()
+    };
+    let bar = indicatif::ProgressBar::new(settings as u64 * a.seeds);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg:>24} {bar:40} {pos}/{len} eta {eta}")
+            .expect("a valid template"),
+    );
+    let rows = evaluate(
+        &a.mjcf,
+        a.contact.set,
+        &a.policy,
+        a.ticks,
+        cfg,
+        a.seeds,
+        &a.setting,
+        |s, seed| {
+            bar.set_message(format!("{} #{seed}", s.name));
+            bar.inc(1);
+        },
+    )?;
+    bar.finish_and_clear();
+    let text = format!(
+        "policy {}, held-out MuJoCo set-ups, {} ticks, {} seeds a setting\n\n{}",
+        a.policy.display(),
+        a.ticks,
+        a.seeds,
+        table(&rows)
+    );
+    print!("{text}");
+    if let Some(dir) = &a.out {
+        let md = dir.join("table.md");
+        std::fs::write(&md, &text).with_context(|| format!("{}", md.display()))?;
+        let json = dir.join("runs.json");
+        std::fs::write(&json, serde_json::to_string_pretty(&rows)?)
+            .with_context(|| format!("{}", json.display()))?;
+        eprintln!("written: {}, {}", md.display(), json.display());
+    }
     Ok(())
 }

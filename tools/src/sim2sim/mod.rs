@@ -11,6 +11,7 @@
 //! integrators and contacts (rapier: stiff soles, our calibrated foot–ball
 //! impact model; MuJoCo: its soft contacts, the ball a free sphere).
 
+pub mod held_out;
 mod mujoco;
 mod observer;
 mod plant;

@@ -1,6 +1,7 @@
 //! MuJoCo's G1 (ASAP's MJCF, the trainer's MuJoCo script in its `live` mode
 //! over a pipe) as a [`Plant`].
 
+use super::held_out::{Draw, Setting, plant_request, set_down_request};
 use super::plant::*;
 use crate::sim::set_down;
 use bk_shared::ipc::{CommandMode, JointCommand};
@@ -22,6 +23,8 @@ pub struct Mujoco {
     dir: PathBuf,
     model: Model,
     cfg: WorldConfig,
+    /// A held-out setting and its seed's draw: the set-down is MuJoCo's own.
+    held_out: Option<(Setting, Draw)>,
 }
 
 #[derive(Serialize)]
@@ -37,6 +40,9 @@ struct Init<'a> {
     base_quat: [f64; 4],
     q0: Vec<f64>,
     ball: InitBall,
+    /// The held-out plant (`G1.__init__`'s `plant`); absent: ours.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    plant: Option<serde_json::Value>,
 }
 
 #[derive(Serialize)]
@@ -67,6 +73,28 @@ impl Mujoco {
         mjcf: &Path,
         contact: ContactPreset,
         options: Option<&str>,
+    ) -> Result<Mujoco, Sim2SimError> {
+        Mujoco::start(mjcf, contact, options, None)
+    }
+
+    /// MuJoCo under a held-out setting ([`super::held_out`]): the MJCF's own
+    /// contact geometry, the setting's joint terms and friction, no torque–
+    /// speed envelope; at the release the robot is set down by MuJoCo's own
+    /// kinematics as the setting and `draw` say.
+    pub fn held_out(
+        mjcf: &Path,
+        contact: ContactPreset,
+        setting: &Setting,
+        draw: Draw,
+    ) -> Result<Mujoco, Sim2SimError> {
+        Mujoco::start(mjcf, contact, None, Some((*setting, draw)))
+    }
+
+    fn start(
+        mjcf: &Path,
+        contact: ContactPreset,
+        options: Option<&str>,
+        held_out: Option<(Setting, Draw)>,
     ) -> Result<Mujoco, Sim2SimError> {
         let mjcf = find_mjcf(mjcf)?;
         let dir = bk_trainer::sim::mujoco::private_dir("bk-sim2sim");
@@ -122,6 +150,7 @@ impl Mujoco {
                 // default 0.02 / 1 makes it a bean bag).
                 solref: [0.005, 0.1],
             },
+            plant: held_out.as_ref().map(|(s, _)| plant_request(s)),
         };
         let mut m = Mujoco {
             child,
@@ -131,6 +160,7 @@ impl Mujoco {
             dir,
             model: Model::builtin_g1(),
             cfg,
+            held_out,
         };
         m.request(&serde_json::json!({ "init": init }))?;
         Ok(m)
@@ -241,6 +271,10 @@ impl Plant for Mujoco {
     }
 
     fn release(&mut self, ball_from_pelvis: [f64; 2]) -> Result<(), Sim2SimError> {
+        if let Some((setting, draw)) = &self.held_out {
+            let s = set_down_request(setting, draw, &self.state.q, ball_from_pelvis);
+            return self.request(&serde_json::json!({ "release": { "set_down": s } }));
+        }
         let q: [f64; NUM_JOINTS] = std::array::from_fn(|t| self.state.q[t]);
         let w = set_down(&self.model, &self.cfg, &q);
         let b = w.base_pose();
