@@ -369,76 +369,78 @@ impl Iterator for Records<'_> {
     }
 }
 
+/// A cursor over one record's body for [`check_lengths`].
+struct Cur<'a> {
+    b: &'a [u8],
+    at: usize,
+    what: &'static str,
+}
+impl Cur<'_> {
+    fn skip(&mut self, n: u64) -> Result<(), String> {
+        let left = (self.b.len() - self.at) as u64;
+        if n > left {
+            return Err(format!(
+                "{} record: a field of {n} bytes where {left} are left",
+                self.what
+            ));
+        }
+        self.at += n as usize;
+        Ok(())
+    }
+    fn int(&mut self, n: usize) -> Result<u64, String> {
+        let mut v = [0u8; 8];
+        let end = self.at + n;
+        let Some(b) = self.b.get(self.at..end) else {
+            return Err(format!("{} record ends inside a field", self.what));
+        };
+        v[..n].copy_from_slice(b);
+        self.at = end;
+        Ok(u64::from_le_bytes(v))
+    }
+    fn fixed(&mut self, n: usize) -> Result<(), String> {
+        self.int(n.min(8)).map(|_| ())
+    }
+    fn prefixed32(&mut self) -> Result<(), String> {
+        let n = self.int(4)?;
+        self.skip(n)
+    }
+    /// An array or integer map of fixed-size entries: the crate reads
+    /// whole entries while it is short of the byte length, so a length
+    /// that is no whole number of entries would shift every field after it.
+    fn entries32(&mut self, entry: u64) -> Result<(), String> {
+        let n = self.int(4)?;
+        if n % entry != 0 {
+            return Err(format!(
+                "{} record: an array of {n} bytes is no whole number of {entry}-byte entries",
+                self.what
+            ));
+        }
+        self.skip(n)
+    }
+    fn prefixed64(&mut self) -> Result<(), String> {
+        let n = self.int(8)?;
+        self.skip(n)
+    }
+    fn string_map(&mut self) -> Result<(), String> {
+        let n = self.int(4)?;
+        let end = self.at as u64 + n;
+        self.skip(n)?;
+        self.at -= n as usize;
+        while (self.at as u64) < end {
+            self.prefixed32()?;
+            self.prefixed32()?;
+        }
+        if self.at as u64 != end {
+            return Err(format!("{} record: a map overruns its length", self.what));
+        }
+        Ok(())
+    }
+}
+
 /// Checks that every length prefix of a record (strings, byte arrays, maps
 /// and arrays, as the MCAP specification lays each record out) fits inside
 /// the record. Fixed-size fields are the parser's to check.
 fn check_lengths(opcode: u8, data: &[u8]) -> Result<(), String> {
-    struct Cur<'a> {
-        b: &'a [u8],
-        at: usize,
-        what: &'static str,
-    }
-    impl Cur<'_> {
-        fn skip(&mut self, n: u64) -> Result<(), String> {
-            let left = (self.b.len() - self.at) as u64;
-            if n > left {
-                return Err(format!(
-                    "{} record: a field of {n} bytes where {left} are left",
-                    self.what
-                ));
-            }
-            self.at += n as usize;
-            Ok(())
-        }
-        fn int(&mut self, n: usize) -> Result<u64, String> {
-            let mut v = [0u8; 8];
-            let end = self.at + n;
-            let Some(b) = self.b.get(self.at..end) else {
-                return Err(format!("{} record ends inside a field", self.what));
-            };
-            v[..n].copy_from_slice(b);
-            self.at = end;
-            Ok(u64::from_le_bytes(v))
-        }
-        fn fixed(&mut self, n: usize) -> Result<(), String> {
-            self.int(n.min(8)).map(|_| ())
-        }
-        fn prefixed32(&mut self) -> Result<(), String> {
-            let n = self.int(4)?;
-            self.skip(n)
-        }
-        /// An array or integer map of fixed-size entries: the crate reads
-        /// whole entries while it is short of the byte length, so a length
-        /// that is no whole number of entries would shift every field after it.
-        fn entries32(&mut self, entry: u64) -> Result<(), String> {
-            let n = self.int(4)?;
-            if n % entry != 0 {
-                return Err(format!(
-                    "{} record: an array of {n} bytes is no whole number of {entry}-byte entries",
-                    self.what
-                ));
-            }
-            self.skip(n)
-        }
-        fn prefixed64(&mut self) -> Result<(), String> {
-            let n = self.int(8)?;
-            self.skip(n)
-        }
-        fn string_map(&mut self) -> Result<(), String> {
-            let n = self.int(4)?;
-            let end = self.at as u64 + n;
-            self.skip(n)?;
-            self.at -= n as usize;
-            while (self.at as u64) < end {
-                self.prefixed32()?;
-                self.prefixed32()?;
-            }
-            if self.at as u64 != end {
-                return Err(format!("{} record: a map overruns its length", self.what));
-            }
-            Ok(())
-        }
-    }
     let what = match opcode {
         0x01 => "header",
         0x03 => "schema",
