@@ -569,14 +569,18 @@ impl KickEnv {
         let f = &task.motion.frames[frame];
         let mut world = if frame == task.window.0 && velocity_scale == 0.0 {
             // At rest in the window's first pose: as the gantry sets the robot
-            // down after the runtime's soft start, on both feet; the joints
+            // down after the runtime's soft start, on both feet (or on the
+            // support sole alone, dropped from a height: the variation's); the joints
             // off the pose by the episode's start offsets, the drivers on it.
             let mut q = f.q;
             for (x, o) in q.iter_mut().zip(variation.start_offset) {
                 *x += o as f64;
             }
-            let mut w =
-                G1World::set_down_on_both_feet(&task.model, &task.world, &q, Some(&variation));
+            let mut w = if variation.on_support_sole {
+                G1World::set_down_on_left_sole(&task.model, &task.world, &q, Some(&variation))
+            } else {
+                G1World::set_down_on_both_feet(&task.model, &task.world, &q, Some(&variation))
+            };
             w.set_targets(&f.q.map(|x| x as f32));
             w
         } else {

@@ -87,6 +87,16 @@ pub struct Randomisation {
     /// converged solver (MuJoCo's).
     #[serde(default)]
     pub solver_iterations: Option<(usize, usize)>,
+    /// Rest starts set down on the support (left) sole alone, this fraction
+    /// of them: the pelvis turned so that sole is flat, as a gantry that
+    /// lowers the robot onto its support foot (the others on both feet,
+    /// [`super::world::G1World::set_down_on_both_feet`]).
+    #[serde(default)]
+    pub support_set_down: Option<f64>,
+    /// Rest starts dropped from this height, m (uniform): the lowest sole
+    /// corner that far above the ground, the robot at rest.
+    #[serde(default)]
+    pub set_down_drop: Option<Range>,
 }
 
 impl Default for Randomisation {
@@ -108,6 +118,8 @@ impl Default for Randomisation {
             start_pose_noise: Some(0.05),
             ground_contact_hz: Some((100.0, 240.0)),
             solver_iterations: None,
+            support_set_down: None,
+            set_down_drop: None,
         }
     }
 }
@@ -132,6 +144,8 @@ impl Randomisation {
             start_pose_noise: None,
             ground_contact_hz: None,
             solver_iterations: None,
+            support_set_down: None,
+            set_down_drop: None,
         }
     }
 
@@ -219,6 +233,13 @@ impl Randomisation {
             let (a, b) = (a.max(1), b.max(a.max(1)));
             (a + (rng.uniform() * (b - a + 1) as f64) as usize).min(b)
         });
+        // Drawn last, and only when on (earlier files draw as they did).
+        let on_support_sole = self
+            .support_set_down
+            .is_some_and(|fraction| rng.uniform() < fraction);
+        let drop_m = self
+            .set_down_drop
+            .map_or(0.0, |(a, b)| (a + (b - a) * rng.uniform()) as f32);
         Variation {
             ground_friction,
             link_mass_scale,
@@ -234,6 +255,8 @@ impl Randomisation {
             start_offset,
             ground_contact_hz,
             solver_iterations,
+            on_support_sole,
+            drop_m,
         }
     }
 }
@@ -270,6 +293,10 @@ pub struct Variation {
     pub ground_contact_hz: Option<f32>,
     /// The solver iterations, if drawn (else the world's).
     pub solver_iterations: Option<usize>,
+    /// A rest start set down on the support (left) sole alone.
+    pub on_support_sole: bool,
+    /// A rest start's drop: the lowest sole corner this high, m.
+    pub drop_m: f32,
 }
 
 impl Variation {
@@ -303,6 +330,38 @@ impl Variation {
 mod tests {
     use super::*;
     use crate::sim::DECIMATION;
+
+    #[test]
+    fn the_set_down_draws_come_last_and_only_when_on() {
+        let ball = BallSetup::default();
+        let off = Randomisation::default();
+        let on = Randomisation {
+            support_set_down: Some(0.5),
+            set_down_drop: Some((0.0, 0.02)),
+            ..Randomisation::default()
+        };
+        let mut support = 0;
+        for seed in 0..400 {
+            let a = off.sample(&mut SplitMix64::new(seed), 24, &ball, 100);
+            let b = on.sample(&mut SplitMix64::new(seed), 24, &ball, 100);
+            assert!(!a.on_support_sole && a.drop_m == 0.0);
+            // Everything drawn before is the same draw.
+            assert_eq!(
+                Variation {
+                    on_support_sole: false,
+                    drop_m: 0.0,
+                    ..b.clone()
+                },
+                a
+            );
+            assert!((0.0..=0.02).contains(&b.drop_m));
+            support += usize::from(b.on_support_sole);
+        }
+        assert!(
+            (160..240).contains(&support),
+            "{support} of 400 on the support sole"
+        );
+    }
 
     #[test]
     fn same_seed_same_draw_and_every_draw_inside_its_range() {

@@ -190,6 +190,18 @@ impl G1World {
         rotation: UnitQuaternion<f64>,
         variation: Option<&super::randomisation::Variation>,
     ) -> G1World {
+        Self::lifted(model, cfg, q, rotation, variation, 0.0)
+    }
+
+    /// As [`G1World::with_variation`], the robot `lift` m higher.
+    fn lifted(
+        model: &Model,
+        cfg: &WorldConfig,
+        q: &[f64; NUM_JOINTS],
+        rotation: UnitQuaternion<f64>,
+        variation: Option<&super::randomisation::Variation>,
+        lift: f64,
+    ) -> G1World {
         let q_model = model
             .q_from_table(q)
             .expect("a G1 model has every table joint");
@@ -213,8 +225,33 @@ impl G1World {
             lowest
         };
         let lowest = sole_bottom("left_ankle_roll_link").min(sole_bottom("right_ankle_roll_link"));
-        let base = Isometry3::from_parts(Translation3::new(0.0, 0.0, -lowest + 1e-3), rotation);
+        let base =
+            Isometry3::from_parts(Translation3::new(0.0, 0.0, -lowest + 1e-3 + lift), rotation);
         Self::with_base(model, cfg, q, &base, variation)
+    }
+
+    /// The robot at rest in joint angles `q`, set down on its support (left)
+    /// sole alone: the pelvis turned so that sole is flat (yaw kept), the
+    /// lowest sole corner on the ground, lifted by the variation's drop — a
+    /// gantry that lowers the robot onto its support foot.
+    pub fn set_down_on_left_sole(
+        model: &Model,
+        cfg: &WorldConfig,
+        q: &[f64; NUM_JOINTS],
+        variation: Option<&super::randomisation::Variation>,
+    ) -> G1World {
+        let qm = model
+            .q_from_table(q)
+            .expect("a G1 model has every table joint");
+        let poses = model.body_poses(&Isometry3::identity(), &qm);
+        let f = model
+            .frame("left_ankle_roll_link")
+            .expect("the G1 has a left foot");
+        let undo = model.frame_pose(&poses, f).rotation.inverse();
+        let (_, _, yaw) = undo.euler_angles();
+        let base_rot = UnitQuaternion::from_euler_angles(0.0, 0.0, -yaw) * undo;
+        let lift = variation.map_or(0.0, |v| v.drop_m as f64);
+        Self::lifted(model, cfg, q, base_rot, variation, lift)
     }
 
     /// The robot at rest in joint angles `q`, set down on both feet: the pelvis
@@ -244,7 +281,8 @@ impl G1World {
         let undo = mean.inverse();
         let (_, _, yaw) = undo.euler_angles();
         let base_rot = UnitQuaternion::from_euler_angles(0.0, 0.0, -yaw) * undo;
-        Self::with_variation(model, cfg, q, base_rot, variation)
+        let lift = variation.map_or(0.0, |v| v.drop_m as f64);
+        Self::lifted(model, cfg, q, base_rot, variation, lift)
     }
 
     /// The world with the pelvis at `base` (world frame), joints at `q`
@@ -823,6 +861,55 @@ mod tests {
         let (stiff, default, soft) = (height(Some(240.0)), height(None), height(Some(60.0)));
         assert_eq!(stiff, default);
         assert!(soft < stiff - 1e-4, "60 Hz {soft} m, 240 Hz {stiff} m");
+    }
+
+    #[test]
+    fn set_down_on_the_left_sole_lays_it_flat_and_lifts_it_by_the_drop() {
+        let model = Model::builtin_g1();
+        let cfg = WorldConfig::default();
+        let ball = crate::sim::BallSetup::default();
+        let mut q = bk_shared::joints::DEFAULT_POSE.map(|x| x as f64);
+        // The left leg bent: with the pelvis upright its sole would tilt.
+        let hip = bk_shared::joints::JOINTS
+            .iter()
+            .position(|j| j.name == "left_hip_pitch_joint")
+            .unwrap();
+        q[hip] -= 0.3;
+        let mut v = super::super::randomisation::Variation::nominal(model.bodies.len(), &ball);
+        v.drop_m = 0.015;
+        let corners = |w: &G1World, foot: Foot| -> Vec<f64> {
+            let [hx, hy, hz] = cfg.sole_half_extents.map(f64::from);
+            let [cx, cy, cz] = cfg.sole_center.map(f64::from);
+            let mut z = Vec::new();
+            for sx in [-1.0, 1.0] {
+                for sy in [-1.0, 1.0] {
+                    let local = Point3::new(cx + sx * hx, cy + sy * hy, cz - hz);
+                    z.push(w.foot_point(foot, &local).0.z);
+                }
+            }
+            z
+        };
+        let w = G1World::set_down_on_left_sole(&model, &cfg, &q, Some(&v));
+        let left = corners(&w, Foot::Left);
+        let right = corners(&w, Foot::Right);
+        let spread = left.iter().cloned().fold(f64::MIN, f64::max)
+            - left.iter().cloned().fold(f64::MAX, f64::min);
+        assert!(spread < 1e-5, "left sole corners {left:?}");
+        let lowest = left.iter().chain(&right).cloned().fold(f64::MAX, f64::min);
+        assert!(
+            (lowest - (0.015 + 1e-3)).abs() < 1e-5,
+            "lowest corner {lowest}"
+        );
+        // Upright on both feet the bent leg's sole tilts, and no drop: on the ground.
+        v.drop_m = 0.0;
+        let both = G1World::set_down_on_both_feet(&model, &cfg, &q, Some(&v));
+        let l = corners(&both, Foot::Left);
+        let tilt =
+            l.iter().cloned().fold(f64::MIN, f64::max) - l.iter().cloned().fold(f64::MAX, f64::min);
+        assert!(
+            tilt > 1e-3,
+            "both-feet set-down left the bent sole flat: {l:?}"
+        );
     }
 
     #[test]
