@@ -313,27 +313,26 @@ fn the_held_out_set_up_sets_the_robot_down_by_mujocos_kinematics() {
         bk_firmware_config::DeploymentConfig::parse(bk_firmware_config::G1_SIM_TOML, "g1-sim.toml")
             .unwrap();
     let nominal = &SETTINGS[0];
-    let a = run_one(
-        &mjcf,
-        ContactPreset::Legacy,
-        &policy(),
-        700,
-        &cfg,
-        nominal,
-        2,
-    )
-    .unwrap();
-    let b = run_one(
-        &mjcf,
-        ContactPreset::Legacy,
-        &policy(),
-        700,
-        &cfg,
-        nominal,
-        2,
-    )
-    .unwrap();
-    assert_eq!(a, b, "the same seed, the same run");
+    let run = |trace: Option<&std::path::Path>| {
+        run_one(
+            &mjcf,
+            ContactPreset::Legacy,
+            &policy(),
+            700,
+            &cfg,
+            nominal,
+            2,
+            trace,
+        )
+        .unwrap()
+    };
+    let a = run(None);
+    let csv = std::env::temp_dir().join(format!("bk-held-out-{}.csv", std::process::id()));
+    let b = run(Some(&csv));
+    assert_eq!(a, b, "the same seed, the same run, traced or not");
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(rows.lines().count(), 701, "a header and a row per tick");
+    std::fs::remove_file(&csv).unwrap();
     sane(&a, 700);
     let t = table(&[Row {
         setting: *nominal,

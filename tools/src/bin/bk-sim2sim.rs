@@ -39,7 +39,8 @@ struct Args {
     #[arg(long)]
     json: bool,
     /// Write each engine's per-tick trace (mode, faults, pelvis, commanded and
-    /// measured joint angles, torques) to DIR/<engine>.csv.
+    /// measured joint angles, torques) to DIR/<engine>.csv (with --held-out:
+    /// each run's to DIR/<setting>-<seed>.csv).
     #[arg(long, value_name = "DIR")]
     trace: Option<PathBuf>,
     /// Write a figure of both engines' pelvis height and tilt after the
@@ -180,8 +181,8 @@ fn held_out(a: &Args, cfg: &DeploymentConfig) -> Result<()> {
                 .join(", ")
         );
     }
-    if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;
+    for dir in [&a.out, &a.trace].into_iter().flatten() {
+        std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
     }
     let settings = if a.setting.is_empty() {
         SETTINGS.len()
@@ -201,6 +202,7 @@ fn held_out(a: &Args, cfg: &DeploymentConfig) -> Result<()> {
         cfg,
         a.seeds,
         &a.setting,
+        a.trace.as_deref(),
         |s, seed| {
             bar.set_message(format!("{} #{seed}", s.name));
             bar.inc(1);

@@ -24,7 +24,7 @@
 //! joint at the set-down.
 
 use super::plant::{Plant, PlantState, Sim2SimError};
-use super::{Mujoco, Sim2SimReport, run_with};
+use super::{Mujoco, Sim2SimReport, run_traced, run_with, trace_header};
 use bk_firmware_config::DeploymentConfig;
 use bk_shared::ipc::JointCommand;
 use bk_shared::joints::NUM_JOINTS;
@@ -32,6 +32,7 @@ use bk_trainer::ball::calibration::ContactPreset;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 use std::collections::VecDeque;
+use std::io::Write;
 use std::path::Path;
 
 /// How the robot is put down when the runtime starts the policy.
@@ -240,7 +241,9 @@ impl Plant for Delayed<'_> {
 }
 
 /// One setting under one seed: `policy` through the runtime's controller
-/// (`cfg`) against MuJoCo on `mjcf`, `ticks` ticks.
+/// (`cfg`) against MuJoCo on `mjcf`, `ticks` ticks; with `trace`, one CSV
+/// row per tick written there (`bk-sim2sim --trace`'s columns).
+#[allow(clippy::too_many_arguments)]
 pub fn run_one(
     mjcf: &Path,
     contact: ContactPreset,
@@ -249,10 +252,33 @@ pub fn run_one(
     cfg: &DeploymentConfig,
     setting: &Setting,
     seed: u64,
+    trace: Option<&Path>,
 ) -> Result<Sim2SimReport, Sim2SimError> {
     let mut plant = Mujoco::held_out(mjcf, contact, setting, Draw::of(seed))?;
     let mut late = Delayed::new(&mut plant, (setting.latency_ms / 5) as usize);
-    run_with(&mut late, policy, ticks, cfg)
+    let Some(path) = trace else {
+        return run_with(&mut late, policy, ticks, cfg);
+    };
+    let io = |source| Sim2SimError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
+    writeln!(w, "{}", trace_header()).map_err(io)?;
+    let r = run_traced(&mut late, policy, ticks, cfg, Some((path, &mut w)))?;
+    w.flush().map_err(io)?;
+    Ok(r)
+}
+
+/// The trace file of a setting's seed in `dir`: `nominal-1.csv`,
+/// `ball-5-cm-left-2.csv`.
+pub fn trace_path(dir: &Path, setting: &Setting, seed: u64) -> std::path::PathBuf {
+    let name: String = setting
+        .name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
+        .collect();
+    dir.join(format!("{name}-{seed}.csv"))
 }
 
 /// One row of the table: a setting's runs.
@@ -366,7 +392,8 @@ pub fn table(rows: &[Row]) -> String {
 }
 
 /// Every setting of [`SETTINGS`] (or those whose names are in `only`) under
-/// seeds `1..=seeds`; `progress` is told each finished run.
+/// seeds `1..=seeds`; with `trace`, each run's per-tick CSV in that folder
+/// ([`trace_path`]); `progress` is told each finished run.
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate(
     mjcf: &Path,
@@ -376,6 +403,7 @@ pub fn evaluate(
     cfg: &DeploymentConfig,
     seeds: u64,
     only: &[String],
+    trace: Option<&Path>,
     mut progress: impl FnMut(&Setting, u64),
 ) -> Result<Vec<Row>, Sim2SimError> {
     SETTINGS
@@ -384,7 +412,8 @@ pub fn evaluate(
         .map(|s| {
             let runs = (1..=seeds)
                 .map(|seed| {
-                    let r = run_one(mjcf, contact, policy, ticks, cfg, s, seed)?;
+                    let path = trace.map(|d| trace_path(d, s, seed));
+                    let r = run_one(mjcf, contact, policy, ticks, cfg, s, seed, path.as_deref())?;
                     progress(s, seed);
                     Ok(r)
                 })
