@@ -97,6 +97,12 @@ pub struct Randomisation {
     /// corner that far above the ground, the robot at rest.
     #[serde(default)]
     pub set_down_drop: Option<Range>,
+    /// Episodes whose feet stand on point contacts, this fraction of them:
+    /// four 5 mm spheres under each sole, hanging 5 mm below it, where the
+    /// G1's published MJCF (ASAP's) puts its foot contacts — a narrower
+    /// support than the box sole, which still meets the ball.
+    #[serde(default)]
+    pub point_feet: Option<f64>,
 }
 
 impl Default for Randomisation {
@@ -120,6 +126,7 @@ impl Default for Randomisation {
             solver_iterations: None,
             support_set_down: None,
             set_down_drop: None,
+            point_feet: None,
         }
     }
 }
@@ -146,6 +153,7 @@ impl Randomisation {
             solver_iterations: None,
             support_set_down: None,
             set_down_drop: None,
+            point_feet: None,
         }
     }
 
@@ -240,6 +248,9 @@ impl Randomisation {
         let drop_m = self
             .set_down_drop
             .map_or(0.0, |(a, b)| (a + (b - a) * rng.uniform()) as f32);
+        let point_feet = self
+            .point_feet
+            .is_some_and(|fraction| rng.uniform() < fraction);
         Variation {
             ground_friction,
             link_mass_scale,
@@ -257,6 +268,7 @@ impl Randomisation {
             solver_iterations,
             on_support_sole,
             drop_m,
+            point_feet,
         }
     }
 }
@@ -297,6 +309,8 @@ pub struct Variation {
     pub on_support_sole: bool,
     /// A rest start's drop: the lowest sole corner this high, m.
     pub drop_m: f32,
+    /// The feet stand on the four point contacts of [`super::world::POINT_FEET`].
+    pub point_feet: bool,
 }
 
 impl Variation {
@@ -354,6 +368,7 @@ mod tests {
                 },
                 a
             );
+            assert!(!b.point_feet);
             assert!((0.0..=0.02).contains(&b.drop_m));
             support += usize::from(b.on_support_sole);
         }

@@ -222,6 +222,12 @@ impl G1World {
                     lowest = lowest.min(c.z);
                 }
             }
+            if variation.is_some_and(|v| v.point_feet) {
+                for [x, y, z] in POINT_FEET.map(|c| c.map(f64::from)) {
+                    let c = p * Point3::new(x, y, z);
+                    lowest = lowest.min(c.z - POINT_FOOT_RADIUS as f64);
+                }
+            }
             lowest
         };
         let lowest = sole_bottom("left_ankle_roll_link").min(sole_bottom("right_ankle_roll_link"));
@@ -697,6 +703,20 @@ fn physics_world(cfg: &WorldConfig) -> (PhysicsWorld, RigidBodyHandle) {
     (world, ground)
 }
 
+/// The foot contacts of the G1's published MJCF (ASAP's
+/// `g1_29dof_anneal_23dof.xml`): four spheres of [`POINT_FOOT_RADIUS`] under
+/// each ankle-roll link, centres in its frame (m) — the heel's two and the
+/// toe's two, their bottoms 5 mm below the box sole's.
+pub const POINT_FEET: [[f32; 3]; 4] = [
+    [-0.05, 0.025, -0.03],
+    [-0.05, -0.025, -0.03],
+    [0.12, 0.03, -0.03],
+    [0.12, -0.03, -0.03],
+];
+
+/// The radius of each [`POINT_FEET`] sphere, m.
+pub const POINT_FOOT_RADIUS: f32 = 0.005;
+
 /// The model's bodies as dynamic rigid bodies at `poses` (masses, centres and
 /// inertias scaled and shifted by `variation`), the feet with their soles.
 fn insert_links(
@@ -750,6 +770,22 @@ fn insert_links(
                     )),
                 Some(h),
             );
+            if variation.is_some_and(|v| v.point_feet) {
+                for [x, y, z] in POINT_FEET {
+                    world.insert_collider(
+                        ColliderBuilder::ball(POINT_FOOT_RADIUS)
+                            .translation(Vec3::new(x, y, z))
+                            .density(0.0)
+                            .friction(cfg.ground_friction)
+                            .collision_groups(InteractionGroups::new(
+                                FEET,
+                                GROUND,
+                                InteractionTestMode::And,
+                            )),
+                        Some(h),
+                    );
+                }
+            }
         }
         links.push(h);
     }
@@ -910,6 +946,46 @@ mod tests {
             tilt > 1e-3,
             "both-feet set-down left the bent sole flat: {l:?}"
         );
+    }
+
+    #[test]
+    fn on_point_feet_the_robot_stands_on_the_spheres_five_mm_lower_down() {
+        // Set down on both feet in the default pose: the spheres' bottoms are
+        // the lowest points, 5 mm below the soles, so the pelvis starts 5 mm
+        // higher; under the standing gains it stays up on them, and its soles
+        // stay off the ground (only the spheres touch it).
+        let model = Model::builtin_g1();
+        let cfg = WorldConfig {
+            gains: G1World::standing_gains(),
+            ..WorldConfig::default()
+        };
+        let ball = crate::sim::BallSetup::default();
+        let q = bk_shared::joints::DEFAULT_POSE.map(|x| x as f64);
+        let mut v = super::super::randomisation::Variation::nominal(model.bodies.len(), &ball);
+        let boxes = G1World::set_down_on_both_feet(&model, &cfg, &q, Some(&v));
+        v.point_feet = true;
+        let mut points = G1World::set_down_on_both_feet(&model, &cfg, &q, Some(&v));
+        let (zb, zp) = (
+            boxes.base_pose().translation.z,
+            points.base_pose().translation.z,
+        );
+        assert!((zp - zb - 0.005).abs() < 1e-4, "box {zb} m, points {zp} m");
+        for _ in 0..200 {
+            points.step();
+        }
+        assert!(points.base_pose().translation.z > zb - 0.02);
+        assert!(points.foot_on_ground(Foot::Left) && points.foot_on_ground(Foot::Right));
+        let [hx, hy, hz] = cfg.sole_half_extents.map(f64::from);
+        let [cx, cy, cz] = cfg.sole_center.map(f64::from);
+        for foot in [Foot::Left, Foot::Right] {
+            for sx in [-1.0, 1.0] {
+                for sy in [-1.0, 1.0] {
+                    let local = Point3::new(cx + sx * hx, cy + sy * hy, cz - hz);
+                    let z = points.foot_point(foot, &local).0.z;
+                    assert!(z > 1e-3, "{foot:?} sole corner at {z} m: the box touches");
+                }
+            }
+        }
     }
 
     #[test]
