@@ -7,6 +7,8 @@
 # SCHED_FIFO needs root or the rtprio and memlock limits.
 # Usage: tests/realtime.sh SECONDS OUTDIR [BIN_DIR] [PAIRS] (PAIRS: "fifo
 # default", the default, or one of them alone)
+# SIM_FIFO=PRIO: the fifo pair's simulator (the driver's side: the bridge on
+# the robot) on SCHED_FIFO PRIO too (chrt), as [g1_bridge.realtime] runs the bridge.
 set -u
 SECS=$1; OUT=$2; ROOT=$(cd "$(dirname "$0")/.." && pwd); B=${3:-$ROOT/target/debug}
 PAIRS=${4:-fifo default}
@@ -21,7 +23,9 @@ config fifo true 80
 config default false 0
 sims=()
 for n in $PAIRS; do
-  "$B/bk-sim" --config "rt-$n.toml" --pin-pelvis > "sim-$n.out" 2> "sim-$n.err" &
+  rt=()
+  if [ "$n" = fifo ] && [ -n "${SIM_FIFO:-}" ]; then rt=(chrt -f "$SIM_FIFO"); fi
+  "${rt[@]}" "$B/bk-sim" --config "rt-$n.toml" --pin-pelvis > "sim-$n.out" 2> "sim-$n.err" &
   sims+=($!)
 done
 sleep 1
