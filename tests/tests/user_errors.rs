@@ -56,6 +56,14 @@ fn user_errors_end_with_one_clear_message_and_no_backtrace() {
     let c = cut.to_str().unwrap();
     let out = dir.join("out.mcap");
     let o = out.to_str().unwrap();
+    // A randomisation file with a misspelt range: refused, not left off.
+    let typo = dir.join("typo.json");
+    std::fs::write(
+        &typo,
+        "{\n  \"push\": [0.5, 0.3],\n  \"point_feat\": 0.5\n}\n",
+    )
+    .unwrap();
+    let ty = typo.to_str().unwrap();
 
     for (program, args, expect) in [
         ("bk-runtime", vec!["--config", gone], gone),
@@ -103,6 +111,17 @@ fn user_errors_end_with_one_clear_message_and_no_backtrace() {
             "\"x\"",
         ),
         ("bk-train", vec!["no-such-command"], "no-such-command"),
+        (
+            "bk-train",
+            vec![
+                "play",
+                "--policy",
+                "policies/prior.bkp",
+                "--randomisation",
+                ty,
+            ],
+            "typo.json:3: unknown range `point_feat`",
+        ),
     ] {
         fails_cleanly(program, &args, expect);
     }

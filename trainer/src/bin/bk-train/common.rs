@@ -187,18 +187,51 @@ impl RandomisationSource {
         match self {
             RandomisationSource::On => Ok(bk_trainer::sim::Randomisation::default()),
             RandomisationSource::Off => Ok(bk_trainer::sim::Randomisation::off()),
-            RandomisationSource::File(path) => json_file(
-                &path.to_string_lossy(),
-                || {
-                    format!(
-                        "--randomisation {}: expected `on`, `off` or a readable JSON file",
-                        path.display()
-                    )
-                },
-                "the ranges of a run's config.json `randomisation`",
-            ),
+            RandomisationSource::File(path) => {
+                let r: bk_trainer::sim::Randomisation = json_file(
+                    &path.to_string_lossy(),
+                    || {
+                        format!(
+                            "--randomisation {}: expected `on`, `off` or a readable JSON file",
+                            path.display()
+                        )
+                    },
+                    "the ranges of a run's config.json `randomisation`",
+                )?;
+                unknown_ranges(path)?;
+                Ok(r)
+            }
         }
     }
+}
+
+/// A range in a `--randomisation` file that the ranges do not have (a typo,
+/// or a newer file) is an error naming the file, its line and the known
+/// ranges, not a term silently left off. (Run configs written before a range
+/// was removed are still read as they are: this checks the option's file.)
+fn unknown_ranges(path: &std::path::Path) -> Result<()> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
+    let given: serde_json::Value = serde_json::from_str(&text)?;
+    let known = serde_json::to_value(bk_trainer::sim::Randomisation::off())?;
+    let (Some(given), Some(known)) = (given.as_object(), known.as_object()) else {
+        anyhow::bail!(
+            "{}: expected a JSON object of ranges (the `randomisation` of a run's config.json)",
+            path.display()
+        );
+    };
+    if let Some(k) = given.keys().find(|k| !known.contains_key(*k)) {
+        let line = text
+            .lines()
+            .position(|l| l.contains(&format!("\"{k}\"")))
+            .map_or(0, |i| i + 1);
+        let names: Vec<&str> = known.keys().map(String::as_str).collect();
+        anyhow::bail!(
+            "{}:{line}: unknown range `{k}` (expected one of {})",
+            path.display(),
+            names.join(", ")
+        );
+    }
+    Ok(())
 }
 
 pub(crate) fn stop_flag() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
