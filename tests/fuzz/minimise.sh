@@ -2,7 +2,7 @@
 # Minimises a target's grown corpus before it is committed:
 # tests/fuzz/minimise.sh TARGET
 #
-# libFuzzer's merge keeps, of the files libFuzzer added (40-hex-digit names),
+# libFuzzer's set-cover merge keeps, of the files libFuzzer added (40-hex-digit names),
 # those that add coverage beyond the named seeds (our writers' inputs and the
 # kept findings, which are never removed) and beyond each other.
 set -euo pipefail
@@ -28,7 +28,7 @@ done
 before=$(hashed "corpus/$t" | wc -l)
 hashed "corpus/$t" | xargs -r cp -t "$grown/"
 n0=$(ls "$keep" | wc -l)
-"$bin" -merge=1 -timeout=10 -rss_limit_mb=2048 "$keep" "$grown" >"$work/log" 2>&1 || { tail -20 "$work/log"; exit 1; }
+"$bin" -set_cover_merge=1 -timeout=10 -rss_limit_mb=2048 "$keep" "$grown" >"$work/log" 2>&1 || { tail -20 "$work/log"; exit 1; }
 hashed "corpus/$t" | xargs -r rm -f
 hashed "$keep" | xargs -r cp -t "corpus/$t/"
 after=$(hashed "corpus/$t" | wc -l)
