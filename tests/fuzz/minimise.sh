@@ -8,12 +8,8 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 t=${1:?usage: minimise.sh TARGET}
-case $t in
-  policy-body) seeds=policy ;;
-  lowstate-crc) seeds=lowstate ;;
-  recover) seeds=recording ;;
-  *) seeds=$t ;;
-esac
+. ./seeds.sh
+seeds=$(seeds_of "$t")
 cargo +nightly fuzz build --fuzz-dir . -s none --debug-assertions -O "$t"
 bin=target/x86_64-unknown-linux-gnu/release/$t
 hashed() { find "$1" -maxdepth 1 -regextype posix-extended -type f -regex '.*/[0-9a-f]{40}'; }

@@ -10,13 +10,8 @@ set -euo pipefail
 cd "$(dirname "$0")"
 t=${1:?usage: run.sh TARGET SECONDS}
 secs=${2:?usage: run.sh TARGET SECONDS}
-# The seeds folder of each target (bk-tests' Target::seeds).
-case $t in
-  policy-body) seeds=policy ;;
-  lowstate-crc) seeds=lowstate ;;
-  recover) seeds=recording ;;
-  *) seeds=$t ;;
-esac
+. ./seeds.sh
+seeds=$(seeds_of "$t")
 [ -d "corpus/$seeds" ] || { echo "run.sh: no seeds folder corpus/$seeds for target $t" >&2; exit 2; }
 mkdir -p "corpus/$t" "artifacts/$t"
 cargo +nightly fuzz build --fuzz-dir . -s none --debug-assertions -O "$t"

@@ -185,7 +185,7 @@ fn the_libfuzzer_targets_are_the_stable_ones() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz");
     let targets = fuzz::targets();
     let manifest = std::fs::read_to_string(root.join("Cargo.toml")).unwrap();
-    let script = std::fs::read_to_string(root.join("run.sh")).unwrap();
+    let script = std::fs::read_to_string(root.join("seeds.sh")).unwrap();
     let mut seen = 0;
     for e in std::fs::read_dir(root.join("fuzz_targets")).unwrap() {
         let p = e.unwrap().path();
@@ -207,11 +207,11 @@ fn the_libfuzzer_targets_are_the_stable_ones() {
             "{name} not declared in tests/fuzz/Cargo.toml"
         );
         if t.seeds == t.name {
-            assert!(!script.contains(&format!("  {name}) seeds=")), "{name}");
+            assert!(!script.contains(&format!("  {name}) echo")), "{name}");
         } else {
             assert!(
-                script.contains(&format!("  {name}) seeds={} ;;", t.seeds)),
-                "run.sh seeds {name} from another folder than {}",
+                script.contains(&format!("  {name}) echo {} ;;", t.seeds)),
+                "seeds.sh seeds {name} from another folder than {}",
                 t.seeds
             );
         }
