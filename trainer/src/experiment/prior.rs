@@ -623,6 +623,10 @@ pub struct Episode {
     /// ([`crate::sim::KickEnv::lateral_offset`]: positive towards the ball's
     /// right side seen along the kick).
     pub lateral_offset: Option<f64>,
+    /// Where the striking foot moved and where the contact normal pointed at
+    /// the first contact, radians from the kick direction
+    /// ([`crate::sim::KickEnv::strike_angles`]).
+    pub strike_angles: Option<(f64, f64)>,
 }
 
 /// How far an evaluation simulates each episode.
@@ -805,6 +809,7 @@ pub fn roll_out(
                 foot_point: env.first_impact().map(|i| i.foot_point),
                 launch_elevation: env.launch_elevation(),
                 lateral_offset: env.lateral_offset(),
+                strike_angles: env.strike_angles(),
             }
         })
         .collect())
@@ -924,6 +929,21 @@ pub fn summary(episodes: &[Episode]) -> String {
             "{foot}\nball struck {:+.1} cm to the side of its centre (mean, + its right seen along the kick; mean |·| {:.1} cm)",
             100.0 * lateral.iter().sum::<f64>() / k,
             100.0 * lateral.iter().map(|l| l.abs()).sum::<f64>() / k
+        )
+    };
+    let angles: Vec<(f64, f64)> = episodes
+        .iter()
+        .filter(|e| e.response.as_ref().is_some_and(|r| r.correct_foot))
+        .filter_map(|e| e.strike_angles)
+        .collect();
+    let foot = if angles.is_empty() {
+        foot
+    } else {
+        let k = angles.len() as f64;
+        format!(
+            "{foot}\nright foot moving {:+.1}° from the kick direction, contact normal {:+.1}° (means, + to the left of the kick)",
+            angles.iter().map(|a| a.0).sum::<f64>().to_degrees() / k,
+            angles.iter().map(|a| a.1).sum::<f64>().to_degrees() / k
         )
     };
     format!(

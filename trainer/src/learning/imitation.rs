@@ -118,6 +118,18 @@ pub struct ImitationWeights {
     /// then unwritten).
     #[serde(skip_serializing_if = "approach_off")]
     pub approach: (f32, usize),
+    /// The approach's squareness: a penalty per radian of the right foot's
+    /// yaw from the kick direction ([`crate::sim::KickEnv::right_foot_yaw`]),
+    /// paid each step of the reference's last `square.1` frames up to its
+    /// strike while the ball is untouched, under [`KickObjective::Straight`]. A
+    /// sole square to the kick meets the ball with its front face normal along
+    /// the kick: the contact in the vertical plane through the ball's centre
+    /// (`centring`'s aim) and, moving along it, no tangential slip to spin the
+    /// ball. The reference's own foot is turned out 8.6° at its strike
+    /// (`bk-train model --reach`), so imitation alone does not give it (0: off,
+    /// as the priors before; then unwritten).
+    #[serde(skip_serializing_if = "approach_off")]
+    pub square: (f32, usize),
     /// A bonus for the ball's launch elevation at the first right-foot
     /// contact ([`crate::sim::KickEnv::launch_elevation`]): weight, the
     /// elevation it peaks at and its width, degrees, as a bell
@@ -149,6 +161,18 @@ impl ImitationWeights {
             return 0.0;
         }
         w * lateral.abs() as f32
+    }
+
+    /// The squareness penalty at reference frame `k` of a task striking at
+    /// `strike_frame`, the right foot turned `yaw` radians from the kick
+    /// ([`ImitationWeights::square`]): paid in the `square.1` frames up to and
+    /// including the strike.
+    pub fn square_penalty(&self, k: usize, strike_frame: usize, yaw: f64) -> f32 {
+        let (w, frames) = self.square;
+        if w == 0.0 || k > strike_frame || k + frames <= strike_frame {
+            return 0.0;
+        }
+        w * yaw.abs() as f32
     }
 
     /// The centring penalty of a straight kick whose contact lies `lateral`
@@ -188,6 +212,7 @@ impl Default for ImitationWeights {
             sidespin: 0.0,
             centring: 0.0,
             approach: (0.0, 5),
+            square: (0.0, 5),
             loft: (0.0, 20.0, 8.0),
         }
     }
@@ -533,6 +558,13 @@ fn reward(
     {
         r -= w.approach_penalty(k, task.strike_frame, env.instep_lateral().unwrap_or(0.0));
     }
+    if w.square.0 != 0.0
+        && impacts_before == 0
+        && env.first_impact().is_none()
+        && *objective == KickObjective::Straight
+    {
+        r -= w.square_penalty(k, task.strike_frame, env.right_foot_yaw());
+    }
     // The first foot contact, if this step made it.
     if impacts_before == 0
         && let Some(resp) = env.response()
@@ -725,6 +757,30 @@ mod tests {
         assert!((KickObjective::Straight.reward(&w, &y) - 3.0).abs() < 1e-5);
         w.sidespin = 0.5;
         assert!((KickObjective::Straight.reward(&w, &y) - 1.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_squareness_penalty_hand_computed() {
+        // Off by default.
+        let mut w = ImitationWeights::default();
+        assert_eq!(w.square_penalty(64, 65, 0.2), 0.0);
+        // 10 per rad over the 3 frames to the strike at 65: frames 63, 64, 65.
+        w.square = (10.0, 3);
+        assert!((w.square_penalty(65, 65, -0.15) - 1.5).abs() < 1e-6);
+        assert!((w.square_penalty(63, 65, 0.15) - 1.5).abs() < 1e-6);
+        assert_eq!(w.square_penalty(62, 65, 0.15), 0.0);
+        assert_eq!(w.square_penalty(66, 65, 0.15), 0.0);
+        // The yaw it is given: a sole pointing along (cos 10°, sin 10°) seen
+        // against a kick along +y is 80° to its right, −1.396 rad.
+        let x = Vector3::new(10f64.to_radians().cos(), 10f64.to_radians().sin(), 0.3);
+        let yaw = crate::sim::env::foot_yaw(&x, &Vector3::y());
+        assert!((yaw + 80f64.to_radians()).abs() < 1e-12, "{yaw}");
+        // Wrapped into (−π, π]: along −x against a kick along −y+ε.
+        let yaw = crate::sim::env::foot_yaw(&-Vector3::x(), &Vector3::new(0.01, -1.0, 0.0));
+        assert!(
+            (yaw + (90f64.to_radians() + 0.01f64.atan())).abs() < 1e-9,
+            "{yaw}"
+        );
     }
 
     #[test]

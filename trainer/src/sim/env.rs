@@ -278,6 +278,12 @@ pub struct ReachFrame {
     /// The largest instep speed along the kick direction with every joint at
     /// its velocity limit, the pelvis still ([`max_speed_along`]), m/s.
     pub max_speed: f64,
+    /// Where the right foot points: the angle from the kick direction `d` to
+    /// its sole's forward axis, flattened, counter-clockwise seen from above
+    /// (positive: the toes turned to the left of the kick), radians. A foot
+    /// square to the kick has 0; its front face then meets the ball in the
+    /// vertical plane through the centre along `d`.
+    pub foot_yaw: f64,
 }
 
 impl KickTask {
@@ -327,8 +333,19 @@ impl KickTask {
         let (_, instep) = reference_strike(&self.model, &self.motion, self.ball.ball.radius);
         let ball = self.ball_centre_in_reference();
         let side = Strike::Paper.point(&d);
+        let right = self
+            .model
+            .frame("right_ankle_roll_link")
+            .expect("the G1 has a right foot");
         (self.window.0.max(1)..=self.window.1.min(self.motion.frames.len() - 1))
             .map(|k| ReachFrame {
+                foot_yaw: {
+                    let f = &self.motion.frames[k];
+                    let q = self.model.q_from_table(&f.q).expect("a G1 model");
+                    let poses = self.model.body_poses(&f.root_pose(), &q);
+                    let x = self.model.frame_pose(&poses, right).rotation * Vector3::x();
+                    foot_yaw(&x, &d)
+                },
                 frame: k,
                 reference_speed: (instep[k] - instep[k - 1]).norm() * self.motion.rate_hz,
                 reference_offset: (
@@ -768,6 +785,15 @@ impl KickEnv {
         Some(lateral_offset(&offset, &self.task.kick_direction))
     }
 
+    /// Where the right foot points now: the angle from the kick direction to
+    /// its sole's forward axis, flattened ([`foot_yaw`]: counter-clockwise,
+    /// positive with the toes turned to the left of the kick), radians.
+    pub fn right_foot_yaw(&self) -> f64 {
+        let body = &self.world.world.bodies[self.world.foot_link(Foot::Right)];
+        let x = crate::sim::world::isometry(body.position()).rotation * Vector3::x();
+        foot_yaw(&x, &self.task.kick_direction)
+    }
+
     /// How far the first impact's contact point lies to the side of the ball's
     /// centre, m: its offset from the ball's centre along `d × ẑ` (`d` the
     /// kick direction, flattened), positive towards the ball's right side seen
@@ -780,6 +806,18 @@ impl KickEnv {
             &imp.contact_offset,
             &self.task.kick_direction,
         ))
+    }
+
+    /// The first impact's directions seen from above, against the kick
+    /// direction `d` ([`foot_yaw`]: counter-clockwise, positive to the left of
+    /// the kick), radians: where the striking foot was moving, and the contact
+    /// normal (where the ball is pushed). A square, straight kick has both 0;
+    /// their difference is what makes the tangential speed and the sidespin.
+    /// `None` before the ball is touched.
+    pub fn strike_angles(&self) -> Option<(f64, f64)> {
+        let imp = self.first_impact()?;
+        let d = &self.task.kick_direction;
+        Some((foot_yaw(&imp.foot_velocity, d), foot_yaw(&imp.normal, d)))
     }
 
     /// The kick's response (`eq:task-param` plus alignment and the correct-foot
@@ -823,6 +861,13 @@ impl KickEnv {
             distance,
         ))
     }
+}
+
+/// The angle from the flattened kick direction `d` to the flattened axis `x`,
+/// counter-clockwise seen from above, radians ([`ReachFrame::foot_yaw`]).
+pub fn foot_yaw(x: &Vector3<f64>, d: &Vector3<f64>) -> f64 {
+    let a = x.y.atan2(x.x) - d.y.atan2(d.x);
+    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
 }
 
 /// The component of a contact point's `offset` from the ball's centre along

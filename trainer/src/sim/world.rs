@@ -93,6 +93,17 @@ impl Default for WorldConfig {
     }
 }
 
+impl WorldConfig {
+    /// The four bottom corners of a sole box in its ankle-roll link frame, m
+    /// ([`WorldConfig::sole_half_extents`] about [`WorldConfig::sole_center`]).
+    pub fn sole_corners(&self) -> [Point3<f64>; 4] {
+        let [hx, hy, hz] = self.sole_half_extents.map(f64::from);
+        let [cx, cy, cz] = self.sole_center.map(f64::from);
+        [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)]
+            .map(|(sx, sy)| Point3::new(cx + sx * hx, cy + sy * hy, cz - hz))
+    }
+}
+
 /// Per-joint scales on the drivers' gains and the motors' strength, joint-table order.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ActuatorScales {
@@ -213,14 +224,9 @@ impl G1World {
         let sole_bottom = |foot: &str| -> f64 {
             let f = model.frame(foot).expect("the G1 has ankle-roll links");
             let p = model.frame_pose(&poses0, f);
-            let [hx, hy, hz] = cfg.sole_half_extents.map(f64::from);
-            let [cx, cy, cz] = cfg.sole_center.map(f64::from);
             let mut lowest = f64::INFINITY;
-            for sx in [-1.0, 1.0] {
-                for sy in [-1.0, 1.0] {
-                    let c = p * Point3::new(cx + sx * hx, cy + sy * hy, cz - hz);
-                    lowest = lowest.min(c.z);
-                }
+            for c in cfg.sole_corners() {
+                lowest = lowest.min((p * c).z);
             }
             if variation.is_some_and(|v| v.point_feet) {
                 for [x, y, z] in POINT_FEET.map(|c| c.map(f64::from)) {
@@ -914,16 +920,10 @@ mod tests {
         let mut v = super::super::randomisation::Variation::nominal(model.bodies.len(), &ball);
         v.drop_m = 0.015;
         let corners = |w: &G1World, foot: Foot| -> Vec<f64> {
-            let [hx, hy, hz] = cfg.sole_half_extents.map(f64::from);
-            let [cx, cy, cz] = cfg.sole_center.map(f64::from);
-            let mut z = Vec::new();
-            for sx in [-1.0, 1.0] {
-                for sy in [-1.0, 1.0] {
-                    let local = Point3::new(cx + sx * hx, cy + sy * hy, cz - hz);
-                    z.push(w.foot_point(foot, &local).0.z);
-                }
-            }
-            z
+            cfg.sole_corners()
+                .iter()
+                .map(|c| w.foot_point(foot, c).0.z)
+                .collect()
         };
         let w = G1World::set_down_on_left_sole(&model, &cfg, &q, Some(&v));
         let left = corners(&w, Foot::Left);
@@ -975,15 +975,10 @@ mod tests {
         }
         assert!(points.base_pose().translation.z > zb - 0.02);
         assert!(points.foot_on_ground(Foot::Left) && points.foot_on_ground(Foot::Right));
-        let [hx, hy, hz] = cfg.sole_half_extents.map(f64::from);
-        let [cx, cy, cz] = cfg.sole_center.map(f64::from);
         for foot in [Foot::Left, Foot::Right] {
-            for sx in [-1.0, 1.0] {
-                for sy in [-1.0, 1.0] {
-                    let local = Point3::new(cx + sx * hx, cy + sy * hy, cz - hz);
-                    let z = points.foot_point(foot, &local).0.z;
-                    assert!(z > 1e-3, "{foot:?} sole corner at {z} m: the box touches");
-                }
+            for c in cfg.sole_corners() {
+                let z = points.foot_point(foot, &c).0.z;
+                assert!(z > 1e-3, "{foot:?} sole corner at {z} m: the box touches");
             }
         }
     }

@@ -80,17 +80,18 @@ fn reach_envelope(
         feet.set,
         bk_trainer::sim::Strike::Ours,
     );
-    println!("frame  t_s     reference_mps  along_m  side_m  max_mps");
+    println!("frame  t_s     reference_mps  along_m  side_m  max_mps  foot_yaw_deg");
     let frames = task.strike_reach();
     for r in &frames {
         println!(
-            "{:>5}  {:+.2}  {:>13.2}  {:>7.3}  {:>6.3}  {:>7.2}",
+            "{:>5}  {:+.2}  {:>13.2}  {:>7.3}  {:>6.3}  {:>7.2}  {:>+12.1}",
             r.frame,
             (r.frame as f64 - task.strike_frame as f64) / task.motion.rate_hz,
             r.reference_speed,
             r.reference_offset.0,
             r.reference_offset.1,
-            r.max_speed
+            r.max_speed,
+            r.foot_yaw.to_degrees()
         );
     }
     let mut reached = Vec::new();
