@@ -624,9 +624,11 @@ pub struct Episode {
     /// right side seen along the kick).
     pub lateral_offset: Option<f64>,
     /// Where the striking foot moved and where the contact normal pointed at
-    /// the first contact, radians from the kick direction
-    /// ([`crate::sim::KickEnv::strike_angles`]).
-    pub strike_angles: Option<(f64, f64)>,
+    /// the first contact ([`crate::sim::KickEnv::strike_angles`]), and where
+    /// the right foot pointed at the end of that policy step
+    /// ([`crate::sim::KickEnv::right_foot_yaw`]), radians from the kick
+    /// direction.
+    pub strike_angles: Option<(f64, f64, f64)>,
 }
 
 /// How far an evaluation simulates each episode.
@@ -772,6 +774,8 @@ pub fn roll_out(
             let mut env = KickEnv::reset_varied(task.clone(), *c, how.velocity_scale, v);
             let mut scratch = vec![0.0; packed_scratch_len(&widths)];
             let mut norm = vec![0.0; OBS_DIM];
+            // The right foot's yaw at the end of the policy step that struck.
+            let mut struck_yaw = None;
             let end = loop {
                 let o = env.noisy_observation();
                 normalize(&o, &mean, &std, &mut norm);
@@ -793,7 +797,11 @@ pub fn roll_out(
                         *x += how.action_std * rng.normal() as f32;
                     }
                 }
-                if let Some(t) = env.step(&a) {
+                let t = env.step(&a);
+                if struck_yaw.is_none() && env.first_impact().is_some() {
+                    struck_yaw = Some(env.right_foot_yaw());
+                }
+                if let Some(t) = t {
                     break t;
                 }
                 if how.horizon == Horizon::FirstImpact && env.first_impact().is_some() {
@@ -809,7 +817,10 @@ pub fn roll_out(
                 foot_point: env.first_impact().map(|i| i.foot_point),
                 launch_elevation: env.launch_elevation(),
                 lateral_offset: env.lateral_offset(),
-                strike_angles: env.strike_angles(),
+                strike_angles: env
+                    .strike_angles()
+                    .zip(struck_yaw)
+                    .map(|((m, n), y)| (m, n, y)),
             }
         })
         .collect())
@@ -931,7 +942,7 @@ pub fn summary(episodes: &[Episode]) -> String {
             100.0 * lateral.iter().map(|l| l.abs()).sum::<f64>() / k
         )
     };
-    let angles: Vec<(f64, f64)> = episodes
+    let angles: Vec<(f64, f64, f64)> = episodes
         .iter()
         .filter(|e| e.response.as_ref().is_some_and(|r| r.correct_foot))
         .filter_map(|e| e.strike_angles)
@@ -941,9 +952,10 @@ pub fn summary(episodes: &[Episode]) -> String {
     } else {
         let k = angles.len() as f64;
         format!(
-            "{foot}\nright foot moving {:+.1}° from the kick direction, contact normal {:+.1}° (means, + to the left of the kick)",
+            "{foot}\nright foot moving {:+.1}° from the kick direction, contact normal {:+.1}°, the foot pointing {:+.1}° (means, + to the left of the kick)",
             angles.iter().map(|a| a.0).sum::<f64>().to_degrees() / k,
-            angles.iter().map(|a| a.1).sum::<f64>().to_degrees() / k
+            angles.iter().map(|a| a.1).sum::<f64>().to_degrees() / k,
+            angles.iter().map(|a| a.2).sum::<f64>().to_degrees() / k
         )
     };
     format!(

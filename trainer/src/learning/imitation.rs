@@ -118,16 +118,18 @@ pub struct ImitationWeights {
     /// then unwritten).
     #[serde(skip_serializing_if = "approach_off")]
     pub approach: (f32, usize),
-    /// The approach's squareness: a penalty per radian of the right foot's
-    /// yaw from the kick direction ([`crate::sim::KickEnv::right_foot_yaw`]),
-    /// paid each step of the reference's last `square.1` frames up to its
-    /// strike while the ball is untouched, under [`KickObjective::Straight`]. A
-    /// sole square to the kick meets the ball with its front face normal along
-    /// the kick: the contact in the vertical plane through the ball's centre
-    /// (`centring`'s aim) and, moving along it, no tangential slip to spin the
-    /// ball. The reference's own foot is turned out 8.6° at its strike
-    /// (`bk-train model --reach`), so imitation alone does not give it (0: off,
-    /// as the priors before; then unwritten).
+    /// The approach's squareness: a penalty per radian of the yaw from the
+    /// kick direction of the normal the right sole would strike the ball
+    /// with ([`crate::sim::KickEnv::right_sole_normal_yaw`]: from the sole's
+    /// point nearest the ball's centre towards it), paid each step of the
+    /// reference's last `square.1` frames up to its strike while the ball is
+    /// untouched, under [`KickObjective::Straight`]. A normal along the kick
+    /// puts the contact in the vertical plane through the ball's centre
+    /// (`centring`'s aim, taught every step of the swing). The policies strike
+    /// with the sole box's top front edge, whose normal turns with the foot's
+    /// roll as well as its yaw (`bk-train play` prints both: the centred
+    /// prior's foot points +2°, its normal +13°), so the foot's yaw alone is
+    /// not the aim (0: off, as the priors before; then unwritten).
     #[serde(skip_serializing_if = "approach_off")]
     pub square: (f32, usize),
     /// A bonus for the ball's launch elevation at the first right-foot
@@ -563,7 +565,11 @@ fn reward(
         && env.first_impact().is_none()
         && *objective == KickObjective::Straight
     {
-        r -= w.square_penalty(k, task.strike_frame, env.right_foot_yaw());
+        r -= w.square_penalty(
+            k,
+            task.strike_frame,
+            env.right_sole_normal_yaw().unwrap_or(0.0),
+        );
     }
     // The first foot contact, if this step made it.
     if impacts_before == 0

@@ -794,6 +794,20 @@ impl KickEnv {
         foot_yaw(&x, &self.task.kick_direction)
     }
 
+    /// Where the right sole would push the ball now: the yaw from the kick
+    /// direction of the normal a contact with the ball, where it is, would
+    /// have ([`crate::sim::G1World::sole_normal_towards`]; [`foot_yaw`]:
+    /// counter-clockwise, positive to the left of the kick), radians. At the
+    /// impact it is the contact normal's ([`KickEnv::strike_angles`]); a
+    /// centred contact has 0. `None` without a ball.
+    pub fn right_sole_normal_yaw(&self) -> Option<f64> {
+        let ball = self.world.ball.as_ref()?;
+        let c = self.world.world.bodies[ball.handle].translation();
+        let c = Vector3::new(c.x as f64, c.y as f64, c.z as f64);
+        let n = self.world.sole_normal_towards(Foot::Right, &c)?;
+        Some(foot_yaw(&n, &self.task.kick_direction))
+    }
+
     /// How far the first impact's contact point lies to the side of the ball's
     /// centre, m: its offset from the ball's centre along `d × ẑ` (`d` the
     /// kick direction, flattened), positive towards the ball's right side seen

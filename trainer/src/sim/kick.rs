@@ -88,6 +88,22 @@ pub struct Impact {
     pub approach_speed: f64,
 }
 
+/// The point of a sole box (half extents `half` about `center` in the foot
+/// link's frame, the link at `foot_pose`) closest to `p` (world): in the link
+/// frame and in the world. Where a ball centred at `p` touches the sole.
+pub fn sole_closest(
+    foot_pose: &Pose3,
+    half: [f32; 3],
+    center: [f32; 3],
+    p: &Vector3<f64>,
+) -> (Vec3, Vector3<f64>) {
+    let local = foot_pose.inverse() * v32(p);
+    let c = Vec3::from_array(center);
+    let h = Vec3::from_array(half);
+    let closest_local = c + (local - c).clamp(-h, h);
+    (closest_local, v64(*foot_pose * closest_local))
+}
+
 /// Collision group of the ground.
 pub const GROUND: Group = Group::GROUP_1;
 /// Collision group of the soles.
@@ -201,13 +217,7 @@ impl BallBody {
         for (foot, link, half, center) in feet {
             let ball_pos = v64(world.bodies[self.handle].translation());
             let foot_pose: Pose3 = *world.bodies[link].position();
-            // Closest point of the sole box to the ball's centre.
-            let local_center = foot_pose.inverse() * v32(&ball_pos);
-            let c = Vec3::from_array(center);
-            let h = Vec3::from_array(half);
-            let d = local_center - c;
-            let closest_local = c + d.clamp(-h, h);
-            let closest = v64(foot_pose * closest_local);
+            let (closest_local, closest) = sole_closest(&foot_pose, half, center, &ball_pos);
             let gap = ball_pos - closest;
             let dist = gap.norm();
             if dist >= r || dist < 1e-9 {
@@ -266,6 +276,32 @@ mod tests {
     use super::*;
     use crate::model::Model;
     use crate::sim::{G1World, WorldConfig};
+
+    #[test]
+    fn the_sole_point_nearest_a_ball_hand_computed() {
+        // The G1's sole box: x −0.05..0.12, y ±0.035, z −0.03..0.
+        let (half, center) = ([0.085, 0.035, 0.015], [0.035, 0.0, -0.015]);
+        // A ball ahead, to the left and above: the top front left corner.
+        let p = Vector3::new(0.3, 0.05, 0.1);
+        let (local, world) = sole_closest(&Pose3::IDENTITY, half, center, &p);
+        for (a, b) in [(local.x, 0.12), (local.y, 0.035), (local.z, 0.0)] {
+            assert!((a - b).abs() < 1e-6, "{local:?}");
+        }
+        assert!((world - Vector3::new(0.12, 0.035, 0.0)).norm() < 1e-6);
+        // The foot turned 90° to the left: the same point in its frame.
+        let yaw = Pose3::from_rotation(rapier3d::glamx::Quat::from_rotation_z(
+            std::f32::consts::FRAC_PI_2,
+        ));
+        let (local, world) = sole_closest(&yaw, half, center, &Vector3::new(-0.05, 0.3, 0.1));
+        assert!(
+            (local - Vec3::new(0.12, 0.035, 0.0)).length() < 1e-6,
+            "{local:?}"
+        );
+        assert!(
+            (world - Vector3::new(-0.035, 0.12, 0.0)).norm() < 1e-6,
+            "{world:?}"
+        );
+    }
 
     #[test]
     fn a_drop_returns_the_configured_restitution() {

@@ -611,6 +611,16 @@ impl G1World {
         (p, Vector3::new(v.x as f64, v.y as f64, v.z as f64))
     }
 
+    /// The normal a contact of `foot`'s sole with a ball centred at `p`
+    /// (world) would have now: from the sole's point closest to `p`
+    /// ([`crate::sim::kick::sole_closest`], as the impact takes it) towards
+    /// `p`, unit; `None` with `p` inside the sole.
+    pub fn sole_normal_towards(&self, foot: Foot, p: &Vector3<f64>) -> Option<Vector3<f64>> {
+        let pose = self.world.bodies[self.foot_link(foot)].position();
+        let (_, closest) = super::kick::sole_closest(pose, self.sole.0, self.sole.1, p);
+        (p - closest).try_normalize(1e-9)
+    }
+
     /// Base linear and angular velocity, world frame.
     pub fn base_velocity(&self) -> (Vec3, Vec3) {
         let b = &self.world.bodies[self.links[0]];
