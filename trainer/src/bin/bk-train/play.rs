@@ -23,6 +23,12 @@ pub struct Args {
     /// Top view of up to 20 flights (SVG for `.svg`, else PNG).
     #[arg(long = "plot", value_name = "FILE", alias = "png")]
     pub png: Option<PathBuf>,
+    /// Where the right-foot kicks met the ball against where it was put:
+    /// the contact's sideways offset, the foot's direction and the contact
+    /// normal, and the sidespin, each against the ball's sideways offset
+    /// (SVG for `.svg`, else PNG).
+    #[arg(long, value_name = "FILE")]
+    pub strike_map: Option<PathBuf>,
     /// Start each episode at rest in the window's first pose (as on the
     /// robot) instead of with the reference's joint velocities.
     #[arg(long)]
@@ -49,6 +55,7 @@ pub fn run(args: Args, _fmt: Format) -> Result<()> {
         seed,
         responses,
         png,
+        strike_map,
         at_rest,
         randomisation: r,
         contact,
@@ -61,6 +68,7 @@ pub fn run(args: Args, _fmt: Format) -> Result<()> {
         seed,
         responses.as_deref(),
         png.as_deref(),
+        strike_map.as_deref(),
         &PlayConditions {
             at_rest,
             randomisation: r.load()?,
@@ -87,6 +95,7 @@ fn play_cmd(
     seed: u64,
     responses: Option<&std::path::Path>,
     png: Option<&std::path::Path>,
+    strike_map: Option<&std::path::Path>,
     conditions: &PlayConditions,
 ) -> Result<()> {
     use bk_trainer::experiment::adapt::{responses_csv, scored_response};
@@ -148,6 +157,23 @@ fn play_cmd(
             path,
         )?;
         println!("top view (kick direction +x): {}", path.display());
+    }
+    if let Some(path) = strike_map {
+        use bk_trainer::report::strike::{strike_map, strike_points};
+        let points = strike_points(&episodes, &task.kick_direction);
+        strike_map(
+            &points,
+            &format!("Where the kicks meet the ball: {}", policy.display()),
+            &format!(
+                "{} right-foot kicks of {}, contexts seed {seed} (ball within ±5 cm){}, randomisation {}, contact {contact}",
+                points.len(),
+                episodes.len(),
+                if at_rest { ", from rest" } else { "" },
+                randomisation.label()
+            ),
+            path,
+        )?;
+        println!("strike map: {}", path.display());
     }
     Ok(())
 }
