@@ -200,6 +200,27 @@ pub struct RealtimeConfig {
     pub cpu: Option<u32>,
 }
 
+impl std::fmt::Display for RealtimeConfig {
+    /// `mlockall true, SCHED_FIFO 80, cpu 2`; a priority of 0 reads `SCHED_FIFO
+    /// off (default scheduler)`, no CPU `cpu unpinned`: the one way the
+    /// runtime's and the bridge's plans and start-up lines name it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "mlockall {}, SCHED_FIFO ", self.lock_memory)?;
+        match self.sched_fifo_priority {
+            0 => write!(f, "off (default scheduler)")?,
+            p => write!(f, "{p}")?,
+        }
+        write!(f, ", cpu {}", self.cpu_label())
+    }
+}
+
+impl RealtimeConfig {
+    /// The CPU it pins to, or `unpinned`.
+    pub fn cpu_label(&self) -> String {
+        self.cpu.map_or("unpinned".into(), |c| c.to_string())
+    }
+}
+
 /// One `[[joints]]` override.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -977,6 +998,16 @@ mod tests {
             .expect("g1.toml sets the bridge's real-time settings");
         assert_eq!((rt.sched_fifo_priority, rt.cpu), (80, Some(2)));
         assert!(rt.lock_memory);
+        assert_eq!(rt.to_string(), "mlockall true, SCHED_FIFO 80, cpu 2");
+        let plain = RealtimeConfig {
+            lock_memory: false,
+            sched_fifo_priority: 0,
+            cpu: None,
+        };
+        assert_eq!(
+            plain.to_string(),
+            "mlockall false, SCHED_FIFO off (default scheduler), cpu unpinned"
+        );
         let t = with(
             "sched_fifo_priority = 80\ncpu = 2",
             "sched_fifo_priority = 120\ncpu = 2",

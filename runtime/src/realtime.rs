@@ -28,7 +28,7 @@ impl RealtimeReport {
             format!("sched_fifo {}", cfg.sched_fifo_priority),
             &self.sched_fifo,
         ));
-        out.push(line(format!("cpu {:?}", cfg.cpu), &self.cpu));
+        out.push(line(format!("cpu {}", cfg.cpu_label()), &self.cpu));
         out
     }
 }

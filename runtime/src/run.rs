@@ -75,7 +75,7 @@ pub fn plan(p: &Prepared) -> String {
          watchdog: low state stale after {} ticks, ball state after {} ticks\n\
          safety: tilt <= {} rad, |qd| <= {} rad/s, |w| <= {} rad/s\n\
          services: in {} {} {}; out {} {}\n\
-         realtime: mlockall {}, SCHED_FIFO {}, cpu {:?}\n",
+         realtime: {}\n",
         p.config_path.display(),
         p.policy_path.display(),
         p.policy.widths(),
@@ -103,9 +103,7 @@ pub fn plan(p: &Prepared) -> String {
         s.operator,
         s.joint_command,
         s.status,
-        rt.lock_memory,
-        rt.sched_fifo_priority,
-        rt.cpu,
+        rt,
     ) + &bridge_plan(&p.config)
 }
 
@@ -140,11 +138,8 @@ fn bridge_plan(cfg: &bk_firmware_config::DeploymentConfig) -> String {
         r.start,
         r.stop,
         b.realtime.map_or(
-            "none ([g1_bridge.realtime] absent: default scheduler)".to_string(),
-            |rt| format!(
-                "mlockall {}, SCHED_FIFO {}, cpu {:?}",
-                rt.lock_memory, rt.sched_fifo_priority, rt.cpu
-            )
+            "none ([g1_bridge.realtime] absent: default scheduler, unpinned)".to_string(),
+            |rt| rt.to_string()
         ),
     )
 }

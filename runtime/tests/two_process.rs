@@ -96,7 +96,7 @@ fn the_robot_plan_includes_the_g1_bridge() {
         "{text}"
     );
     assert!(
-        text.contains("g1 bridge realtime: mlockall true, SCHED_FIFO 80, cpu Some(2)"),
+        text.contains("g1 bridge realtime: mlockall true, SCHED_FIFO 80, cpu 2"),
         "{text}"
     );
     assert!(

@@ -123,16 +123,7 @@ impl Admission {
 pub fn plan(cfg: &DeploymentConfig, b: &G1BridgeConfig) -> String {
     let s = &cfg.services;
     let rt = match &b.realtime {
-        Some(r) => format!(
-            "mlockall {}, SCHED_FIFO {}, cpu {}",
-            r.lock_memory,
-            if r.sched_fifo_priority > 0 {
-                r.sched_fifo_priority.to_string()
-            } else {
-                "off (default scheduler)".into()
-            },
-            r.cpu.map_or("unpinned".into(), |c| c.to_string())
-        ),
+        Some(r) => r.to_string(),
         None => "none ([g1_bridge.realtime] absent: default scheduler, unpinned)".into(),
     };
     format!(
