@@ -147,6 +147,12 @@ fn is_zero(w: &f32) -> bool {
     *w == 0.0
 }
 
+/// Whether reference frame `k` is one of the `frames` up to and including
+/// `strike_frame` (the approach terms' window).
+fn in_last_frames(k: usize, strike_frame: usize, frames: usize) -> bool {
+    k <= strike_frame && k + frames > strike_frame
+}
+
 /// Whether [`ImitationWeights::approach`] is off.
 fn approach_off(a: &(f32, usize)) -> bool {
     a.0 == 0.0
@@ -159,19 +165,19 @@ impl ImitationWeights {
     /// `approach.1` frames up to and including the strike.
     pub fn approach_penalty(&self, k: usize, strike_frame: usize, lateral: f64) -> f32 {
         let (w, frames) = self.approach;
-        if w == 0.0 || k > strike_frame || k + frames <= strike_frame {
+        if w == 0.0 || !in_last_frames(k, strike_frame, frames) {
             return 0.0;
         }
         w * lateral.abs() as f32
     }
 
     /// The squareness penalty at reference frame `k` of a task striking at
-    /// `strike_frame`, the right foot turned `yaw` radians from the kick
-    /// ([`ImitationWeights::square`]): paid in the `square.1` frames up to and
-    /// including the strike.
+    /// `strike_frame`, the sole's prospective contact normal turned `yaw`
+    /// radians from the kick ([`ImitationWeights::square`]): paid in the
+    /// `square.1` frames up to and including the strike.
     pub fn square_penalty(&self, k: usize, strike_frame: usize, yaw: f64) -> f32 {
         let (w, frames) = self.square;
-        if w == 0.0 || k > strike_frame || k + frames <= strike_frame {
+        if w == 0.0 || !in_last_frames(k, strike_frame, frames) {
             return 0.0;
         }
         w * yaw.abs() as f32

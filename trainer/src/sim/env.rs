@@ -778,11 +778,16 @@ impl KickEnv {
     /// positive towards the ball's right side seen along the kick); `None`
     /// without a ball.
     pub fn instep_lateral(&self) -> Option<f64> {
+        let c = self.ball_centre()?;
+        let (p, _) = self.world.foot_point(Foot::Right, &Point3::from(INSTEP));
+        Some(lateral_offset(&(p.coords - c), &self.task.kick_direction))
+    }
+
+    /// The ball's centre now, world frame, m; `None` without a ball.
+    fn ball_centre(&self) -> Option<Vector3<f64>> {
         let ball = self.world.ball.as_ref()?;
         let c = self.world.world.bodies[ball.handle].translation();
-        let (p, _) = self.world.foot_point(Foot::Right, &Point3::from(INSTEP));
-        let offset = p.coords - Vector3::new(c.x as f64, c.y as f64, c.z as f64);
-        Some(lateral_offset(&offset, &self.task.kick_direction))
+        Some(Vector3::new(c.x as f64, c.y as f64, c.z as f64))
     }
 
     /// Where the right foot points now: the angle from the kick direction to
@@ -801,9 +806,7 @@ impl KickEnv {
     /// impact it is the contact normal's ([`KickEnv::strike_angles`]); a
     /// centred contact has 0. `None` without a ball.
     pub fn right_sole_normal_yaw(&self) -> Option<f64> {
-        let ball = self.world.ball.as_ref()?;
-        let c = self.world.world.bodies[ball.handle].translation();
-        let c = Vector3::new(c.x as f64, c.y as f64, c.z as f64);
+        let c = self.ball_centre()?;
         let n = self.world.sole_normal_towards(Foot::Right, &c)?;
         Some(foot_yaw(&n, &self.task.kick_direction))
     }
