@@ -137,6 +137,12 @@ pub struct WatchdogConfig {
     pub startup_timeout_s: f64,
 }
 
+/// A joint speed this many times `[safety] max_joint_velocity` faults at
+/// once, within `joint_velocity_grace_ms` too: past every G1 joint's rated
+/// speed (37 rad/s at most) by a fifth at the configured 30 rad/s, no
+/// transient of a working joint.
+pub const JOINT_VELOCITY_HARD_FACTOR: f64 = 1.5;
+
 /// `[safety]`.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -145,6 +151,14 @@ pub struct SafetyConfig {
     pub max_tilt_rad: f64,
     /// Joint speed that faults, rad/s (1..=40).
     pub max_joint_velocity: f64,
+    /// How long a joint may stay over `max_joint_velocity` before it faults,
+    /// ms (0..=50; 0, the default: at once). A foot–ball or foot–ground
+    /// impact is a transient of one contact's length (9–15 ms in the
+    /// published kick figures) that a runaway joint outlasts. A speed over
+    /// [`JOINT_VELOCITY_HARD_FACTOR`] × `max_joint_velocity` faults at once
+    /// whatever the grace.
+    #[serde(default)]
+    pub joint_velocity_grace_ms: f64,
     /// Base angular speed that faults, rad/s (0.5..=30).
     pub max_base_ang_vel: f64,
     /// Fraction of the effort limits the runtime may command (0.05..=1).
@@ -625,6 +639,13 @@ impl DeploymentConfig {
             "rad/s",
         )?;
         c.range(
+            &[K("safety"), K("joint_velocity_grace_ms")],
+            s.joint_velocity_grace_ms,
+            0.0,
+            50.0,
+            "ms",
+        )?;
+        c.range(
             &[K("safety"), K("max_base_ang_vel")],
             s.max_base_ang_vel,
             0.5,
@@ -948,6 +969,30 @@ mod tests {
             format!(
                 "test.toml:{line}: safety.max_tilt_rad = 2.5: is out of range: allowed 0.1 ..= 1.57 rad"
             )
+        );
+    }
+
+    #[test]
+    fn the_joint_speed_grace_is_checked_and_defaults_to_none() {
+        let t = with(
+            "joint_velocity_grace_ms = 15.0",
+            "joint_velocity_grace_ms = 80.0",
+        );
+        let line = line_of(&t, "joint_velocity_grace_ms = 80");
+        assert_eq!(
+            err(&t),
+            format!(
+                "test.toml:{line}: safety.joint_velocity_grace_ms = 80: is out of range: allowed 0 ..= 50 ms"
+            )
+        );
+        let none = with("joint_velocity_grace_ms = 15.0\n", "");
+        let cfg = DeploymentConfig::parse(&none, "test.toml").unwrap();
+        assert_eq!(cfg.safety.joint_velocity_grace_ms, 0.0);
+        assert_eq!(
+            DeploymentConfig::embedded_g1()
+                .safety
+                .joint_velocity_grace_ms,
+            15.0
         );
     }
 

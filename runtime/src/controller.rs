@@ -74,6 +74,12 @@ pub struct ControllerConfig {
     pub max_tilt_rad: f32,
     /// Joint speed limit, rad/s.
     pub max_joint_velocity: f32,
+    /// Consecutive ticks a joint may be over `max_joint_velocity` without a
+    /// fault (the configuration's grace in ticks, rounded down): the next one
+    /// faults.
+    pub joint_velocity_grace_ticks: u32,
+    /// Joint speed that faults at once, grace or not, rad/s.
+    pub hard_joint_velocity: f32,
     /// Base angular speed limit, rad/s.
     pub max_base_ang_vel: f32,
     /// Start the policy without an operator command, once after each (re)start.
@@ -98,6 +104,11 @@ impl ControllerConfig {
             ball_state_stale_ticks: ticks(cfg.watchdog.ball_state_timeout_ms),
             max_tilt_rad: cfg.safety.max_tilt_rad as f32,
             max_joint_velocity: cfg.safety.max_joint_velocity as f32,
+            joint_velocity_grace_ticks: (cfg.safety.joint_velocity_grace_ms * 1e-3 * hz + 1e-9)
+                .floor() as u32,
+            hard_joint_velocity: (cfg.safety.max_joint_velocity
+                * bk_firmware_config::JOINT_VELOCITY_HARD_FACTOR)
+                as f32,
             max_base_ang_vel: cfg.safety.max_base_ang_vel as f32,
             auto_start: cfg.control.auto_start,
         }
@@ -124,6 +135,13 @@ pub fn configured_limit(cfg: &DeploymentConfig, bit: u32) -> Option<String> {
             "[safety] max_tilt_rad = {} rad ({:.1}°)",
             s.max_tilt_rad,
             s.max_tilt_rad.to_degrees()
+        ),
+        fault::JOINT_VELOCITY if s.joint_velocity_grace_ms > 0.0 => format!(
+            "[safety] max_joint_velocity = {} rad/s, every joint, for longer than \
+             joint_velocity_grace_ms = {} ms; {} rad/s at once",
+            s.max_joint_velocity,
+            s.joint_velocity_grace_ms,
+            s.max_joint_velocity * bk_firmware_config::JOINT_VELOCITY_HARD_FACTOR
         ),
         fault::JOINT_VELOCITY => format!(
             "[safety] max_joint_velocity = {} rad/s, every joint",
@@ -223,6 +241,8 @@ pub struct Controller {
     q_cmd: [f32; NUM_JOINTS],
     faults: u32,
     trip: Trip,
+    /// Consecutive ticks each joint has been over the speed limit.
+    over_speed: [u32; NUM_JOINTS],
     auto_started: bool,
     command: JointCommand,
     status: RuntimeStatus,
@@ -257,6 +277,7 @@ impl Controller {
             q_cmd: DEFAULT_POSE,
             faults: 0,
             trip: Trip::NONE,
+            over_speed: [0; NUM_JOINTS],
             auto_started: false,
             command: JointCommand::new(),
             status,
@@ -340,6 +361,7 @@ impl Controller {
         self.operator(inputs.operator);
         self.ingest(inputs);
         if self.mode != RuntimeMode::Damping {
+            self.count_over_speed();
             let (mut found, mut trip) = self.check_inputs();
             if inputs.many_sources != 0 {
                 found |= fault::SECOND_SOURCE;
@@ -409,12 +431,28 @@ impl Controller {
             Some(OperatorAction::Reset) if self.mode == RuntimeMode::Damping => {
                 self.faults = 0;
                 self.trip = Trip::NONE;
+                self.over_speed = [0; NUM_JOINTS];
                 self.auto_started = false;
                 self.low_last = None;
                 self.mode = RuntimeMode::WaitingForState;
             }
             Some(OperatorAction::Start) if self.mode == RuntimeMode::Hold => self.start_running(),
             _ => {}
+        }
+    }
+
+    /// Counts, for each joint, the ticks in a row its newest measured speed
+    /// has been over `max_joint_velocity` (0 once it is not).
+    fn count_over_speed(&mut self) {
+        if self.low_tick.is_none() {
+            return;
+        }
+        for (n, dq) in self.over_speed.iter_mut().zip(&self.low.joint_vel) {
+            *n = if dq.abs() > self.cfg.max_joint_velocity {
+                n.saturating_add(1)
+            } else {
+                0
+            };
         }
     }
 
@@ -472,7 +510,10 @@ impl Controller {
                 found(&mut f, Trip::of(fault::OUT_OF_RANGE, i as u32, q, bound));
             }
             let dq = s.joint_vel[i];
-            if dq.abs() > self.cfg.max_joint_velocity {
+            if dq.abs() > self.cfg.hard_joint_velocity {
+                let limit = self.cfg.hard_joint_velocity;
+                found(&mut f, Trip::of(fault::JOINT_VELOCITY, i as u32, dq, limit));
+            } else if self.over_speed[i] > self.cfg.joint_velocity_grace_ticks {
                 let limit = self.cfg.max_joint_velocity;
                 found(&mut f, Trip::of(fault::JOINT_VELOCITY, i as u32, dq, limit));
             }

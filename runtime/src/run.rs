@@ -73,7 +73,7 @@ pub fn plan(p: &Prepared) -> String {
          rates: PD {} Hz (period {} ns), policy every {} ticks\n\
          control: {:?}; soft start {} ticks; damping kd {}; target step <= {} rad/tick; torque scale {}; auto start {}\n\
          watchdog: low state stale after {} ticks, ball state after {} ticks\n\
-         safety: tilt <= {} rad, |qd| <= {} rad/s, |w| <= {} rad/s\n\
+         safety: tilt <= {} rad, |qd| over {} rad/s for at most {} ticks in a row and never over {} rad/s, |w| <= {} rad/s\n\
          services: in {} {} {}; out {} {}\n\
          realtime: {}\n",
         p.config_path.display(),
@@ -97,6 +97,8 @@ pub fn plan(p: &Prepared) -> String {
         c.ball_state_stale_ticks,
         c.max_tilt_rad,
         c.max_joint_velocity,
+        c.joint_velocity_grace_ticks,
+        c.hard_joint_velocity,
         c.max_base_ang_vel,
         s.low_state,
         s.ball_state,

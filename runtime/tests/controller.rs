@@ -393,7 +393,8 @@ fn stale_ball_while_running_faults() {
 #[test]
 fn non_finite_and_implausible_sensors_fault_and_say_which_joint_and_limit() {
     let cfg = config(true);
-    let (max_dq, max_w) = (cfg.max_joint_velocity, cfg.max_base_ang_vel);
+    let (hard_dq, max_w) = (cfg.hard_joint_velocity, cfg.max_base_ang_vel);
+    assert_eq!(hard_dq, 45.0, "1.5 x g1-sim.toml's 30 rad/s");
     // left_knee_joint's upper limit plus the plausibility margin.
     let knee_bound = JOINTS[3].upper + bk_runtime::controller::JOINT_RANGE_MARGIN;
     let tol = 2.0 * bk_runtime::controller::QUAT_NORM_TOLERANCE;
@@ -424,18 +425,19 @@ fn non_finite_and_implausible_sensors_fault_and_say_which_joint_and_limit() {
             Trip::of(fault::OUT_OF_RANGE, fault::SUBJECT_IMU_QUAT, 1.25, tol),
         ),
         (
-            |s| s.joint_vel[0] = 45.0,
+            // Over the hard limit: at once, within the grace.
+            |s| s.joint_vel[0] = 50.0,
             fault::JOINT_VELOCITY,
-            Trip::of(fault::JOINT_VELOCITY, 0, 45.0, max_dq),
+            Trip::of(fault::JOINT_VELOCITY, 0, 50.0, hard_dq),
         ),
         (
             // The first one checked is the one named; both are flagged.
             |s| {
-                s.joint_vel[10] = -40.0;
-                s.joint_vel[2] = 41.0;
+                s.joint_vel[10] = -50.0;
+                s.joint_vel[2] = 51.0;
             },
             fault::JOINT_VELOCITY,
-            Trip::of(fault::JOINT_VELOCITY, 2, 41.0, max_dq),
+            Trip::of(fault::JOINT_VELOCITY, 2, 51.0, hard_dq),
         ),
         (
             // 3-4-12: |ω| = 13 rad/s.
@@ -665,5 +667,55 @@ fn commands_stay_finite_and_in_limits_whatever_the_inputs() {
         };
         let (cmd, _) = c.tick(&i);
         assert_sane(cmd);
+    }
+}
+
+/// A joint over `max_joint_velocity` for the grace (g1-sim.toml's 15 ms: 3
+/// ticks at 200 Hz) is an impact transient and passes; a fourth tick in a row
+/// is a runaway joint and faults, naming it, its speed and the limit. Ticks
+/// under the limit start the count anew, and a reset clears it.
+#[test]
+fn joint_speed_over_the_limit_faults_only_past_the_grace() {
+    let cfg = config(true);
+    assert_eq!(cfg.joint_velocity_grace_ticks, 3);
+    let max_dq = cfg.max_joint_velocity;
+    // (speeds of right_ankle_roll_joint, tick after tick; the tick that
+    // faults, if any)
+    let cases: [(&[f32], Option<usize>); 5] = [
+        (&[40.0, -40.0, 44.0], None),
+        (&[40.0, 40.0, 40.0, 40.0], Some(3)),
+        (&[40.0, 40.0, 40.0, 0.0, 40.0, 40.0, 40.0, 0.0], None),
+        (&[40.0, 40.0, 29.0, 40.0, 40.0, 40.0, -31.0], Some(6)),
+        (&[30.0, 30.0, 30.0, 30.0, 30.0], None),
+    ];
+    for (speeds, faults_at) in cases {
+        let mut c = controller(true, 200);
+        let k = run_until_running(&mut c);
+        let mut tripped = None;
+        for (n, &dq) in speeds.iter().enumerate() {
+            let mut s = standing(k + 1 + n as u64);
+            s.joint_vel[11] = dq;
+            let i = TickInputs {
+                low_state: Some(s),
+                ..inputs(k + 1 + n as u64)
+            };
+            let (_, st) = c.tick(&i);
+            if st.mode == RuntimeMode::Damping as u32 {
+                tripped = Some((n, st.trip()));
+                break;
+            }
+        }
+        match faults_at {
+            None => assert!(tripped.is_none(), "{speeds:?}: {tripped:?}"),
+            Some(at) => {
+                let (n, t) = tripped.unwrap_or_else(|| panic!("{speeds:?}: no fault"));
+                assert_eq!(n, at, "{speeds:?}");
+                assert_eq!(
+                    (t.fault, t.subject, t.value, t.limit),
+                    (fault::JOINT_VELOCITY, 11, speeds[at], max_dq),
+                    "{speeds:?}"
+                );
+            }
+        }
     }
 }

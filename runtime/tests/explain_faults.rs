@@ -29,6 +29,12 @@ fn every_fault_is_named_with_its_limit_and_a_mask_is_read_in_words() {
     );
     assert!(text.contains(&want), "{text}");
     let want = format!(
+        "for longer than joint_velocity_grace_ms = {} ms; {} rad/s at once",
+        cfg.safety.joint_velocity_grace_ms,
+        cfg.safety.max_joint_velocity * bk_firmware_config::JOINT_VELOCITY_HARD_FACTOR
+    );
+    assert!(text.contains(&want), "{text}");
+    let want = format!(
         "limit: [watchdog] low_state_timeout_ms = {} ms",
         cfg.watchdog.low_state_timeout_ms
     );

@@ -206,7 +206,7 @@ fn a_traced_run_writes_a_row_per_tick_and_reports_the_same() {
     let columns = header.split(',').count();
     // tick, time, mode, faults, pelvis z, tilt, velocity (3), pelvis x, y; each
     // foot's position, pitch and roll; then the joints
-    assert_eq!(columns, 11 + 2 * 5 + 3 * NUM_JOINTS);
+    assert_eq!(columns, 11 + 2 * 5 + 4 * NUM_JOINTS);
     let col = |name: &str| header.split(',').position(|c| c == name).unwrap();
     let (lz, rz) = (col("left_foot_z_m"), col("right_foot_z_m"));
     let rows: Vec<&str> = text.lines().collect();

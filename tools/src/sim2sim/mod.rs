@@ -213,7 +213,8 @@ pub fn run_with(
 
 /// The header of [`run_traced`]'s CSV: per tick the runtime's mode and fault
 /// flags, the pelvis (height, tilt from upright, velocity), then per joint the
-/// commanded angle, the measured angle and the applied torque.
+/// commanded angle, the measured angle, the measured speed (what the runtime's
+/// joint-speed check reads the next tick) and the applied torque.
 pub fn trace_header() -> String {
     let mut h = String::from(
         "tick,t_s,mode,faults,pelvis_z_m,tilt_rad,vx_mps,vy_mps,vz_mps,pelvis_x_m,pelvis_y_m",
@@ -223,7 +224,7 @@ pub fn trace_header() -> String {
             h.push_str(&format!(",{foot}_foot_{c}"));
         }
     }
-    for prefix in ["cmd_q", "q", "tau"] {
+    for prefix in ["cmd_q", "q", "dq", "tau"] {
         for j in bk_shared::joints::JOINTS.iter() {
             h.push_str(&format!(",{prefix}_{}", j.name));
         }
@@ -305,7 +306,7 @@ pub fn run_traced(
             for q in &cmd.q {
                 row.push_str(&format!(",{q:.4}"));
             }
-            for x in after.q.iter().chain(&after.tau) {
+            for x in after.q.iter().chain(&after.dq).chain(&after.tau) {
                 row.push_str(&format!(",{x:.4}"));
             }
             writeln!(w, "{row}").map_err(|source| Sim2SimError::Io {
