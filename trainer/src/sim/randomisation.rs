@@ -23,6 +23,7 @@
 //! | observation noise | uniform: q 0.01 rad, q̇ 0.5 rad/s, ω 0.2 rad/s, g 0.05, ball 1 cm / 0.1 m/s | ASAP's noise model (added before scaling), smaller |
 //! | ground contact stiffness | natural frequency 100–240 Hz (rapier's static-contact softness) | our 240 Hz is stiffer than MuJoCo's default soft contact, in which the policies fell after the kick; below ~60 Hz the soles rock and the stand fails |
 //! | solver iterations (off by default) | rapier substeps per 5 ms step, uniform in a range, e.g. 1–3 | the prior trained at 1 stood there and fell at 4 or 8 in rapier (3.2–3.6 s after release) and in MuJoCo |
+//! | drive armature (off by default) | ×0.5–2 per joint, log-uniform, e.g. | the rotor inertia MuJoCo models of the G1 give (unitree_mujoco 0.01 kg·m² on every joint, ASAP's MJCF none) against ours (0.0036–0.025 kg·m² a motor, reflected) |
 //! | start pose (rest starts) | each joint ±0.05 rad from the window's first pose, the drivers' targets on that pose | the gantry hands the policy the legs' sag under the soft start's gains: 0.06 rad (rapier), 0.08 rad (MuJoCo), `bk-sim2sim`'s hold gap |
 
 use super::BallSetup;
@@ -103,6 +104,14 @@ pub struct Randomisation {
     /// support than the box sole, which still meets the ball.
     #[serde(default)]
     pub point_feet: Option<f64>,
+    /// Scale on each drive's armature (the motor's reflected rotor inertia,
+    /// [`super::actuator::Drive::armature`]), per joint, drawn log-uniformly
+    /// so that ×0.5–2 is as likely under 1 as over: the rotor inertia a
+    /// MuJoCo model of the G1 has (unitree_mujoco's 0.01 on every joint, or
+    /// none as published) is not ours (0: unwritten when off, so the files
+    /// before it read and write the same).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub armature_scale: Option<Range>,
 }
 
 impl Default for Randomisation {
@@ -127,6 +136,7 @@ impl Default for Randomisation {
             support_set_down: None,
             set_down_drop: None,
             point_feet: None,
+            armature_scale: None,
         }
     }
 }
@@ -154,6 +164,20 @@ impl Randomisation {
             support_set_down: None,
             set_down_drop: None,
             point_feet: None,
+            armature_scale: None,
+        }
+    }
+
+    /// Every range's name as a file writes it, those left unwritten when off
+    /// included (what a `--randomisation` file may name).
+    pub fn names() -> Vec<String> {
+        let every = Randomisation {
+            armature_scale: Some((1.0, 1.0)),
+            ..Randomisation::off()
+        };
+        match serde_json::to_value(every) {
+            Ok(serde_json::Value::Object(m)) => m.keys().cloned().collect(),
+            _ => Vec::new(),
         }
     }
 
@@ -251,6 +275,14 @@ impl Randomisation {
         let point_feet = self
             .point_feet
             .is_some_and(|fraction| rng.uniform() < fraction);
+        // After that, and only when on.
+        let armature = match self.armature_scale {
+            Some((a, b)) if a > 0.0 && b > 0.0 => {
+                let (la, lb) = (a.ln(), b.ln());
+                std::array::from_fn(|_| (la + (lb - la) * rng.uniform()).exp() as f32)
+            }
+            _ => [1.0; NUM_JOINTS],
+        };
         Variation {
             ground_friction,
             link_mass_scale,
@@ -269,6 +301,7 @@ impl Randomisation {
             on_support_sole,
             drop_m,
             point_feet,
+            armature,
         }
     }
 }
@@ -311,6 +344,8 @@ pub struct Variation {
     pub drop_m: f32,
     /// The feet stand on the four point contacts of [`super::world::POINT_FEET`].
     pub point_feet: bool,
+    /// Per-joint scale on the drive's armature (1: the model's).
+    pub armature: [f32; NUM_JOINTS],
 }
 
 impl Variation {
@@ -344,6 +379,46 @@ impl Variation {
 mod tests {
     use super::*;
     use crate::sim::DECIMATION;
+
+    #[test]
+    fn armature_scales_are_log_uniform_drawn_last_and_only_when_on() {
+        let ball = BallSetup::default();
+        let off = Randomisation::default();
+        let on = Randomisation {
+            armature_scale: Some((0.5, 2.0)),
+            ..Randomisation::default()
+        };
+        let (mut under, mut n) = (0, 0);
+        for seed in 0..200 {
+            let a = off.sample(&mut SplitMix64::new(seed), 24, &ball, 100);
+            let b = on.sample(&mut SplitMix64::new(seed), 24, &ball, 100);
+            assert_eq!(a.armature, [1.0; NUM_JOINTS]);
+            // Everything drawn before is the same draw.
+            assert_eq!(
+                Variation {
+                    armature: [1.0; NUM_JOINTS],
+                    ..b.clone()
+                },
+                a
+            );
+            for k in b.armature {
+                assert!((0.5..=2.0).contains(&k), "{k}");
+                under += usize::from(k < 1.0);
+                n += 1;
+            }
+        }
+        // ln 0.5 .. ln 2 is symmetric about 0: half the draws are under 1
+        // (uniform on 0.5..2 would put a third there).
+        let f = under as f64 / n as f64;
+        assert!((0.45..0.55).contains(&f), "{f}");
+        // unwritten when off: the files before it write the same bytes
+        let json = serde_json::to_string(&off).unwrap();
+        assert!(!json.contains("armature"), "{json}");
+        assert!(Randomisation::names().contains(&"armature_scale".to_string()));
+        let back: Randomisation =
+            serde_json::from_str(&serde_json::to_string(&on).unwrap()).unwrap();
+        assert_eq!(back, on);
+    }
 
     #[test]
     fn the_set_down_draws_come_last_and_only_when_on() {

@@ -331,7 +331,8 @@ impl G1World {
 
         let links = insert_links(&mut world, model, cfg, &poses, variation);
         let joints = insert_joints(&mut world, model, &table_to_body, &links);
-        let slots_ids = place_at(&mut world, &joints, q, cfg);
+        let armature = variation.map_or([1.0; NUM_JOINTS], |v| v.armature);
+        let slots_ids = place_at(&mut world, &joints, q, cfg, &armature);
         let assembly = slots_ids;
         let axes: [Vec3; NUM_JOINTS] = std::array::from_fn(|t| {
             let j = model.bodies[table_to_body[t]]
@@ -849,12 +850,14 @@ fn insert_joints(
 }
 
 /// Moves the multibody from zero joint coordinates to `q` and sets the
-/// drives' armature and friction; returns each table joint's coordinate index.
+/// drives' armature (times `armature_scale`, joint-table order) and friction;
+/// returns each table joint's coordinate index.
 fn place_at(
     world: &mut PhysicsWorld,
     joints: &[MultibodyJointHandle],
     q: &[f64; NUM_JOINTS],
     cfg: &WorldConfig,
+    armature_scale: &[f32; NUM_JOINTS],
 ) -> Vec<usize> {
     // The multibody starts at zero joint coordinates: move it to q.
     let slots: Vec<(usize, f32)> = joints
@@ -877,7 +880,7 @@ fn place_at(
         if cfg.motor_inertia_and_friction {
             for (t, &(a, _)) in slots.iter().enumerate() {
                 let d = &cfg.drives[t];
-                mb.armature_mut()[a] = d.armature();
+                mb.armature_mut()[a] = d.armature() * armature_scale[t];
                 mb.damping_mut()[a] = d.viscous_friction();
                 mb.frictions_mut()[a] = d.static_friction();
             }
@@ -990,6 +993,36 @@ mod tests {
                 let z = points.foot_point(foot, &c).0.z;
                 assert!(z > 1e-3, "{foot:?} sole corner at {z} m: the box touches");
             }
+        }
+    }
+
+    #[test]
+    fn a_drawn_armature_scale_scales_each_drives_rotor_inertia() {
+        // The multibody's per-DoF armature is the drive's times the drawn
+        // scale, joint by joint; the nominal draw leaves the model's.
+        let model = Model::builtin_g1();
+        let cfg = WorldConfig::default();
+        let ball = crate::sim::BallSetup::default();
+        let q = bk_shared::joints::DEFAULT_POSE.map(|x| x as f64);
+        let mut v = super::super::randomisation::Variation::nominal(model.bodies.len(), &ball);
+        let armature = |w: &G1World| -> Vec<f32> {
+            let (mb, _) = w.world.multibody_joints.get(w.joints[0]).unwrap();
+            w.assembly.iter().map(|&a| mb.armature()[a]).collect()
+        };
+        let nominal = armature(&G1World::set_down_on_both_feet(&model, &cfg, &q, Some(&v)));
+        v.armature = std::array::from_fn(|t| 0.5 + 0.0625 * t as f32);
+        let scaled = armature(&G1World::set_down_on_both_feet(&model, &cfg, &q, Some(&v)));
+        for t in 0..NUM_JOINTS {
+            let want = cfg.drives[t].armature();
+            assert!(want > 0.0, "{t}");
+            assert_eq!(nominal[t], want, "{t}");
+            let k = 0.5 + 0.0625 * t as f32;
+            assert!(
+                (scaled[t] - want * k).abs() <= 1e-6 * want,
+                "{t}: {} vs {}",
+                scaled[t],
+                want * k
+            );
         }
     }
 

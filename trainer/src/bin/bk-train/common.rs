@@ -212,23 +212,22 @@ impl RandomisationSource {
 fn unknown_ranges(path: &std::path::Path) -> Result<()> {
     let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
     let given: serde_json::Value = serde_json::from_str(&text)?;
-    let known = serde_json::to_value(bk_trainer::sim::Randomisation::off())?;
-    let (Some(given), Some(known)) = (given.as_object(), known.as_object()) else {
+    let known = bk_trainer::sim::Randomisation::names();
+    let Some(given) = given.as_object() else {
         anyhow::bail!(
             "{}: expected a JSON object of ranges (the `randomisation` of a run's config.json)",
             path.display()
         );
     };
-    if let Some(k) = given.keys().find(|k| !known.contains_key(*k)) {
+    if let Some(k) = given.keys().find(|k| !known.contains(*k)) {
         let line = text
             .lines()
             .position(|l| l.contains(&format!("\"{k}\"")))
             .map_or(0, |i| i + 1);
-        let names: Vec<&str> = known.keys().map(String::as_str).collect();
         anyhow::bail!(
             "{}:{line}: unknown range `{k}` (expected one of {})",
             path.display(),
-            names.join(", ")
+            known.join(", ")
         );
     }
     Ok(())
@@ -248,4 +247,41 @@ pub(crate) fn bar(len: u64) -> indicatif::ProgressBar {
         .progress_chars("=> "),
     );
     bar
+}
+
+#[cfg(test)]
+mod tests {
+    use super::unknown_ranges;
+
+    /// A range the file names that the ranges do not have is an error with
+    /// the file, its line and the known names; a range left unwritten when
+    /// off (`armature_scale`) is known.
+    #[test]
+    fn a_randomisation_file_naming_an_unknown_range_says_where() {
+        let dir = std::env::temp_dir().join(format!("bk-ranges-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let good = dir.join("good.json");
+        std::fs::write(
+            &good,
+            "{\n  \"push\": [0.5, 0.3],\n  \"armature_scale\": [0.5, 2.0]\n}\n",
+        )
+        .unwrap();
+        unknown_ranges(&good).unwrap();
+        let bad = dir.join("bad.json");
+        std::fs::write(
+            &bad,
+            "{\n  \"push\": [0.5, 0.3],\n  \"armature\": [0.5, 2.0]\n}\n",
+        )
+        .unwrap();
+        let e = unknown_ranges(&bad).unwrap_err().to_string();
+        assert!(
+            e.starts_with(&format!("{}:3: unknown range `armature`", bad.display())),
+            "{e}"
+        );
+        assert!(
+            e.contains("armature_scale") && e.contains("point_feet"),
+            "{e}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
