@@ -11,7 +11,7 @@
 //! spliced ranges, truncation, interesting integers written over 1–8 bytes
 //! (0, −1, 2³¹, 4 GiB, 2⁶⁴−1: length fields) and, for text, numbers replaced by
 //! extreme ones (`NaN`, `1e999`, 20-digit integers) and lines dropped,
-//! repeated or swapped. A finding is a panic, an input that takes longer than
+//! repeated or swapped. A finding is a panic, an input that takes more CPU time than
 //! [`SLOW`], one whose transient allocation exceeds [`ALLOCATION_CAP`], or a
 //! rejection whose message does not name the file.
 
@@ -76,8 +76,30 @@ impl CountingAlloc {
 /// need a few MiB at most; a 4 GiB length field must not become 4 GiB).
 pub const ALLOCATION_CAP: usize = 256 << 20;
 
-/// An input slower than this is a finding (a hang, or work out of proportion).
+/// An input that takes more than this of its thread's CPU time is a finding
+/// (a loop that does not end, or work out of proportion) in the long
+/// campaigns (`bk-fuzz`, libFuzzer). CPU time, not wall-clock: a fuzzer
+/// paused or preempted on a busy machine is no finding. The test suite's
+/// short campaign does not judge time at all (a test's result must not
+/// depend on the machine's speed): it prints the slowest input.
 pub const SLOW: Duration = Duration::from_secs(2);
+
+/// The calling thread's CPU time so far.
+pub fn thread_cpu_time() -> Duration {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes the timespec it is given, nothing else.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return Duration::ZERO;
+    }
+    Duration::new(
+        ts.tv_sec.max(0) as u64,
+        ts.tv_nsec.clamp(0, 999_999_999) as u32,
+    )
+}
 
 /// How a target's inputs are mutated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -626,12 +648,13 @@ pub enum Outcome<'a> {
 
 /// The findings of one input (empty: none): a panic, a rejection that does not
 /// name the file or says nothing, a transient allocation over
-/// [`ALLOCATION_CAP`], a run slower than [`SLOW`]. The one judgement of the
+/// [`ALLOCATION_CAP`], a run over `slow` of CPU time. The one judgement of the
 /// stable campaigns and of coverage-guided fuzzing ([`fuzz_one`]).
 pub fn judge(
     target: &Target,
     outcome: &Outcome<'_>,
     took: Duration,
+    slow: Option<Duration>,
     transient: usize,
     largest: usize,
 ) -> Vec<String> {
@@ -652,8 +675,8 @@ pub fn judge(
             "allocated {transient} bytes (largest request {largest})"
         ));
     }
-    if took > SLOW {
-        found.push(format!("took {took:?}"));
+    if slow.is_some_and(|slow| took > slow) {
+        found.push(format!("took {took:?} of CPU time"));
     }
     found
 }
@@ -671,26 +694,36 @@ pub fn fuzz_one(name: &str, data: &[u8]) {
     let mut b = data.to_vec();
     (t.fixup)(&mut b);
     let base = CountingAlloc::reset_peak();
-    let t0 = Instant::now();
+    let t0 = thread_cpu_time();
     let r = (t.run)(&b, Path::new(t.path));
-    let took = t0.elapsed();
+    let took = thread_cpu_time().saturating_sub(t0);
     let (peak, largest) = CountingAlloc::peak();
     let outcome = match &r {
         Ok(()) => Outcome::Accepted,
         Err(msg) => Outcome::Rejected(msg),
     };
-    let found = judge(t, &outcome, took, peak.saturating_sub(base), largest);
+    let found = judge(
+        t,
+        &outcome,
+        took,
+        Some(SLOW),
+        peak.saturating_sub(base),
+        largest,
+    );
     assert!(found.is_empty(), "{name}: {}", found.join("; "));
 }
 
-/// Runs `iterations` inputs of `target` from `first` on, under `seed`.
-/// `seeds` must not be empty. Panics are caught (and silenced) per input.
+/// Runs `iterations` inputs of `target` from `first` on, under `seed`;
+/// an input over `slow` of CPU time is a finding (`None`: time is not
+/// judged). `seeds` must not be empty. Panics are caught (and silenced) per
+/// input.
 pub fn campaign(
     target: &Target,
     seeds: &[Vec<u8>],
     seed: u64,
     first: u64,
     iterations: u64,
+    slow: Option<Duration>,
     mut progress: impl FnMut(u64),
 ) -> Campaign {
     let path = Path::new(target.path);
@@ -702,9 +735,9 @@ pub fn campaign(
         let mut b = input(target.shape, seeds, seed, it);
         (target.fixup)(&mut b);
         let base = CountingAlloc::reset_peak();
-        let t = Instant::now();
+        let t = thread_cpu_time();
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| (target.run)(&b, path)));
-        let took = t.elapsed();
+        let took = thread_cpu_time().saturating_sub(t);
         let (peak, largest) = CountingAlloc::peak();
         let transient = peak.saturating_sub(base);
         out.executions += 1;
@@ -726,7 +759,7 @@ pub fn campaign(
                     .unwrap_or_default(),
             ),
         };
-        let found = judge(target, &outcome, took, transient, largest);
+        let found = judge(target, &outcome, took, slow, transient, largest);
         out.findings.extend(found.into_iter().map(|what| Finding {
             target: target.name,
             seed,

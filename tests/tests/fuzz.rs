@@ -1,7 +1,7 @@
 //! Hostile input (issue 18): a short run of `bk-fuzz` over every target in
 //! the default suite — the seeds of `tests/fuzz/corpus` (the findings of
 //! earlier campaigns among them) and some thousands of mutations each: no
-//! panic, no input slower than 2 s, no transient allocation over 256 MiB,
+//! panic, no transient allocation over 256 MiB,
 //! every rejection naming the file. The long campaigns (10⁶ inputs a target)
 //! are `cargo run --profile fuzz -p bk-tests --bin bk-fuzz`; coverage-guided
 //! fuzzing of the same targets is `tests/fuzz/` (nightly, libFuzzer), whose
@@ -35,7 +35,9 @@ fn every_reader_survives_hostile_input() {
             "recording" | "motion" => 10_000,
             _ => 20_000,
         };
-        let c = fuzz::campaign(&t, &seeds, 20_261_218, 0, n, |_| {});
+        // Time is not judged here (the machine's speed must not decide a
+        // test); `bk-fuzz` and libFuzzer judge it.
+        let c = fuzz::campaign(&t, &seeds, 20_261_218, 0, n, None, |_| {});
         println!(
             "{}: {} executions, {} accepted, {} rejected, slowest {:?}, largest transient allocation {} KiB",
             t.name,
@@ -218,4 +220,25 @@ fn the_libfuzzer_targets_are_the_stable_ones() {
         seen += 1;
     }
     assert!(seen >= 8, "{seen} libFuzzer targets");
+}
+
+/// Time is judged on the input's CPU time, and only where a campaign asks:
+/// a paused or preempted fuzzer is no finding (a thread asleep spends no CPU
+/// time), an input over the limit is one, and the test suite's campaign (no
+/// limit) never judges time.
+#[test]
+fn slowness_is_cpu_time_and_judged_only_where_asked() {
+    let t = &fuzz::targets()[0];
+    let accepted = fuzz::Outcome::Accepted;
+    let slow = std::time::Duration::from_millis(5);
+    let over = std::time::Duration::from_millis(6);
+    assert!(fuzz::judge(t, &accepted, over, None, 0, 0).is_empty());
+    let found = fuzz::judge(t, &accepted, over, Some(slow), 0, 0);
+    assert_eq!(found.len(), 1, "{found:?}");
+    assert!(found[0].contains("CPU time"), "{found:?}");
+    assert!(fuzz::judge(t, &accepted, slow, Some(slow), 0, 0).is_empty());
+    let before = fuzz::thread_cpu_time();
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let asleep = fuzz::thread_cpu_time().saturating_sub(before);
+    assert!(asleep < std::time::Duration::from_millis(100), "{asleep:?}");
 }

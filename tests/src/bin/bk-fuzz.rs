@@ -113,9 +113,15 @@ fn main() -> Result<()> {
             )
             .expect("a valid template"),
         );
-        let c = fuzz::campaign(t, &seeds, cli.seed, 0, cli.iterations, |done| {
-            bar.set_position(done)
-        });
+        let c = fuzz::campaign(
+            t,
+            &seeds,
+            cli.seed,
+            0,
+            cli.iterations,
+            Some(fuzz::SLOW),
+            |done| bar.set_position(done),
+        );
         bar.finish_and_clear();
         let shape = if t.shape == Shape::Text {
             "text"
