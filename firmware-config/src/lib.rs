@@ -165,6 +165,14 @@ pub struct SafetyConfig {
     pub torque_limit_scale: f64,
 }
 
+impl SafetyConfig {
+    /// The joint speed that faults at once, grace or not, rad/s:
+    /// [`JOINT_VELOCITY_HARD_FACTOR`] × `max_joint_velocity`.
+    pub fn hard_joint_velocity(&self) -> f64 {
+        self.max_joint_velocity * JOINT_VELOCITY_HARD_FACTOR
+    }
+}
+
 /// `[services]`: iceoryx2 service names (1..=255 bytes, printable, no spaces).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -106,9 +106,7 @@ impl ControllerConfig {
             max_joint_velocity: cfg.safety.max_joint_velocity as f32,
             joint_velocity_grace_ticks: (cfg.safety.joint_velocity_grace_ms * 1e-3 * hz + 1e-9)
                 .floor() as u32,
-            hard_joint_velocity: (cfg.safety.max_joint_velocity
-                * bk_firmware_config::JOINT_VELOCITY_HARD_FACTOR)
-                as f32,
+            hard_joint_velocity: cfg.safety.hard_joint_velocity() as f32,
             max_base_ang_vel: cfg.safety.max_base_ang_vel as f32,
             auto_start: cfg.control.auto_start,
         }
@@ -141,7 +139,7 @@ pub fn configured_limit(cfg: &DeploymentConfig, bit: u32) -> Option<String> {
              joint_velocity_grace_ms = {} ms; {} rad/s at once",
             s.max_joint_velocity,
             s.joint_velocity_grace_ms,
-            s.max_joint_velocity * bk_firmware_config::JOINT_VELOCITY_HARD_FACTOR
+            s.hard_joint_velocity()
         ),
         fault::JOINT_VELOCITY => format!(
             "[safety] max_joint_velocity = {} rad/s, every joint",

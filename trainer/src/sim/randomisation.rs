@@ -108,7 +108,7 @@ pub struct Randomisation {
     /// [`super::actuator::Drive::armature`]), per joint, drawn log-uniformly
     /// so that ×0.5–2 is as likely under 1 as over: the rotor inertia a
     /// MuJoCo model of the G1 has (unitree_mujoco's 0.01 on every joint, or
-    /// none as published) is not ours (0: unwritten when off, so the files
+    /// none as published) is not ours (`None`, off: unwritten, so the files
     /// before it read and write the same).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub armature_scale: Option<Range>,
